@@ -1,0 +1,180 @@
+"""Batch run-out: many vehicles advanced at once, the same physics as pymunk.
+
+The tyre forces come from ``sim.tyres.wheel_force`` (the function the pymunk
+callback calls) and every step follows Chipmunk's order and arithmetic:
+
+    position += velocity * dt          (cpBodyUpdatePosition, old velocity)
+    velocity += (force * (1/m)) * dt   (cpBodyUpdateVelocity, force at the new pose)
+    rest test on the new velocity      (sim.engine_pymunk._TyreCallback)
+
+so both engines give the same rest positions to round-off.  Two kernels:
+numba (compiled, one vehicle at a time) when numba is installed, and a pure
+numpy one (all vehicles in lock-step, finished ones dropped every few
+hundred steps) that is always available.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.settings import RunoutSettings
+from sim.tyres import TyreSetup, wheel_force
+
+_COMPACT_EVERY = 200  # [steps] how often the numpy kernel drops vehicles at rest
+
+
+@dataclass(frozen=True)
+class BatchSetups:
+    """Struct-of-arrays form of N ``TyreSetup`` (wheel arrays are (N, 4))."""
+
+    mass: np.ndarray
+    yaw_inertia: np.ndarray
+    wheel_x: np.ndarray
+    wheel_y: np.ndarray
+    cos_steer: np.ndarray
+    sin_steer: np.ndarray
+    load: np.ndarray
+    blocked: np.ndarray
+    mu: np.ndarray
+    rolling: np.ndarray
+    alpha_max: np.ndarray
+
+    @classmethod
+    def stack(cls, setups: list[TyreSetup]) -> BatchSetups:
+        def column(name: str) -> np.ndarray:
+            return np.ascontiguousarray([getattr(s, name) for s in setups], dtype=float)
+
+        return cls(**{name: column(name) for name in cls.__dataclass_fields__})
+
+    def __len__(self) -> int:
+        return len(self.mass)
+
+
+@dataclass(frozen=True)
+class BatchStarts:
+    """Post-impact CG states, each an (N,) array."""
+
+    x: np.ndarray
+    y: np.ndarray
+    yaw: np.ndarray
+    vx: np.ndarray
+    vy: np.ndarray
+    omega: np.ndarray
+
+
+@dataclass(frozen=True)
+class BatchRest:
+    """Rest of N vehicles: CG [m], yaw [rad] (unwrapped), time [s], at_rest flags."""
+
+    x: np.ndarray
+    y: np.ndarray
+    yaw: np.ndarray
+    time: np.ndarray
+    at_rest: np.ndarray
+
+
+def numba_available() -> bool:
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def run_out_batch(
+    setups: BatchSetups,
+    starts: BatchStarts,
+    settings: RunoutSettings,
+    *,
+    kernel: str = "auto",
+) -> BatchRest:
+    """Advance every vehicle to rest or to the time cap.
+
+    ``kernel`` is ``"numba"``, ``"numpy"`` or ``"auto"`` (numba when installed).
+    """
+    if kernel == "auto":
+        kernel = "numba" if numba_available() else "numpy"
+    if kernel == "numba":
+        from sim._batch_numba import run_out_numba
+
+        return run_out_numba(setups, starts, settings)
+    if kernel == "numpy":
+        return _run_out_numpy(setups, starts, settings)
+    raise ValueError(f"unknown batch kernel {kernel!r}: expected 'auto', 'numba' or 'numpy'")
+
+
+def body_force_arrays(s: BatchSetups, idx: np.ndarray, yaw, vx, vy, omega, v_eps):
+    """Vectorised ``sim.tyres.body_force`` for the vehicles ``idx``: same sums, same order."""
+    c, sn = np.cos(yaw), np.sin(yaw)
+    vbx = c * vx + sn * vy
+    vby = c * vy - sn * vx
+    rx, ry = s.wheel_x[idx], s.wheel_y[idx]
+    wfx, wfy = wheel_force(
+        vbx[:, None] - omega[:, None] * ry,
+        vby[:, None] + omega[:, None] * rx,
+        s.cos_steer[idx],
+        s.sin_steer[idx],
+        s.load[idx],
+        s.mu[idx][:, None],
+        s.rolling[idx][:, None],
+        s.alpha_max[idx][:, None],
+        s.blocked[idx],
+        v_eps,
+    )
+    fx = fy = mz = 0.0
+    for i in range(4):  # left-to-right sum, as the scalar loop does
+        fx = fx + wfx[:, i]
+        fy = fy + wfy[:, i]
+        mz = mz + (rx[:, i] * wfy[:, i] - ry[:, i] * wfx[:, i])
+    return c * fx - sn * fy, sn * fx + c * fy, mz
+
+
+def _run_out_numpy(setups: BatchSetups, starts: BatchStarts, settings: RunoutSettings) -> BatchRest:
+    n = len(setups)
+    x, y, yaw = (np.array(a, dtype=float) for a in (starts.x, starts.y, starts.yaw))
+    vx, vy, omega = (np.array(a, dtype=float) for a in (starts.vx, starts.vy, starts.omega))
+    time = np.full(n, settings.max_time)
+    at_rest = np.zeros(n, dtype=bool)
+    inv_mass = 1.0 / setups.mass
+    inv_inertia = 1.0 / setups.yaw_inertia
+    dt = settings.dt
+
+    active = np.arange(n)
+    ax, ay, ayaw = x.copy(), y.copy(), yaw.copy()
+    avx, avy, aom = vx.copy(), vy.copy(), omega.copy()
+    arest = np.zeros(n, dtype=bool)
+    for step in range(1, settings.max_steps + 1):
+        ax = ax + avx * dt
+        ay = ay + avy * dt
+        ayaw = ayaw + aom * dt
+        fx, fy, mz = body_force_arrays(
+            setups, active, ayaw, avx, avy, aom, settings.regularisation_speed
+        )
+        avx = avx + (fx * inv_mass[active]) * dt
+        avy = avy + (fy * inv_mass[active]) * dt
+        aom = aom + (mz * inv_inertia[active]) * dt
+        stopped = (np.sqrt(avx * avx + avy * avy) < settings.rest_speed) & (
+            np.abs(aom) < settings.rest_yaw_rate
+        )
+        # a vehicle at zero velocity feels zero tyre force, so it stays exactly put
+        newly = stopped & ~arest
+        if newly.any():
+            time[active[newly]] = step * dt
+            arest |= newly
+            avx = np.where(stopped, 0.0, avx)
+            avy = np.where(stopped, 0.0, avy)
+            aom = np.where(stopped, 0.0, aom)
+        last = step == settings.max_steps
+        if step % _COMPACT_EVERY == 0 or arest.all() or last:
+            x[active], y[active], yaw[active] = ax, ay, ayaw
+            at_rest[active] = arest
+            keep = ~arest
+            active = active[keep]
+            ax, ay, ayaw = ax[keep], ay[keep], ayaw[keep]
+            avx, avy, aom = avx[keep], avy[keep], aom[keep]
+            arest = arest[keep]
+            if active.size == 0:
+                break
+    return BatchRest(x=x, y=y, yaw=yaw, time=time, at_rest=at_rest)

@@ -1,0 +1,123 @@
+"""The reference run-out: each vehicle a pymunk ``Body`` on a flat plane.
+
+This is the only module that imports pymunk.  Nothing of pymunk leaves it:
+callers get ``RunoutResult`` objects of plain floats.
+
+Each body has no shape (vehicles do not touch again after the impulse), no
+gravity (the plane is horizontal; static wheel loads stand in for it) and a
+custom ``velocity_func`` that computes the tyre forces with
+``sim.tyres.body_force`` and advances the velocity.  Chipmunk steps each body
+position first (with the velocity of the previous step), then velocity; the
+batch engine in ``sim.batch`` follows the same order so that both agree to
+round-off.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import pymunk
+
+from sim.impact import BodyState
+from sim.settings import RunoutSettings
+from sim.tyres import TyreSetup, body_force
+
+
+@dataclass(frozen=True)
+class RunoutResult:
+    """Where and when one vehicle stopped (CG, ground frame)."""
+
+    x: float  # [m]
+    y: float  # [m]
+    yaw: float  # [rad], unwrapped (continuous from the impact yaw)
+    time: float  # [s] when it came to rest, or the time cap
+    at_rest: bool  # False: still moving at the time cap
+    trace: tuple[tuple[float, float, float, float], ...] = field(default=(), repr=False)
+    # (t [s], x [m], y [m], yaw [rad]) every settings.trace_every steps
+
+
+class _TyreCallback:
+    """velocity_func of one body: tyre forces, explicit velocity update, rest test."""
+
+    def __init__(self, setup: TyreSetup, settings: RunoutSettings) -> None:
+        self.setup = setup
+        self.settings = settings
+        self.inv_mass = 1.0 / setup.mass
+        self.inv_inertia = 1.0 / setup.yaw_inertia
+        self.at_rest = False
+
+    def __call__(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
+        if self.at_rest:
+            return
+        vx, vy = body.velocity
+        omega = body.angular_velocity
+        fx, fy, mz = body_force(
+            self.setup, body.angle, vx, vy, omega, self.settings.regularisation_speed
+        )
+        # the same arithmetic as Chipmunk's cpBodyUpdateVelocity: v + (f * m_inv) * dt
+        vx = vx + (fx * self.inv_mass) * dt
+        vy = vy + (fy * self.inv_mass) * dt
+        omega = omega + (mz * self.inv_inertia) * dt
+        if (
+            math.sqrt(vx * vx + vy * vy) < self.settings.rest_speed
+            and abs(omega) < self.settings.rest_yaw_rate
+        ):
+            vx = vy = omega = 0.0
+            self.at_rest = True
+        body.velocity = (vx, vy)
+        body.angular_velocity = omega
+
+
+def run_out(
+    setups: list[TyreSetup], starts: list[BodyState], settings: RunoutSettings
+) -> list[RunoutResult]:
+    """Simulate each vehicle from its post-impact state until rest or the time cap."""
+    space = pymunk.Space()
+    space.gravity = (0.0, 0.0)
+    bodies, callbacks = [], []
+    for setup, start in zip(setups, starts, strict=True):
+        body = pymunk.Body(setup.mass, setup.yaw_inertia)
+        body.position = (start.x, start.y)
+        body.angle = start.yaw
+        body.velocity = (start.vx, start.vy)
+        body.angular_velocity = start.omega
+        callback = _TyreCallback(setup, settings)
+        body.velocity_func = callback
+        space.add(body)
+        bodies.append(body)
+        callbacks.append(callback)
+
+    traces: list[list[tuple[float, float, float, float]]] = [
+        [(0.0, s.x, s.y, s.yaw)] for s in starts
+    ]
+    stop_time = [settings.max_time] * len(bodies)
+    for step in range(1, settings.max_steps + 1):
+        space.step(settings.dt)
+        now = step * settings.dt
+        for i, (body, callback) in enumerate(zip(bodies, callbacks, strict=True)):
+            if stop_time[i] < settings.max_time:
+                continue
+            if callback.at_rest:
+                stop_time[i] = now
+                traces[i].append((now, body.position.x, body.position.y, body.angle))
+            elif step % settings.trace_every == 0:
+                traces[i].append((now, body.position.x, body.position.y, body.angle))
+        if all(c.at_rest for c in callbacks):
+            break
+
+    results = []
+    for i, (body, callback) in enumerate(zip(bodies, callbacks, strict=True)):
+        if not callback.at_rest:
+            traces[i].append((stop_time[i], body.position.x, body.position.y, body.angle))
+        results.append(
+            RunoutResult(
+                x=body.position.x,
+                y=body.position.y,
+                yaw=body.angle,
+                time=stop_time[i],
+                at_rest=callback.at_rest,
+                trace=tuple(traces[i]),
+            )
+        )
+    return results

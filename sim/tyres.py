@@ -1,0 +1,118 @@
+"""Tyre-road forces of the post-impact run-out (MODEL.md, "Post-impact vehicle").
+
+The force law is written once, in ``wheel_force``, with numpy ufuncs and no
+branches, so the very same function runs on floats (the pymunk callback), on
+numpy arrays of many vehicles (the numpy batch engine) and inside a numba
+kernel (the compiled batch engine).  Keep it that way: a branch or a Python
+``if`` on a value would break the array and compiled paths.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.vehicle import WHEELS, MassProperties, Vehicle, wheel_loads
+
+
+def wheel_force(vcx, vcy, cos_steer, sin_steer, load, mu, rolling, alpha_max, blocked, v_eps):
+    """[N] force of the road on one wheel, body frame (x forward, y left).
+
+    ``vcx, vcy`` [m/s]: velocity of the contact point in the body frame;
+    ``cos_steer, sin_steer``: of the wheel's steer angle; ``load`` [N] static
+    normal load; ``mu`` friction; ``rolling`` rolling resistance coefficient;
+    ``alpha_max`` [rad] saturation slip angle; ``blocked`` 1.0 for a locked
+    wheel, 0.0 for a free-rolling one; ``v_eps`` [m/s] regularisation speed.
+    """
+    speed = np.sqrt(vcx * vcx + vcy * vcy)
+    # Locked wheel: full sliding friction against the contact velocity.  Dividing
+    # by max(|v|, v_eps) turns Coulomb's sign into a viscous ramp below v_eps,
+    # which stops the explicit integration from chattering about zero speed.
+    slide = mu * load / np.maximum(speed, v_eps)
+    fx_locked = -slide * vcx
+    fy_locked = -slide * vcy
+    # Free-rolling wheel, in the wheel frame.
+    v_long = cos_steer * vcx + sin_steer * vcy
+    v_lat = cos_steer * vcy - sin_steer * vcx
+    alpha = np.arctan2(v_lat, np.abs(v_long))  # slip angle
+    fade = np.minimum(speed / v_eps, 1.0)  # same ramp as the locked wheel
+    f_lat = -mu * load * np.minimum(np.maximum(alpha / alpha_max, -1.0), 1.0) * fade  # bilinear
+    f_long = -rolling * load * np.minimum(np.maximum(v_long / v_eps, -1.0), 1.0)  # f_r sign(v)
+    fx_free = cos_steer * f_long - sin_steer * f_lat
+    fy_free = sin_steer * f_long + cos_steer * f_lat
+    free = 1.0 - blocked
+    return blocked * fx_locked + free * fx_free, blocked * fy_locked + free * fy_free
+
+
+@dataclass(frozen=True)
+class TyreSetup:
+    """Everything the run-out needs of one vehicle, precomputed; SI units.
+
+    Wheel positions are relative to the *actual* CG of the post-impact
+    vehicle, which is what the rigid body rotates about.
+    """
+
+    mass: float  # [kg]
+    yaw_inertia: float  # [kg m2]
+    wheel_x: tuple[float, float, float, float]  # [m] body frame, WHEELS order
+    wheel_y: tuple[float, float, float, float]  # [m]
+    cos_steer: tuple[float, float, float, float]  # [-]
+    sin_steer: tuple[float, float, float, float]  # [-]
+    load: tuple[float, float, float, float]  # [N]
+    blocked: tuple[float, float, float, float]  # 1.0 locked, 0.0 free
+    mu: float  # [-]
+    rolling: float  # [-]
+    alpha_max: float  # [rad]
+
+    @classmethod
+    def from_vehicle(cls, vehicle: Vehicle, props: MassProperties | None = None) -> TyreSetup:
+        """Set up the run-out of ``vehicle`` with mass properties ``props`` (default: post)."""
+        props = vehicle.post if props is None else props
+        dx, dy = props.cg_offset
+        positions = vehicle.wheel_positions()
+        steer = (vehicle.steer[0], vehicle.steer[1], 0.0, 0.0)  # only the front wheels steer
+        return cls(
+            mass=props.mass,
+            yaw_inertia=props.yaw_inertia,
+            wheel_x=tuple(px - dx for px, _ in positions),  # type: ignore[arg-type]
+            wheel_y=tuple(py - dy for _, py in positions),  # type: ignore[arg-type]
+            cos_steer=tuple(math.cos(s) for s in steer),  # type: ignore[arg-type]
+            sin_steer=tuple(math.sin(s) for s in steer),  # type: ignore[arg-type]
+            load=wheel_loads(vehicle, props),  # type: ignore[arg-type]
+            blocked=tuple(1.0 if w in vehicle.blocked else 0.0 for w in WHEELS),  # type: ignore[arg-type]
+            mu=vehicle.friction,
+            rolling=vehicle.rolling_resistance,
+            alpha_max=vehicle.max_slip_angle,
+        )
+
+
+def body_force(setup: TyreSetup, yaw, vx, vy, omega, v_eps):
+    """Total tyre force [N] (ground frame) and yaw moment [N m] on one vehicle.
+
+    Scalar version for the pymunk callback: a plain loop over the four wheels,
+    each through ``wheel_force``.
+    """
+    c, s = math.cos(yaw), math.sin(yaw)
+    vbx = c * vx + s * vy  # CG velocity in the body frame
+    vby = c * vy - s * vx
+    fx = fy = mz = 0.0
+    for i in range(4):
+        rx, ry = setup.wheel_x[i], setup.wheel_y[i]
+        wfx, wfy = wheel_force(
+            vbx - omega * ry,
+            vby + omega * rx,
+            setup.cos_steer[i],
+            setup.sin_steer[i],
+            setup.load[i],
+            setup.mu,
+            setup.rolling,
+            setup.alpha_max,
+            setup.blocked[i],
+            v_eps,
+        )
+        fx += wfx
+        fy += wfy
+        mz += rx * wfy - ry * wfx
+    return c * fx - s * fy, s * fx + c * fy, mz
