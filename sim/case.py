@@ -1,0 +1,394 @@
+"""The forward model of one reconstruction: conditions -> impulse -> run-out -> rest.
+
+``simulate_cases`` does it for many candidate conditions at once (the
+identification's samples), ``simulate_case`` for one, with the full record a
+replay needs.  Both go through the same functions, so a case gives the same
+numbers whichever way it is run.
+
+Parameter matrices have one row per case and one column per name of
+``sim.conditions.PARAMETER_NAMES``, in the names' own units (degrees where the
+name says ``_deg``); ``np.radians`` is applied here and nowhere else.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from sim import engine_pymunk
+from sim.batch import BatchSetups, BatchStarts, run_out_batch
+from sim.conditions import PARAMETER_NAMES
+from sim.impact import BodyState, ImpactArrays, collide, crush_energy
+from sim.scenario import SIDES, Scenario
+from sim.settings import RunoutSettings
+from sim.tyres import TyreSetup
+from sim.vehicle import Vehicle
+
+ENGINES = ("batch", "pymunk")
+COLUMN = {name: i for i, name in enumerate(PARAMETER_NAMES)}
+
+
+def named_to_row(values: Mapping[str, float]) -> np.ndarray:
+    """One parameter row from a name -> value mapping (every name required)."""
+    return np.array([float(values[name]) for name in PARAMETER_NAMES])
+
+
+def row_to_named(row: np.ndarray) -> dict[str, float]:
+    return {name: float(row[i]) for i, name in enumerate(PARAMETER_NAMES)}
+
+
+@dataclass(frozen=True)
+class PreImpact:
+    """CG states [m, rad, m/s, rad/s] of both vehicles just before impact, (N,) arrays."""
+
+    cg: dict[str, np.ndarray]  # side -> (N, 2)
+    yaw: dict[str, np.ndarray]  # side -> (N,)
+    velocity: dict[str, np.ndarray]  # side -> (N, 2)
+    omega: dict[str, np.ndarray]  # side -> (N,)
+
+
+def pre_impact(scenario: Scenario, params: np.ndarray) -> PreImpact:
+    """Pre-impact CG states from the poses at impact and each row's speeds and directions."""
+    n = params.shape[0]
+    cg, yaw, velocity, omega = {}, {}, {}, {}
+    for side in SIDES:
+        pose = scenario.at_impact[side]
+        dx, dy = scenario.vehicles[side].pre.cg_offset
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        cg[side] = np.tile([pose.x + c * dx - s * dy, pose.y + s * dx + c * dy], (n, 1))
+        yaw[side] = np.full(n, pose.yaw)
+        direction = np.radians(params[:, COLUMN[f"dir_{side}_deg"]])
+        speed = params[:, COLUMN[f"V_{side}"]]
+        velocity[side] = np.stack([speed * np.cos(direction), speed * np.sin(direction)], axis=-1)
+        omega[side] = params[:, COLUMN[f"omega_{side}"]].copy()
+    return PreImpact(cg=cg, yaw=yaw, velocity=velocity, omega=omega)
+
+
+def apply_impact(scenario: Scenario, params: np.ndarray, pre: PreImpact) -> ImpactArrays:
+    """The impulse at O for every row (intact mass properties, MODEL.md)."""
+    point = np.asarray(scenario.impact_point, float)
+    va, vb = scenario.vehicles["A"], scenario.vehicles["B"]
+    return collide(
+        r_a=point - pre.cg["A"],
+        r_b=point - pre.cg["B"],
+        v_a=pre.velocity["A"],
+        v_b=pre.velocity["B"],
+        omega_a=pre.omega["A"],
+        omega_b=pre.omega["B"],
+        mass_a=va.pre.mass,
+        mass_b=vb.pre.mass,
+        inertia_a=va.pre.yaw_inertia,
+        inertia_b=vb.pre.yaw_inertia,
+        angle=np.radians(params[:, COLUMN["a_deg"]]),
+        restitution=params[:, COLUMN["e"]],
+        impulse_ratio=params[:, COLUMN["lambda"]],
+    )
+
+
+def deformation_energy(scenario: Scenario, params: np.ndarray) -> np.ndarray:
+    """[J] E_def,A + E_def,B of each row, paper eq. (1); zero without crush data."""
+    if not scenario.has_crush_data():
+        return np.zeros(params.shape[0])
+    return crush_energy(params[:, COLUMN["K_A"]], scenario.crush["A"]) + crush_energy(
+        params[:, COLUMN["K_B"]], scenario.crush["B"]
+    )
+
+
+def is_consistent(scenario: Scenario, params: np.ndarray, impact: ImpactArrays) -> np.ndarray:
+    """Physical consistency, paper eqs. (2)-(4): the bodies approach at O and the
+    kinetic energy lost covers the crush energy (>= 0 without crush data)."""
+    lost = impact.energy_lost
+    # round-off guard: an elastic, frictionless impact loses exactly zero
+    tolerance = 1e-9 * impact.energy_before
+    return (impact.approach_speed > 0.0) & (
+        lost >= deformation_energy(scenario, params) - tolerance
+    )
+
+
+@dataclass(frozen=True)
+class PostImpact:
+    """Run-out start of each vehicle: post-impact CG states, (N,) arrays per field."""
+
+    states: dict[str, BatchStarts]
+
+
+def post_impact(scenario: Scenario, pre: PreImpact, impact: ImpactArrays) -> PostImpact:
+    """Post-impact states of the run-out bodies.
+
+    The impulse acts on the intact vehicle; the run-out uses the crashed one,
+    whose CG may sit elsewhere in the body.  The body's velocity field is
+    continuous, so the new CG starts with the velocity of that material point.
+    """
+    states = {}
+    new_v = {"A": (impact.v_a, impact.omega_a), "B": (impact.v_b, impact.omega_b)}
+    for side in SIDES:
+        vehicle = scenario.vehicles[side]
+        v, omega = new_v[side]
+        yaw = pre.yaw[side]
+        shift = np.subtract(vehicle.post.cg_offset, vehicle.pre.cg_offset)
+        c, s = np.cos(yaw), np.sin(yaw)
+        ox, oy = c * shift[0] - s * shift[1], s * shift[0] + c * shift[1]  # ground frame
+        states[side] = BatchStarts(
+            x=pre.cg[side][:, 0] + ox,
+            y=pre.cg[side][:, 1] + oy,
+            yaw=yaw.copy(),
+            vx=v[:, 0] - omega * oy,
+            vy=v[:, 1] + omega * ox,
+            omega=omega.copy(),
+        )
+    return PostImpact(states=states)
+
+
+def runout_vehicle(scenario: Scenario, side: str, friction: float) -> Vehicle:
+    """The post-impact vehicle of ``side`` with this case's tyre-road friction."""
+    return replace(scenario.vehicles[side], friction=float(friction))
+
+
+@dataclass(frozen=True)
+class RestArrays:
+    """Computed rest of the reference points, (N,) arrays per side."""
+
+    x: dict[str, np.ndarray]  # [m]
+    y: dict[str, np.ndarray]  # [m]
+    yaw: dict[str, np.ndarray]  # [rad], unwrapped
+    time: dict[str, np.ndarray]  # [s]
+    at_rest: dict[str, np.ndarray]  # bool
+
+
+def run_outs(
+    scenario: Scenario,
+    params: np.ndarray,
+    post: PostImpact,
+    *,
+    engine: str = "batch",
+    settings: RunoutSettings | None = None,
+    kernel: str = "auto",
+) -> tuple[RestArrays, dict[str, list]]:
+    """Every vehicle of every row from its post-impact state to rest.
+
+    Returns the rest of the reference points and, for the pymunk engine, each
+    vehicle's ``RunoutResult`` (with its trace) per side; empty lists for batch.
+    """
+    settings = scenario.settings if settings is None else settings
+    if engine not in ENGINES:
+        raise ValueError(f"unknown engine {engine!r}: expected one of {', '.join(ENGINES)}")
+    rest: dict[str, dict[str, np.ndarray]] = {k: {} for k in ("x", "y", "yaw", "time", "at_rest")}
+    details: dict[str, list] = {side: [] for side in SIDES}
+    for side in SIDES:
+        frictions = params[:, COLUMN[f"f_{side}"]]
+        setups = [TyreSetup.from_vehicle(runout_vehicle(scenario, side, f)) for f in frictions]
+        start = post.states[side]
+        if engine == "batch":
+            out = run_out_batch(BatchSetups.stack(setups), start, settings, kernel=kernel)
+            cx, cy, cyaw, time, at_rest = out.x, out.y, out.yaw, out.time, out.at_rest
+        else:
+            results = []
+            for i, setup in enumerate(setups):
+                state = BodyState(
+                    float(start.x[i]), float(start.y[i]), float(start.yaw[i]),
+                    float(start.vx[i]), float(start.vy[i]), float(start.omega[i]),
+                )  # fmt: skip
+                results.append(engine_pymunk.run_out([setup], [state], settings)[0])
+            details[side] = results
+            cx = np.array([r.x for r in results])
+            cy = np.array([r.y for r in results])
+            cyaw = np.array([r.yaw for r in results])
+            time = np.array([r.time for r in results])
+            at_rest = np.array([r.at_rest for r in results], dtype=bool)
+        # back from the CG to the reference point, MODEL.md: rest = position of R
+        dx, dy = scenario.vehicles[side].post.cg_offset
+        c, s = np.cos(cyaw), np.sin(cyaw)
+        rest["x"][side] = cx - (c * dx - s * dy)
+        rest["y"][side] = cy - (s * dx + c * dy)
+        rest["yaw"][side] = cyaw
+        rest["time"][side] = time
+        rest["at_rest"][side] = at_rest
+    return RestArrays(**rest), details
+
+
+def wrap_degrees(angle_deg: np.ndarray) -> np.ndarray:
+    """Wrap to (-180, 180] degrees."""
+    wrapped = np.mod(angle_deg + 180.0, 360.0) - 180.0
+    return np.where(wrapped == -180.0, 180.0, wrapped)
+
+
+@dataclass(frozen=True)
+class ErrorArrays:
+    """Rest-position errors, paper eq. (5): measured minus computed, (N,) per side."""
+
+    x: dict[str, np.ndarray]  # [m]
+    y: dict[str, np.ndarray]  # [m]
+    yaw_deg: dict[str, np.ndarray]  # [deg], wrapped to (-180, 180]
+
+    def as_matrix(self) -> np.ndarray:
+        """(N, 6) columns e_xA, e_yA, e_thA, e_xB, e_yB, e_thB (yaw in degrees)."""
+        return np.stack(
+            [self.x["A"], self.y["A"], self.yaw_deg["A"], self.x["B"], self.y["B"],
+             self.yaw_deg["B"]], axis=-1)  # fmt: skip
+
+
+def rest_errors(scenario: Scenario, rest: RestArrays) -> ErrorArrays:
+    ex, ey, eyaw = {}, {}, {}
+    for side in SIDES:
+        measured = scenario.measured_rest[side]
+        ex[side] = measured.x - rest.x[side]
+        ey[side] = measured.y - rest.y[side]
+        eyaw[side] = wrap_degrees(np.degrees(measured.yaw - rest.yaw[side]))
+    return ErrorArrays(x=ex, y=ey, yaw_deg=eyaw)
+
+
+def cost(scenario: Scenario, errors: ErrorArrays) -> np.ndarray:
+    """Scalar normalised cost, paper eq. (6)."""
+    position = sum(np.hypot(errors.x[s], errors.y[s]) for s in SIDES)
+    yaw = sum(np.abs(errors.yaw_deg[s]) for s in SIDES)
+    return position / scenario.admissible_position + yaw / math.degrees(scenario.admissible_yaw)
+
+
+@dataclass(frozen=True)
+class CaseBatch:
+    """Everything computed for N rows; ``consistent`` rows alone were run out."""
+
+    params: np.ndarray  # (N, 13)
+    impact: ImpactArrays
+    consistent: np.ndarray  # bool (N,)
+    rest: RestArrays | None  # for the consistent rows, in their order
+    errors: ErrorArrays | None
+    cost: np.ndarray  # (N,), inf for inconsistent rows
+
+
+def simulate_cases(
+    scenario: Scenario,
+    params: np.ndarray,
+    *,
+    engine: str = "batch",
+    settings: RunoutSettings | None = None,
+    kernel: str = "auto",
+) -> CaseBatch:
+    """Impulse, consistency filter and run-out of every consistent row."""
+    params = np.atleast_2d(np.asarray(params, float))
+    pre = pre_impact(scenario, params)
+    impact = apply_impact(scenario, params, pre)
+    consistent = is_consistent(scenario, params, impact)
+    costs = np.full(params.shape[0], np.inf)
+    if not consistent.any():
+        return CaseBatch(params, impact, consistent, None, None, costs)
+    keep = np.flatnonzero(consistent)
+    sub_pre = PreImpact(
+        cg={s: pre.cg[s][keep] for s in SIDES},
+        yaw={s: pre.yaw[s][keep] for s in SIDES},
+        velocity={s: pre.velocity[s][keep] for s in SIDES},
+        omega={s: pre.omega[s][keep] for s in SIDES},
+    )
+    sub_impact = _take(impact, keep)
+    post = post_impact(scenario, sub_pre, sub_impact)
+    rest, _ = run_outs(scenario, params[keep], post, engine=engine, settings=settings,
+                       kernel=kernel)  # fmt: skip
+    errors = rest_errors(scenario, rest)
+    costs[keep] = cost(scenario, errors)
+    return CaseBatch(params, impact, consistent, rest, errors, costs)
+
+
+def _take(impact: ImpactArrays, keep: np.ndarray) -> ImpactArrays:
+    return ImpactArrays(**{f: getattr(impact, f)[keep] for f in impact.__dataclass_fields__})
+
+
+@dataclass(frozen=True)
+class CaseRecord:
+    """One case, fully recorded: what ``replay`` writes and ``identify`` re-checks."""
+
+    parameters: dict[str, float]  # named units
+    consistent: bool
+    impact: dict  # JSON-ready: point, normal, impulse_on_b, energies, pre/post states
+    rest: dict[str, dict]  # side -> x, y, yaw_deg, at_rest, time
+    errors: dict[str, dict] | None  # side -> x, y, yaw_deg
+    cost: float
+    traces: dict[str, list[tuple[float, float, float, float]]]  # side -> (t, x, y, yaw) of R
+
+
+def simulate_case(
+    scenario: Scenario,
+    parameters: Mapping[str, float],
+    *,
+    engine: str = "pymunk",
+    settings: RunoutSettings | None = None,
+) -> CaseRecord:
+    """Simulate one case and keep every intermediate value (pymunk by default)."""
+    params = named_to_row(parameters)[None, :]
+    pre = pre_impact(scenario, params)
+    impact = apply_impact(scenario, params, pre)
+    consistent = bool(is_consistent(scenario, params, impact)[0])
+    post = post_impact(scenario, pre, impact)
+    # a replay runs even an inconsistent case, so the user can see why it fails
+    rest, details = run_outs(scenario, params, post, engine=engine, settings=settings)
+    errors = rest_errors(scenario, rest)
+    case_cost = float(cost(scenario, errors)[0])
+    after = {"A": (impact.v_a, impact.omega_a), "B": (impact.v_b, impact.omega_b)}
+    impact_record = {
+        "point": list(scenario.impact_point),
+        "normal": impact.normal[0].tolist(),
+        "approach_speed": float(impact.approach_speed[0]),
+        "sliding_speed": float(impact.sliding_speed[0]),
+        "impulse_normal": float(impact.impulse_normal[0]),
+        "impulse_on_B": impact.impulse_on_b[0].tolist(),
+        "energy_before": float(impact.energy_before[0]),
+        "energy_after": float(impact.energy_after[0]),
+        "energy_lost": float(impact.energy_lost[0]),
+        "deformation_energy": float(deformation_energy(scenario, params)[0]),
+        "consistent": consistent,
+        "pre": {
+            s: {
+                "cg": pre.cg[s][0].tolist(),
+                "yaw_deg": math.degrees(float(pre.yaw[s][0])),
+                "v": pre.velocity[s][0].tolist(),
+                "omega": float(pre.omega[s][0]),
+            }
+            for s in SIDES
+        },
+        "post": {
+            s: {
+                "cg": [float(post.states[s].x[0]), float(post.states[s].y[0])],
+                "yaw_deg": math.degrees(float(post.states[s].yaw[0])),
+                "v": [float(post.states[s].vx[0]), float(post.states[s].vy[0])],
+                "omega": float(post.states[s].omega[0]),
+                "v_impulse_cg": after[s][0][0].tolist(),  # velocity of the intact CG
+            }
+            for s in SIDES
+        },
+    }
+    rest_record = {
+        s: {
+            "x": float(rest.x[s][0]),
+            "y": float(rest.y[s][0]),
+            "yaw_deg": math.degrees(float(rest.yaw[s][0])),
+            "at_rest": bool(rest.at_rest[s][0]),
+            "time": float(rest.time[s][0]),
+        }
+        for s in SIDES
+    }
+    error_record = {
+        s: {
+            "x": float(errors.x[s][0]),
+            "y": float(errors.y[s][0]),
+            "yaw_deg": float(errors.yaw_deg[s][0]),
+        }
+        for s in SIDES
+    }
+    traces = {}
+    for side in SIDES:
+        dx, dy = scenario.vehicles[side].post.cg_offset
+        traces[side] = [
+            (t, x - (math.cos(a) * dx - math.sin(a) * dy), y - (math.sin(a) * dx + math.cos(a) * dy), a)
+            for t, x, y, a in (details[side][0].trace if details[side] else ())
+        ]
+    return CaseRecord(
+        parameters={k: float(v) for k, v in parameters.items()},
+        consistent=consistent,
+        impact=impact_record,
+        rest=rest_record,
+        errors=error_record,
+        cost=case_cost,
+        traces=traces,
+    )
