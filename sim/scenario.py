@@ -441,7 +441,7 @@ def _bounds(r: _Reader, node: dict | None, has_crush: bool) -> dict[str, tuple[f
     for name in PARAMETER_NAMES:
         key = f"parameters.{name}"
         if name in ("K_A", "K_B") and not has_crush:
-            if name in node:
+            if node.get(name, 0) not in (0, [0, 0]):
                 r.warn(key, node[name], "ignored: the scenario gives no residual crush (crush_m)")
             result[name] = (0.0, 0.0)  # drops out of the energy filter
             continue

@@ -1,0 +1,61 @@
+"""The ``crashrecon`` command: one sub-command per module of ``tools.commands``.
+
+Errors a user can cause (a bad scenario, a bad option value) end with one
+clear message on stderr and exit code 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from sim.scenario import ScenarioError
+from tools.output import UsageError
+
+# each module defines NAME, HELP, add_arguments(parser) and run(args) -> int
+COMMANDS = ("replay", "identify", "momentum", "massprops", "sensitivity", "check")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="crashrecon",
+        description="Reconstruct a two-vehicle collision from the vehicles' rest positions.",
+    )
+    parser.add_argument("--version", action="version", version=f"crashrecon {version()}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(f"tools.commands.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"tools.commands.{name}":
+                continue  # a command not built yet is absent, not broken
+            raise
+        command = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
+        module.add_arguments(command)
+        command.set_defaults(run=module.run)
+    return parser
+
+
+def version() -> str:
+    from tools.output import crashrecon_version
+
+    return crashrecon_version()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.run(args) or 0)
+    except ScenarioError as exc:
+        for problem in exc.problems:
+            print(f"error: {problem}", file=sys.stderr)
+        return 2
+    except UsageError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

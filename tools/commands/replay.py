@@ -1,0 +1,103 @@
+"""crashrecon replay: simulate one case from given pre-impact conditions."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+from sim.case import simulate_case
+from sim.conditions import PARAMETER_NAMES
+from sim.scenario import load_scenario
+from tools import plot
+from tools.output import UsageError, provenance, read_json, save_figure, write_json
+from tools.records import case_record
+
+NAME = "replay"
+HELP = "Simulate one case (impulse, run-out to rest) and write replay.json and replay.png."
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", help="scenario YAML file")
+    parser.add_argument("--set", dest="assignments", action="append", default=[],
+                        metavar="NAME=VALUE",
+                        help=f"set a parameter ({', '.join(PARAMETER_NAMES)}); unset ones take "
+                        "the middle of their scenario bounds")  # fmt: skip
+    parser.add_argument("--from", dest="from_result", metavar="RESULT.json",
+                        help="take the parameters of a result file (--set overrides them)")
+    parser.add_argument("--out", default="out/replay", metavar="DIR", help="output folder")
+    parser.add_argument("--engine", choices=("pymunk", "batch"), default="pymunk",
+                        help="run-out engine (pymunk is the reference)")  # fmt: skip
+
+
+def parse_assignments(assignments: list[str]) -> dict[str, float]:
+    values = {}
+    for text in assignments:
+        name, sep, raw = text.partition("=")
+        name = name.strip()
+        if not sep:
+            raise UsageError(f"--set {text!r}: expected NAME=VALUE")
+        if name not in PARAMETER_NAMES:
+            raise UsageError(f"--set {text!r}: unknown parameter {name!r} (expected one of "
+                             f"{', '.join(PARAMETER_NAMES)})")  # fmt: skip
+        try:
+            value = float(raw)
+        except ValueError:
+            raise UsageError(f"--set {text!r}: {raw!r} is not a number") from None
+        if not math.isfinite(value):
+            raise UsageError(f"--set {text!r}: the value must be finite")
+        values[name] = value
+    return values
+
+
+def parameters_from_result(path: str) -> dict[str, float]:
+    data = read_json(path)
+    params = data.get("parameters")
+    if not isinstance(params, dict):
+        raise UsageError(f"{path}: key 'parameters' is missing or not an object")
+    values = {}
+    for name in PARAMETER_NAMES:
+        value = params.get(name)
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+            raise UsageError(f"{path}: parameters.{name} = {value!r}: expected a finite number")
+        values[name] = float(value)
+    return values
+
+
+def run(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario)
+    for warning in scenario.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    parameters = scenario.middle()
+    if args.from_result:
+        parameters.update(parameters_from_result(args.from_result))
+    parameters.update(parse_assignments(args.assignments))
+    for name, value in parameters.items():
+        lo, hi = scenario.bounds[name]
+        if not lo <= value <= hi and name not in ("K_A", "K_B"):
+            print(f"warning: {name} = {value} lies outside the scenario bounds [{lo}, {hi}]",
+                  file=sys.stderr)  # fmt: skip
+
+    case = simulate_case(scenario, parameters, engine=args.engine)
+    record = case_record(scenario, case)
+    record["engine"] = args.engine
+    record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256))
+    if not case.consistent:
+        print("warning: this case is not physically consistent (approach speed <= 0 or energy "
+              "created); it is simulated anyway", file=sys.stderr)  # fmt: skip
+
+    out = Path(args.out)
+    fig = plot.case_figure(
+        scenario,
+        [(case.traces, case.rest, f"cost (eq. 6) = {case.cost:.3g}")],
+        suptitle=f"{scenario.name}: replay, V_A = {parameters['V_A']:.2f} m/s, "
+        f"V_B = {parameters['V_B']:.2f} m/s",
+    )
+    save_figure(fig, out / "replay.png", dpi=110)
+    plot.close(fig)
+    write_json(out / "replay.json", record)
+    print(f"cost {case.cost:.4g}; rest A ({case.rest['A']['x']:.2f}, {case.rest['A']['y']:.2f}) m, "
+          f"B ({case.rest['B']['x']:.2f}, {case.rest['B']['y']:.2f}) m; wrote {out}/replay.json "
+          f"and {out}/replay.png")  # fmt: skip
+    return 0

@@ -1,0 +1,101 @@
+"""Writing results: atomic files and the provenance record every JSON carries."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import tempfile
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+
+class UsageError(Exception):
+    """A bad option value or file given on the command line (exit code 2)."""
+
+
+def crashrecon_version() -> str:
+    try:
+        return metadata.version("crashrecon")
+    except metadata.PackageNotFoundError:
+        return "0+unknown"
+
+
+def provenance(*, scenario_path: str, scenario_sha256: str, seed: int | None = None) -> dict:
+    """What a third party needs to re-run a result: versions, command line, inputs."""
+
+    def version_of(name: str) -> str | None:
+        try:
+            return metadata.version(name)
+        except metadata.PackageNotFoundError:
+            return None
+
+    return {
+        "version": crashrecon_version(),
+        "versions": {
+            "python": sys.version.split()[0],
+            **{name: version_of(name) for name in ("pymunk", "numpy", "scipy", "numba")},
+        },
+        "command_line": ["crashrecon", *sys.argv[1:]],
+        "scenario": scenario_path,
+        "scenario_sha256": scenario_sha256,
+        "seed": seed,
+    }
+
+
+def _clean(value: Any) -> Any:
+    """JSON has no inf/nan: write them as null, never as invalid JSON."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {str(k): _clean(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_clean(v) for v in value]
+    if hasattr(value, "item") and callable(value.item):  # numpy scalar
+        return _clean(value.item())
+    return value
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    """Write through a temporary file in the same folder, then rename over ``path``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_json(path: Path, record: dict) -> None:
+    text = json.dumps(_clean(record), indent=2, allow_nan=False) + "\n"
+    write_atomic(path, text.encode())
+
+
+def save_figure(fig, path: Path, **kwargs) -> None:
+    """Render a matplotlib figure to PNG bytes, then write them atomically."""
+    import io
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", **kwargs)
+    write_atomic(path, buffer.getvalue())
+
+
+def read_json(path: str | Path, what: str = "result") -> dict:
+    try:
+        with open(path, encoding="utf-8") as handle:
+            data = json.load(handle)
+    except OSError as exc:
+        raise UsageError(f"{path}: cannot read the {what} file: {exc.strerror or exc}") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise UsageError(f"{path}: not a valid JSON {what} file: {exc}") from None
+    if not isinstance(data, dict):
+        raise UsageError(f"{path}: a {what} file must hold a JSON object")
+    return data
