@@ -165,9 +165,7 @@ def crashed_mass_properties(
 
     if crushed_end in ("front", "rear"):
         if crush >= length:
-            raise ValueError(
-                f"crush = {crush!r} [m]: must be less than length = {length!r} [m]"
-            )
+            raise ValueError(f"crush = {crush!r} [m]: must be less than length = {length!r} [m]")
         crushed_length, crushed_width = length - crush, width
     else:
         if crush >= width:
@@ -178,9 +176,7 @@ def crashed_mass_properties(
 
     if deformed_mass is None:
         if deformed_shift is not None:
-            raise ValueError(
-                f"deformed_shift = {deformed_shift!r} [m] given without deformed_mass"
-            )
+            raise ValueError(f"deformed_shift = {deformed_shift!r} [m] given without deformed_mass")
         shift = 0.0
     else:
         if deformed_shift is None:
