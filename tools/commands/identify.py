@@ -1,0 +1,232 @@
+"""crashrecon identify: the paper's procedure end to end, result.json and reconstruction.png."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import signal
+import sys
+from pathlib import Path
+
+
+from identify.driver import Identification, IdentifyOptions, identify
+from identify.sample import check_sample_count
+from sim.case import row_to_named, simulate_case, simulate_cases
+from sim.conditions import PARAMETER_NAMES
+from sim.scenario import Scenario, load_scenario
+from tools import plot
+from tools.checkpoint import FileCheckpoint
+from tools.output import UsageError, provenance, save_figure, write_json
+from tools.progress import ProgressBar
+from tools.records import case_record
+
+NAME = "identify"
+HELP = "Identify pre-impact speeds, directions, yaw rates and impact parameters from rest positions."
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", help="scenario YAML file")
+    parser.add_argument("--samples", type=int, default=4096,
+                        help="Sobol' samples, a power of two (default 4096)")  # fmt: skip
+    parser.add_argument("--seed", type=int, default=0, help="seed of the scrambled Sobol' points")
+    parser.add_argument("--starts", type=int, default=10,
+                        help="Nelder-Mead starts from the Pareto set (default 10)")  # fmt: skip
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                        help="worker processes (default: all cores); the result does not depend "
+                        "on it")  # fmt: skip
+    parser.add_argument("--engine", choices=("batch", "pymunk"), default="batch",
+                        help="run-out engine of the search; the winner is always re-simulated "
+                        "with pymunk")  # fmt: skip
+    parser.add_argument("--bounds", choices=("scenario", "auto"), default="scenario",
+                        help="'auto': speed, direction and yaw-rate bounds from the momentum "
+                        "estimate (crashrecon momentum)")  # fmt: skip
+    parser.add_argument("--max-evaluations", type=int, default=800,
+                        help="Nelder-Mead evaluations per start (default 800)")  # fmt: skip
+    parser.add_argument("--out", default=None, metavar="DIR",
+                        help="output folder (default out/<scenario name>)")  # fmt: skip
+    parser.add_argument("--resume", action="store_true",
+                        help="continue an interrupted run from the checkpoint in DIR")  # fmt: skip
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def check_options(args: argparse.Namespace) -> None:
+    try:
+        check_sample_count(args.samples)
+    except ValueError as exc:
+        raise UsageError(f"--samples {args.samples}: {exc}") from None
+    if args.starts < 0:
+        raise UsageError(f"--starts {args.starts}: must not be negative")
+    if args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: must be at least 1")
+    if args.max_evaluations < 1:
+        raise UsageError(f"--max-evaluations {args.max_evaluations}: must be at least 1")
+    if args.seed < 0:
+        raise UsageError(f"--seed {args.seed}: must not be negative")
+
+
+def choose_bounds(scenario: Scenario, mode: str) -> tuple[dict, dict]:
+    """The bounds of the search and where each came from."""
+    if mode == "scenario":
+        return dict(scenario.bounds), {name: "scenario" for name in PARAMETER_NAMES}
+    from identify.momentum import MomentumError, auto_bounds
+
+    try:
+        return auto_bounds(scenario)
+    except MomentumError as exc:
+        raise UsageError(f"--bounds auto: {exc}") from None
+
+
+class StopFlag:
+    """SIGINT / SIGTERM ask the run to stop and write what it has; a second one aborts."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self.signal_name = ""
+
+    def __call__(self) -> bool:
+        return self.requested
+
+    def handle(self, signum, frame) -> None:
+        if self.requested:
+            signal.signal(signum, signal.SIG_DFL)
+            raise KeyboardInterrupt
+        self.requested = True
+        self.signal_name = signal.Signals(signum).name
+        print(f"\n{self.signal_name}: stopping; writing the best result so far "
+              "(send it again to abort)", file=sys.stderr)  # fmt: skip
+
+    def install(self) -> None:
+        signal.signal(signal.SIGINT, self.handle)
+        signal.signal(signal.SIGTERM, self.handle)
+
+
+def run(args: argparse.Namespace) -> int:
+    check_options(args)
+    scenario = load_scenario(args.scenario)
+    for warning in scenario.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    bounds, bounds_source = choose_bounds(scenario, args.bounds)
+    out = Path(args.out) if args.out else Path("out") / Path(args.scenario).stem
+    options = IdentifyOptions(samples=args.samples, seed=args.seed, starts=args.starts,
+                              workers=args.workers, engine=args.engine,
+                              max_evaluations=args.max_evaluations)  # fmt: skip
+    manifest = {
+        "scenario_sha256": scenario.sha256,
+        "bounds": {k: list(v) for k, v in bounds.items()},
+        "samples": options.samples,
+        "seed": options.seed,
+        "starts": options.starts,
+        "engine": options.engine,
+        "max_evaluations": options.max_evaluations,
+        "settings": scenario.settings.to_dict(),
+    }
+    checkpoint = FileCheckpoint(out, manifest, resume=args.resume)
+    stop = StopFlag()
+    stop.install()
+    bar = ProgressBar(enabled=False if args.quiet else None)
+    try:
+        found = identify(scenario, bounds, options, should_stop=stop, progress=bar,
+                         checkpoint=checkpoint)  # fmt: skip
+    finally:
+        bar.close()
+    if not math.isfinite(found.best_cost):
+        record = {"partial": True, "parameters": None, "message": "stopped before any case "
+                  "was evaluated"} if stop() else {"partial": False, "parameters": None,
+                  "message": "no physically consistent sample: widen the bounds"}  # fmt: skip
+        record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
+                                 seed=args.seed))  # fmt: skip
+        write_json(out / "result.json", record)
+        print(f"{record['message']}; wrote {out}/result.json", file=sys.stderr)
+        return 1
+    record, panels = confirm_and_record(scenario, found, bounds, bounds_source)
+    record["interrupted_by"] = stop.signal_name or None
+    record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
+                             seed=args.seed))  # fmt: skip
+    fig = plot.case_figure(scenario, panels, suptitle=f"{scenario.name}: reconstruction"
+                           + (" (partial)" if found.partial else ""))  # fmt: skip
+    save_figure(fig, out / "reconstruction.png", dpi=110)
+    plot.close(fig)
+    write_json(out / "result.json", record)
+    if not found.partial:
+        checkpoint.discard()
+    p = record["parameters"]
+    ev = record["evidence_set"]
+    print(f"{scenario.name}: cost {record['cost']:.4g}, V_A {p['V_A']:.2f} m/s, V_B {p['V_B']:.2f} "
+          f"m/s; {ev['count']} admissible cases (cost <= 1)"
+          + (" [partial]" if found.partial else "") + f"; wrote {out}/result.json and "
+          f"{out}/reconstruction.png")  # fmt: skip
+    return 130 if stop() else 0
+
+
+def _range(ev: dict, name: str) -> str:
+    r = ev["ranges"][name]
+    return "none" if r is None else f"{r['min']:.2f}-{r['max']:.2f}"
+
+
+def confirm_and_record(scenario: Scenario, found: Identification, bounds: dict,
+                       bounds_source: dict) -> tuple[dict, list]:  # fmt: skip
+    """Re-simulate the winners with pymunk (the reference) and build result.json."""
+    best = row_to_named(found.best_row)
+    confirmed = simulate_case(scenario, best, engine="pymunk")
+    batch = simulate_cases(scenario, found.best_row, engine="batch")
+    sampling_best = row_to_named(found.sampling_best_row)
+    sampling_case = simulate_case(scenario, sampling_best, engine="pymunk")
+
+    record = case_record(scenario, confirmed)
+    stats = {
+        "samples": int(found.sampling.rows.shape[0]),
+        "samples_finished": int(found.sampling.finished.sum()),
+        "consistent": int((found.sampling.consistent & found.sampling.finished).sum()),
+        "simulations": found.sampling.simulations + found.refinement_evaluations,
+        "refinement_evaluations": found.refinement_evaluations,
+        "pareto_front": int(found.front.size),
+        "wall_s": found.wall_s,
+    }
+    record.update({
+        "partial": found.partial,
+        "engine": found.options.engine,
+        "options": {"samples": found.options.samples, "seed": found.options.seed,
+                    "starts": found.options.starts, "workers": found.options.workers,
+                    "max_evaluations": found.options.max_evaluations},
+        "bounds": {k: list(v) for k, v in bounds.items()},
+        "bounds_source": bounds_source,
+        "stats": stats,
+        "stage_best": {
+            "sampling": {"parameters": sampling_best, "cost": sampling_case.cost},
+            "refinement": {"parameters": best, "cost": confirmed.cost},
+        },
+        "rest_by_engine": {
+            "pymunk": confirmed.rest,
+            "batch": {s: {"x": float(batch.rest.x[s][0]), "y": float(batch.rest.y[s][0]),
+                          "yaw_deg": math.degrees(float(batch.rest.yaw[s][0]))}
+                      for s in ("A", "B")} if batch.rest is not None else None,
+            "batch_cost": float(batch.cost[0]),
+        },
+        "starts": [
+            {
+                "sample_index": int(index),
+                "start_parameters": row_to_named(r.start_row),
+                "start_cost": r.start_cost,
+                "parameters": row_to_named(r.row),
+                "cost": r.cost,
+                "evaluations": r.nfev,
+                "message": r.message,
+            }
+            for index, r in zip(found.start_indices, found.refinements, strict=False)
+            if r is not None
+        ],
+        "evidence_set": found.evidence.to_dict(),
+    })
+    panels = [
+        (sampling_case.traces, sampling_case.rest,
+         f"best after sampling (step 4): cost {sampling_case.cost:.3g}\n"
+         f"V_A {sampling_best['V_A']:.2f} m/s, V_B {sampling_best['V_B']:.2f} m/s"),
+        (confirmed.traces, confirmed.rest,
+         f"best after refinement (step 5): cost {confirmed.cost:.3g}\n"
+         f"V_A {best['V_A']:.2f} m/s, V_B {best['V_B']:.2f} m/s"),
+    ]  # fmt: skip
+    return record, panels
+
+
+
