@@ -1,0 +1,98 @@
+"""Shared fixtures of the simulation-core tests.
+
+* ``twin_path`` / ``twin_document`` / ``twin``: the synthetic two-car scenario
+  ``tests/data/twin.yaml`` as a path, as a fresh parsed dict (safe to mutate)
+  and as a loaded ``Scenario``.
+* ``write_variant``: writes a mutated copy of twin.yaml into ``tmp_path`` and
+  returns its path, for the loader's error-message tests.
+* ``make_vehicle``: builds a ``Vehicle`` with plain, JARI-like defaults
+  (1000 kg, 2.5 m wheelbase) and keyword overrides, for the run-out tests.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+import yaml
+
+from sim.scenario import Scenario, load_scenario
+from sim.vehicle import MassProperties, Vehicle
+
+DATA = Path(__file__).parent / "data"
+TWIN = DATA / "twin.yaml"
+
+
+@pytest.fixture(scope="session")
+def twin_path() -> Path:
+    return TWIN
+
+
+@pytest.fixture
+def twin_document() -> dict:
+    """A fresh parsed copy of twin.yaml; each test may mutate its own."""
+    with TWIN.open(encoding="utf-8") as handle:
+        return copy.deepcopy(yaml.safe_load(handle))
+
+
+@pytest.fixture(scope="session")
+def twin() -> Scenario:
+    return load_scenario(TWIN)
+
+
+@pytest.fixture
+def write_variant(tmp_path: Path) -> Callable[..., Path]:
+    """``write_variant(document, name=...)`` -> path of that document as YAML in tmp_path.
+
+    ``document`` may also be a ``str``: it is then written verbatim (for files
+    that are not valid YAML, or not a mapping).
+    """
+
+    def write(document: dict | str, name: str = "variant.yaml") -> Path:
+        path = tmp_path / name
+        text = document if isinstance(document, str) else yaml.safe_dump(document, sort_keys=False)
+        path.write_text(text, encoding="utf-8")
+        return path
+
+    return write
+
+
+@pytest.fixture(scope="session")
+def make_vehicle() -> Callable[..., Vehicle]:
+    """``make_vehicle(**overrides)`` -> a ``Vehicle``; SI units, angles in radians.
+
+    Extra keywords beyond the ``Vehicle`` fields: ``mass`` [kg], ``yaw_inertia``
+    [kg m2] and ``cg_offset`` [m] set the post-impact (run-out) mass properties;
+    the pre-impact ones are the same unless ``pre`` is given.
+    """
+
+    def build(
+        *,
+        mass: float = 1000.0,
+        yaw_inertia: float = 1500.0,
+        cg_offset: tuple[float, float] = (0.0, 0.0),
+        **fields,
+    ) -> Vehicle:
+        post = MassProperties(mass, yaw_inertia, cg_offset)
+        values = {
+            "wheelbase": 2.5,
+            "track": 1.4,
+            "cg_to_front_axle": 1.0,
+            "length": 4.0,
+            "width": 1.65,
+            "pre": post,
+            "post": post,
+            "friction": 0.8,
+            "rolling_resistance": 0.01,
+            "max_slip_angle": math.radians(10.0),
+            "steer": (0.0, 0.0),
+            "blocked": frozenset(),
+        }
+        values.update(fields)
+        values["blocked"] = frozenset(values["blocked"])
+        return Vehicle(**values)
+
+    return build
