@@ -1,0 +1,179 @@
+"""Validation on the JARI crash tests: writes docs/validation.md.
+
+    python tools/validate.py [--cases jari1,jari4,jari5] [--out out/validation] [--doc docs/validation.md]
+
+Each case is identified twice, with the very ``crashrecon identify`` command a
+user would type (printed in the document, so every number can be reproduced):
+
+* the paper's protocol: ``--bounds auto`` — speed bounds from the linear-
+  momentum estimate +/-20 %, directions from the yaw at impact +/-10 deg, yaw
+  rates near zero; the nominal values come from the scenario's geometry and
+  rest positions alone, never from the measured speeds;
+* the wide protocol: the scenario's own bounds (speeds 5-35 m/s, directions
+  +/-30 deg around the yaw, yaw rates +/-1.5 rad/s).
+
+Only this script reads a scenario's ``reference`` values, to compare.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import math
+from pathlib import Path
+
+from identify.momentum import MomentumError, estimate_momentum
+from sim.scenario import load_scenario
+from tools.cli import main as crashrecon
+from tools.output import write_atomic
+
+# The paper's published figures (Section 4, Tables 3 and 6); None where it gives none.
+PUBLISHED = {
+    "jari1": {"V_A": 12.9, "V_B": 13.4, "err_A": "about 6 %", "err_B": "about 3 %",
+              "other": "e = 0.20, lambda = 0.57"},
+    "jari4": {"V_A": 13.6, "V_B": 19.6, "err_A": "about 12 %", "err_B": "about 13 %",
+              "other": "Table 6 reference: omega_A = 0.42, omega_B = 0.18 rad/s"},
+    "jari5": {"V_A": None, "V_B": None, "err_A": "not given", "err_B": "not given",
+              "other": "Figure 8 only"},
+}  # fmt: skip
+
+PROTOCOLS = {
+    "paper": ["--bounds", "auto"],
+    "wide": [],
+}
+
+
+def identify_command(case: str, protocol: str, out: Path, seed: int) -> list[str]:
+    return ["identify", f"scenarios/{case}.yaml", *PROTOCOLS[protocol], "--seed", str(seed),
+            "--out", str(out / f"{case}-{protocol}"), "--quiet"]  # fmt: skip
+
+
+def run_case(case: str, protocol: str, out: Path, seed: int) -> dict:
+    args = identify_command(case, protocol, out, seed)
+    captured = io.StringIO()
+    with contextlib.redirect_stdout(captured), contextlib.redirect_stderr(captured):
+        code = crashrecon(args)
+    result_path = out / f"{case}-{protocol}" / "result.json"
+    record = json.loads(result_path.read_text()) if result_path.exists() else {}
+    return {"args": args, "code": code, "log": captured.getvalue(), "result": record}
+
+
+def percent(value: float | None, reference: float | None) -> str:
+    if value is None or reference is None:
+        return "n/a"
+    return f"{100.0 * (value - reference) / reference:+.1f} %"
+
+
+def fmt(value: float | None, digits: int = 2) -> str:
+    return "n/a" if value is None or not math.isfinite(value) else f"{value:.{digits}f}"
+
+
+def evidence_range(record: dict, name: str) -> str:
+    ranges = record.get("evidence_set", {}).get("ranges", {})
+    r = ranges.get(name)
+    return "none" if not r else f"{r['min']:.1f}-{r['max']:.1f}"
+
+
+def momentum_row(path: str) -> dict:
+    try:
+        estimate = estimate_momentum(load_scenario(path))
+    except MomentumError as exc:
+        return {"error": str(exc)}
+    return {side: estimate.speed[side] for side in ("A", "B")}
+
+
+def case_section(case: str, runs: dict[str, dict], momentum: dict) -> list[str]:
+    scenario = load_scenario(f"scenarios/{case}.yaml")
+    ref = scenario.reference
+    pub = PUBLISHED.get(case, {})
+    lines = [f"## {scenario.name} (`scenarios/{case}.yaml`)", ""]
+    lines.append(f"Measured (scenario `reference`): V_A = {fmt(ref.get('V_A'))} m/s, "
+                 f"V_B = {fmt(ref.get('V_B'))} m/s.")  # fmt: skip
+    if "error" in momentum:
+        lines.append(f"Momentum estimate: refused — {momentum['error']}")
+    else:
+        a, b = momentum["A"], momentum["B"]
+        lines.append(f"Momentum estimate (`crashrecon momentum scenarios/{case}.yaml`): "
+                     f"V_A = {a.nominal:.2f} m/s ({a.low:.2f}-{a.high:.2f}), "
+                     f"V_B = {b.nominal:.2f} m/s ({b.low:.2f}-{b.high:.2f}); error against "
+                     f"measured V_A {percent(a.nominal, ref.get('V_A'))}.")  # fmt: skip
+    lines += ["", "| protocol | V_A [m/s] | err A | V_B [m/s] | err B | cost | evidence V_A | "
+              "evidence V_B | admissible cases | wall [s] |",
+              "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for protocol, run in runs.items():
+        record = run["result"]
+        params = record.get("parameters") or {}
+        va, vb = params.get("V_A"), params.get("V_B")
+        lines.append(
+            f"| {protocol} | {fmt(va)} | {percent(va, ref.get('V_A'))} | {fmt(vb)} | "
+            f"{percent(vb, ref.get('V_B'))} | {fmt(record.get('cost'), 3)} | "
+            f"{evidence_range(record, 'V_A')} | {evidence_range(record, 'V_B')} | "
+            f"{record.get('evidence_set', {}).get('count', 0)} | "
+            f"{fmt(record.get('stats', {}).get('wall_s'), 1)} |"
+        )
+    lines.append(f"| paper (published) | {fmt(pub.get('V_A'))} | {pub.get('err_A', 'n/a')} | "
+                 f"{fmt(pub.get('V_B'))} | {pub.get('err_B', 'n/a')} | | | | | |")  # fmt: skip
+    lines += ["", f"Paper, other published values: {pub.get('other', 'none')}.", "",
+              "Commands:", ""]  # fmt: skip
+    for run in runs.values():
+        lines.append(f"    crashrecon {' '.join(run['args'])}")
+    lines.append("")
+    for protocol, run in runs.items():
+        record = run["result"]
+        if record.get("bounds"):
+            b = record["bounds"]
+            lines.append(f"- {protocol}: bounds V_A {b['V_A'][0]:.2f}-{b['V_A'][1]:.2f}, "
+                         f"V_B {b['V_B'][0]:.2f}-{b['V_B'][1]:.2f} m/s "
+                         f"(V_A from {record['bounds_source']['V_A']}); rest errors "
+                         f"A {math.hypot(record['errors']['A']['x'], record['errors']['A']['y']):.2f} m "
+                         f"/ {record['errors']['A']['yaw_deg']:+.1f} deg, "
+                         f"B {math.hypot(record['errors']['B']['x'], record['errors']['B']['y']):.2f} m "
+                         f"/ {record['errors']['B']['yaw_deg']:+.1f} deg.")  # fmt: skip
+        if run["code"] not in (0,):
+            lines.append(f"- {protocol}: the command exited with code {run['code']}: "
+                         f"{run['log'].strip().splitlines()[-1] if run['log'].strip() else ''}")
+    lines.append("")
+    return lines
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cases", default="jari1,jari4,jari5")
+    parser.add_argument("--out", default="out/validation")
+    parser.add_argument("--doc", default="docs/validation.md")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    out = Path(args.out)
+    sections: list[str] = []
+    for case in args.cases.split(","):
+        runs = {protocol: run_case(case, protocol, out, args.seed) for protocol in PROTOCOLS}
+        sections += case_section(case, runs, momentum_row(f"scenarios/{case}.yaml"))
+        print(f"{case}: done")
+    head = [
+        "# Validation on the JARI crash tests",
+        "",
+        "Produced by `python tools/validate.py`; every number below comes from the "
+        "`crashrecon identify` command printed with it (defaults: 4096 Sobol' samples, "
+        "10 Nelder-Mead starts, batch engine, winner re-simulated with pymunk).",
+        "",
+        "Two protocols. *paper*: the paper's Step 3, bounds about +/-20 % around nominal "
+        "values a reconstructionist would choose without knowing the answer — here the "
+        "linear-momentum estimate of `crashrecon momentum` (geometry and rest positions "
+        "only), directions the yaw at impact +/-10 deg, yaw rates near zero. *wide*: the "
+        "scenario's own bounds, speeds 5-35 m/s, directions +/-30 deg around the yaw, yaw "
+        "rates +/-1.5 rad/s. The measured speeds (`reference`) are read by this script only, "
+        "to compare.",
+        "",
+        "*evidence V_A / V_B*: the range of the speed over every evaluated case whose rest "
+        "positions fall within the admissible errors (cost <= 1). A range much wider than the "
+        "identified value's error means the rest positions alone do not pin that speed down.",
+        "",
+    ]
+    write_atomic(Path(args.doc), ("\n".join(head + sections) + "\n").encode())
+    print(f"wrote {args.doc}")
+
+
+if __name__ == "__main__":
+    main()
