@@ -161,7 +161,8 @@ def test_kinetic_energy_never_rises_from_step_to_step(make_vehicle, fields, star
     result = run_out([setup], [start], settings)[0]
     assert result.at_rest
     energy = kinetic_energy_per_step(setup, result)
-    initial = 0.5 * setup.mass * (start.vx**2 + start.vy**2) + 0.5 * setup.yaw_inertia * start.omega**2
+    speed2 = start.vx**2 + start.vy**2
+    initial = 0.5 * setup.mass * speed2 + 0.5 * setup.yaw_inertia * start.omega**2
     # the first step moves with the initial velocity: the read-out is faithful
     assert energy[0] == pytest.approx(initial, rel=1e-9)
     assert len(energy) == round(result.time / settings.dt)
