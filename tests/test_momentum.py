@@ -1,0 +1,529 @@
+"""The linear-momentum first estimate (identify.momentum) and ``crashrecon momentum``."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from identify.momentum import (
+    DIRECTION_SPREAD_DEG,
+    SPEED_SPREAD,
+    YAW_RATE_SPREAD,
+    MomentumError,
+    RunOut,
+    auto_bounds,
+    condition_number,
+    estimate_momentum,
+    friction_work,
+    post_impact_velocity,
+    runout_geometry,
+    solve_momentum,
+    wrap_angle,
+)
+from sim.case import PreImpact, post_impact, simulate_case
+from sim.conditions import PARAMETER_NAMES
+from sim.impact import ImpactArrays, collide
+from sim.scenario import SIDES, Scenario, load_scenario
+from sim.vehicle import WHEELS, G, wheel_loads
+from tools.cli import main
+
+TWIN = Path(__file__).parent / "data" / "twin.yaml"
+
+
+def twin_document() -> dict:
+    return yaml.safe_load(TWIN.read_text())
+
+
+def write_scenario(tmp_path: Path, document: dict, name: str = "case.yaml") -> Scenario:
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    return load_scenario(path)
+
+
+def with_friction(document: dict, low: float, high: float) -> dict:
+    document["parameters"]["f_A"] = [low, high]
+    document["parameters"]["f_B"] = [low, high]
+    return document
+
+
+# --- a synthetic case whose post-impact velocities are known exactly ---------------------------
+#
+# A central impact (lambda = 0, O on the line through both CGs, normal along it) leaves both yaw
+# rates at zero; with all four wheels locked and no rotation the run-out is a straight skid, whose
+# length is exactly v^2 / (2 mu g).  Placing the rest positions there makes the estimate's
+# post-impact velocities exact, so momentum must return the pre-impact speeds to round-off.
+
+MU = 0.8  # [-]
+PRE = {"A": (12.0, 0.0), "B": (8.0, -90.0)}  # [m/s], [deg] speed and direction = yaw at impact
+CG = {"A": (-2.0, 0.0), "B": (0.8, 0.0)}  # [m] both on the x axis through O = (0, 0)
+
+
+def central_impact(masses: dict[str, float], inertias: dict[str, float]) -> ImpactArrays:
+    v = {s: [PRE[s][0] * math.cos(math.radians(PRE[s][1])),
+             PRE[s][0] * math.sin(math.radians(PRE[s][1]))] for s in SIDES}  # fmt: skip
+    return collide(
+        r_a=-np.array(CG["A"]), r_b=-np.array(CG["B"]),
+        v_a=np.array(v["A"]), v_b=np.array(v["B"]), omega_a=0.0, omega_b=0.0,
+        mass_a=masses["A"], mass_b=masses["B"], inertia_a=inertias["A"], inertia_b=inertias["B"],
+        angle=0.0, restitution=0.2, impulse_ratio=0.0,
+    )  # fmt: skip
+
+
+def exact_document(*, yaw_b_deg: float | None = None) -> tuple[dict, ImpactArrays]:
+    doc = twin_document()
+    for s in SIDES:
+        doc["vehicles"][s]["blocked_wheels"] = list(WHEELS)
+    masses = {s: float(doc["vehicles"][s]["mass_kg"]) for s in SIDES}
+    inertias = {s: float(doc["vehicles"][s]["yaw_inertia_kgm2"]) for s in SIDES}
+    impact = central_impact(masses, inertias)
+    post = {"A": impact.v_a, "B": impact.v_b}
+    for s in SIDES:
+        yaw = PRE[s][1] if s == "A" or yaw_b_deg is None else yaw_b_deg
+        speed = float(np.hypot(*post[s]))
+        skid = speed**2 / (2.0 * MU * G)  # [m] locked wheels, no rotation
+        x = CG[s][0] + skid * float(post[s][0]) / speed
+        y = CG[s][1] + skid * float(post[s][1]) / speed
+        doc["impact"][s] = {"x_m": CG[s][0], "y_m": CG[s][1], "yaw_deg": yaw}
+        doc["rest"][s] = {"x_m": x, "y_m": y, "yaw_deg": yaw}
+    with_friction(doc, MU, MU)
+    return doc, impact
+
+
+def test_exact_post_impact_velocities_recover_pre_impact_speeds(tmp_path):
+    doc, impact = exact_document()
+    scenario = write_scenario(tmp_path, doc)
+    estimate = estimate_momentum(scenario)
+    assert float(impact.omega_a) == pytest.approx(0.0, abs=1e-12)  # central impact: no spin
+    for s, v in (("A", impact.v_a), ("B", impact.v_b)):
+        assert estimate.post_speed[s].nominal == pytest.approx(float(np.hypot(*v)), rel=1e-12)
+        assert estimate.post_velocity[s] == pytest.approx(tuple(v), rel=1e-12, abs=1e-12)
+        assert estimate.post_yaw_rate[s].nominal == 0.0
+        assert estimate.mu_eff[s] == pytest.approx(MU, rel=1e-12)  # all wheels locked
+        r = estimate.speed[s]
+        assert r.low == r.nominal == r.high  # fixed friction: no spread
+        assert r.nominal == pytest.approx(PRE[s][0], rel=1e-12)
+        # angular momentum about O: no yaw rate before, none after
+        assert estimate.implied_yaw_rate[s] == pytest.approx(0.0, abs=1e-9)
+    assert estimate.condition_number == pytest.approx(1.0)
+    assert estimate.energy_before == pytest.approx(float(impact.energy_before), rel=1e-12)
+    assert estimate.energy_after == pytest.approx(float(impact.energy_after), rel=1e-12)
+    assert estimate.energy_lost > 0.0 and estimate.energy_consistent
+    assert estimate.warnings == ()
+
+
+@pytest.mark.parametrize(
+    ("angle_deg", "restitution", "ratio", "omega"),
+    [(0.0, 0.2, 0.0, (0.0, 0.0)), (15.0, 0.1, 0.5, (0.3, -0.2)), (-30.0, 0.6, 0.9, (-1.0, 0.5))],
+)
+def test_solve_momentum_inverts_the_impulse(angle_deg, restitution, ratio, omega):
+    masses = {"A": 1200.0, "B": 950.0}
+    directions = {"A": math.radians(10.0), "B": math.radians(-75.0)}
+    speeds = {"A": 13.0, "B": 9.0}
+    v = {s: np.array([speeds[s] * math.cos(directions[s]), speeds[s] * math.sin(directions[s])])
+         for s in SIDES}  # fmt: skip
+    impact = collide(
+        r_a=np.array([1.9, -0.2]), r_b=np.array([-0.3, 1.1]), v_a=v["A"], v_b=v["B"],
+        omega_a=omega[0], omega_b=omega[1], mass_a=masses["A"], mass_b=masses["B"],
+        inertia_a=1900.0, inertia_b=1500.0, angle=math.radians(angle_deg),
+        restitution=restitution, impulse_ratio=ratio,
+    )  # fmt: skip
+    momentum = tuple(masses["A"] * impact.v_a + masses["B"] * impact.v_b)
+    solved, cond = solve_momentum(masses, directions, momentum)
+    assert solved["A"] == pytest.approx(speeds["A"], rel=1e-12)
+    assert solved["B"] == pytest.approx(speeds["B"], rel=1e-12)
+    assert cond == pytest.approx(condition_number(directions["A"], directions["B"]))
+    u = np.array([[math.cos(directions["A"]), math.cos(directions["B"])],
+                  [math.sin(directions["A"]), math.sin(directions["B"])]])  # fmt: skip
+    assert cond == pytest.approx(np.linalg.cond(u))
+
+
+# --- collinear directions -------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("yaw_b", [0.0, 180.0, 3.0, 182.0])
+def test_collinear_directions_raise_a_clear_error(tmp_path, yaw_b):
+    doc = twin_document()
+    doc["impact"]["B"]["yaw_deg"] = yaw_b
+    scenario = write_scenario(tmp_path, doc, "collinear.yaml")
+    with pytest.raises(MomentumError, match=r"collinear.yaml: the approach directions of A "
+                       r"\(0\.0 deg\) and B \(.*\) are nearly collinear.*condition number "
+                       r"(inf|[0-9.e+]+) > 10\).*cannot be separated"):  # fmt: skip
+        estimate_momentum(scenario)
+
+
+def test_condition_number_of_the_directions():
+    assert condition_number(0.0, math.pi / 2) == pytest.approx(1.0)
+    # two unit vectors 60 deg apart: sqrt((1 + 1/2) / (1 - 1/2)) = sqrt(3)
+    assert condition_number(0.0, math.radians(60.0)) == pytest.approx(math.sqrt(3.0))
+    assert condition_number(0.0, math.radians(120.0)) == pytest.approx(math.sqrt(3.0))
+    assert condition_number(0.3, 0.3) == math.inf
+    assert condition_number(0.3, 0.3 + math.pi) == math.inf
+
+
+def test_max_condition_is_a_setting(tmp_path):
+    doc = twin_document()
+    doc["impact"]["B"]["yaw_deg"] = 20.0  # cond = cot(10 deg) = 5.67
+    scenario = write_scenario(tmp_path, doc)
+    estimate = estimate_momentum(scenario)
+    assert estimate.condition_number == pytest.approx(1.0 / math.tan(math.radians(10.0)))
+    with pytest.raises(MomentumError, match=r"condition number 5\.67 > 5\)"):
+        estimate_momentum(scenario, max_condition=5.0)
+
+
+def test_given_directions_override_the_yaw(tmp_path):
+    scenario = load_scenario(TWIN)
+    with pytest.raises(MomentumError, match="cannot be separated"):
+        estimate_momentum(scenario, directions_deg={"B": 0.0})
+    estimate = estimate_momentum(scenario, directions_deg={"B": -80.0})
+    assert math.degrees(estimate.directions["B"]) == pytest.approx(-80.0)
+    assert estimate.direction_sources == {"A": "yaw at impact", "B": "given"}
+    doc = twin_document()
+    doc["parameters"]["dir_A_deg"] = 5.0  # fixed in the scenario
+    fixed = estimate_momentum(write_scenario(tmp_path, doc))
+    assert math.degrees(fixed.directions["A"]) == pytest.approx(5.0)
+    assert fixed.direction_sources["A"] == "scenario (fixed)"
+
+
+# --- friction range -------------------------------------------------------------------------------
+
+
+def test_friction_range_widens_the_estimate_monotonically(tmp_path):
+    ranges = [(0.8, 0.8), (0.75, 0.85), (0.7, 0.9), (0.5, 1.1)]
+    estimates = [
+        estimate_momentum(write_scenario(tmp_path, with_friction(twin_document(), lo, hi),
+                                         f"f{i}.yaml"))
+        for i, (lo, hi) in enumerate(ranges)
+    ]  # fmt: skip
+    for field in ("speed", "post_speed"):
+        for s in SIDES:
+            intervals = [getattr(e, field)[s] for e in estimates]
+            assert intervals[0].low == intervals[0].nominal == intervals[0].high
+            for r in intervals:
+                assert r.low <= r.nominal <= r.high
+                assert r.nominal == pytest.approx(intervals[0].nominal, rel=0.02)
+            for narrow, wide in zip(intervals, intervals[1:], strict=False):
+                assert wide.low < narrow.low and wide.high > narrow.high
+
+
+def test_post_impact_speed_grows_with_friction():
+    scenario = load_scenario(TWIN)
+    for s in SIDES:
+        speeds = [post_impact_velocity(scenario, s, mu).speed for mu in (0.3, 0.5, 0.7, 0.9, 1.2)]
+        assert all(b > a for a, b in zip(speeds, speeds[1:], strict=False))
+
+
+# --- the friction work of the run-out: closed forms -----------------------------------------------
+
+
+def twin_vehicle(blocked):
+    return replace(load_scenario(TWIN).vehicles["A"], blocked=frozenset(blocked))
+
+
+def straight(distance, direction_deg, yaw_deg, turn_deg=0.0) -> RunOut:
+    return RunOut(start=(0.0, 0.0), end=(0.0, 0.0), distance=distance,
+                  direction=math.radians(direction_deg), yaw_start=math.radians(yaw_deg),
+                  yaw_change=math.radians(turn_deg))  # fmt: skip
+
+
+def test_locked_skid_works_mu_m_g_d():
+    vehicle = twin_vehicle(WHEELS)
+    work, mu_eff = friction_work(vehicle, straight(7.0, 30.0, -40.0), 0.8)
+    assert work == pytest.approx(0.8 * 1200.0 * G * 7.0, rel=1e-12)  # W = mu m g d
+    assert mu_eff == pytest.approx(0.8, rel=1e-12)
+
+
+def test_free_rolling_wheels_roll_lengthways_and_slide_sideways():
+    vehicle = twin_vehicle(())
+    rolling, mu_rolling = friction_work(vehicle, straight(5.0, 20.0, 20.0), 0.8)
+    assert rolling == pytest.approx(0.01 * 1200.0 * G * 5.0, rel=1e-9)  # f_r m g d
+    assert mu_rolling == pytest.approx(0.01, rel=1e-9)
+    sideways, mu_sideways = friction_work(vehicle, straight(5.0, 110.0, 20.0), 0.8)
+    assert sideways == pytest.approx(0.8 * 1200.0 * G * 5.0, rel=1e-9)  # slip 90 deg: full mu
+    assert mu_sideways == pytest.approx(0.8, rel=1e-9)
+
+
+def test_locked_spin_works_mu_g_sum_m_r_dpsi_and_stores_rotation_energy():
+    vehicle = twin_vehicle(WHEELS)
+    loads = wheel_loads(vehicle, vehicle.post)
+    radii = [math.hypot(x, y) for x, y in vehicle.wheel_positions()]
+    turn = math.radians(90.0)
+    expected = 0.8 * sum(f * r for f, r in zip(loads, radii, strict=True)) * turn
+    work, _ = friction_work(vehicle, straight(0.0, 0.0, 0.0, 90.0), 0.8)
+    assert work == pytest.approx(expected, rel=1e-12)
+
+
+def test_rotation_and_translation_combine_below_their_sum():
+    vehicle = twin_vehicle(WHEELS)
+    both, _ = friction_work(vehicle, straight(4.0, 0.0, 0.0, 60.0), 0.8)
+    slide, _ = friction_work(vehicle, straight(4.0, 0.0, 0.0), 0.8)
+    spin, _ = friction_work(vehicle, straight(0.0, 0.0, 0.0, 60.0), 0.8)
+    assert slide < both < slide + spin  # vector sum per wheel (triangle inequality)
+
+
+def test_pure_spin_gives_the_yaw_rate_from_rotation_energy(tmp_path):
+    doc = twin_document()
+    doc["vehicles"]["A"]["blocked_wheels"] = list(WHEELS)
+    doc["rest"]["A"] = {"x_m": -1.8, "y_m": 0.3, "yaw_deg": 90.0}  # turns in place
+    scenario = write_scenario(tmp_path, doc)
+    state = post_impact_velocity(scenario, "A", 0.8)
+    vehicle = scenario.vehicles["A"]
+    work, _ = friction_work(vehicle, runout_geometry(scenario, "A"), 0.8)
+    assert state.speed == 0.0
+    assert state.yaw_rate == pytest.approx(math.sqrt(2.0 * work / 1900.0), rel=1e-12)
+
+
+def test_energy_of_a_spinning_slide_is_shared_between_translation_and_rotation():
+    scenario = load_scenario(TWIN)
+    for s in SIDES:
+        state = post_impact_velocity(scenario, s, 0.8)
+        props = scenario.vehicles[s].post
+        kinetic = 0.5 * props.mass * state.speed**2 + 0.5 * props.yaw_inertia * state.yaw_rate**2
+        assert kinetic == pytest.approx(state.work, rel=1e-12)
+        runout = runout_geometry(scenario, s)
+        assert state.yaw_rate / state.speed == pytest.approx(runout.yaw_change / runout.distance)
+
+
+def test_intact_cg_velocity_is_the_inverse_of_the_run_out_start(tmp_path):
+    doc = twin_document()
+    doc["vehicles"]["A"]["post_impact"] = {"cg_offset_m": [-0.15, 0.08]}
+    scenario = write_scenario(tmp_path, doc)
+    state = post_impact_velocity(scenario, "A", 0.8)
+    runout = runout_geometry(scenario, "A")
+    pose = scenario.at_impact["A"]
+    one = np.ones(1)
+    pre = PreImpact(
+        cg={s: np.array([[pose.x, pose.y]]) for s in SIDES},
+        yaw={s: pose.yaw * one for s in SIDES},
+        velocity={s: np.zeros((1, 2)) for s in SIDES},
+        omega={s: 0.0 * one for s in SIDES},
+    )
+    zeros = np.zeros(1)
+    impact = ImpactArrays(
+        normal=np.zeros((1, 2)), approach_speed=zeros, sliding_speed=zeros,
+        impulse_normal=zeros, impulse_on_b=np.zeros((1, 2)), v_a=np.array([state.velocity]),
+        omega_a=state.yaw_rate * one, v_b=np.zeros((1, 2)), omega_b=zeros,
+        energy_before=zeros, energy_after=zeros,
+    )  # fmt: skip
+    start = post_impact(scenario, pre, impact).states["A"]  # what the forward model runs out
+    assert float(start.vx[0]) == pytest.approx(state.speed * math.cos(runout.direction))
+    assert float(start.vy[0]) == pytest.approx(state.speed * math.sin(runout.direction))
+
+
+def test_yaw_change_is_wrapped():
+    assert wrap_angle(math.pi) == math.pi
+    assert wrap_angle(-math.pi) == math.pi
+    assert wrap_angle(math.radians(190.0)) == pytest.approx(math.radians(-170.0))
+    assert wrap_angle(math.radians(-350.0)) == pytest.approx(math.radians(10.0))
+
+
+def test_rest_yaw_given_across_the_wrap(tmp_path):
+    doc = twin_document()
+    doc["impact"]["A"]["yaw_deg"] = -5.0
+    doc["rest"]["A"]["yaw_deg"] = 350.0  # the same heading as -10 deg
+    runout = runout_geometry(write_scenario(tmp_path, doc), "A")
+    assert math.degrees(runout.yaw_change) == pytest.approx(-5.0)
+
+
+# --- agreement with the forward model (the approximations' accuracy, not exactness) ---------------
+
+
+FORWARD_CASES = [(12.0, 7.0, 0.0), (10.0, 8.0, 10.0), (14.0, 6.0, -10.0)]  # V_A, V_B, a_deg
+
+
+@pytest.mark.parametrize(("speed_a", "speed_b", "angle_deg"), FORWARD_CASES)
+def test_estimate_is_close_to_the_forward_model(tmp_path, speed_a, speed_b, angle_deg):
+    """Rest positions simulated by the run-out model: the straight-line, proportional-yaw run-out
+    gives the post-impact speeds within 15 % and the pre-impact speeds within 30 % on these
+    cases (observed: 0.5-11 % and 3-28 %)."""
+    scenario = load_scenario(TWIN)
+    parameters = scenario.middle()
+    parameters.update(V_A=speed_a, V_B=speed_b, a_deg=angle_deg, omega_A=0.0, omega_B=0.0)
+    case = simulate_case(scenario, parameters, engine="pymunk")
+    doc = twin_document()
+    for s in SIDES:
+        rest = case.rest[s]
+        doc["rest"][s] = {"x_m": rest["x"], "y_m": rest["y"], "yaw_deg": rest["yaw_deg"]}
+    estimate = estimate_momentum(write_scenario(tmp_path, doc))
+    for s in SIDES:
+        true_post = math.hypot(*case.impact["post"][s]["v"])
+        assert estimate.post_speed[s].nominal == pytest.approx(true_post, rel=0.15)
+        assert estimate.speed[s].nominal == pytest.approx(parameters[f"V_{s}"], rel=0.30)
+
+
+# --- plausibility ---------------------------------------------------------------------------------
+
+
+def test_backwards_speed_is_flagged_and_refused_as_a_bound_centre(tmp_path):
+    doc, _ = exact_document(yaw_b_deg=90.0)  # B's heading reversed: momentum needs V_B = -8
+    scenario = write_scenario(tmp_path, doc, "reversed.yaml")
+    estimate = estimate_momentum(scenario)
+    assert estimate.speed["B"].nominal == pytest.approx(-8.0, rel=1e-12)
+    assert any("V_B comes out negative" in w for w in estimate.warnings)
+    with pytest.raises(MomentumError, match=r"reversed.yaml: .*V_B = -8 m/s, not positive"):
+        auto_bounds(scenario, estimate)
+
+
+def test_crush_energy_enters_the_plausibility_check(tmp_path):
+    doc, _ = exact_document()
+    for s in SIDES:
+        doc["vehicles"][s]["crush_m"] = 0.3
+    doc["parameters"]["K_A"] = [1e5, 2e5]
+    doc["parameters"]["K_B"] = [1e5, 2e5]
+    estimate = estimate_momentum(write_scenario(tmp_path, doc))
+    assert estimate.crush_energy == pytest.approx((2 * 0.5 * 1e5 * 0.09, 2 * 0.5 * 2e5 * 0.09))
+    assert estimate.energy_consistent == (estimate.energy_lost >= 9000.0)
+    doc["parameters"]["K_A"] = [1e8, 2e8]  # far more crush energy than the impact loses
+    heavy = estimate_momentum(write_scenario(tmp_path, doc, "heavy.yaml"))
+    assert not heavy.energy_consistent
+    assert any("paper eq. (4)" in w for w in heavy.warnings)
+
+
+def test_reference_speeds_are_not_read(tmp_path):
+    doc = twin_document()
+    doc["reference"] = {"V_A": 99.0, "V_B": 1.0}
+    with_reference = estimate_momentum(write_scenario(tmp_path, doc, "ref.yaml")).to_dict()
+    without = estimate_momentum(load_scenario(TWIN)).to_dict()
+    for record in (with_reference, without):
+        del record["scenario"]
+    assert with_reference == without
+
+
+def test_to_dict_is_json_and_matches_the_fields():
+    estimate = estimate_momentum(load_scenario(TWIN))
+    record = json.loads(json.dumps(estimate.to_dict(), allow_nan=False))
+    assert record["pre_impact_speed_mps"]["A"]["nominal"] == estimate.speed["A"].nominal
+    assert record["post_impact_speed_mps"]["B"]["high"] == estimate.post_speed["B"].high
+    assert record["condition_number"] == estimate.condition_number
+    assert record["energy_J"]["lost"] == pytest.approx(estimate.energy_lost)
+    assert record["directions_deg"] == {"A": 0.0, "B": -90.0}
+
+
+def test_estimate_takes_milliseconds():
+    scenario = load_scenario(TWIN)
+    estimate_momentum(scenario)
+    start = time.perf_counter()
+    estimate_momentum(scenario)
+    assert time.perf_counter() - start < 0.1
+
+
+# --- automatic bounds -----------------------------------------------------------------------------
+
+
+def test_auto_bounds_centre_on_the_estimate():
+    scenario = load_scenario(TWIN)
+    estimate = estimate_momentum(scenario)
+    bounds, origin = auto_bounds(scenario, estimate)
+    assert set(bounds) == set(origin) == set(PARAMETER_NAMES)
+    for s in SIDES:
+        r = estimate.speed[s]
+        lo, hi = bounds[f"V_{s}"]
+        assert lo <= min(r.low, (1 - SPEED_SPREAD) * r.nominal)
+        assert hi >= max(r.high, (1 + SPEED_SPREAD) * r.nominal)
+        assert (lo, hi) == pytest.approx(((1 - SPEED_SPREAD) * r.nominal,
+                                          (1 + SPEED_SPREAD) * r.nominal))  # fmt: skip
+        assert origin[f"V_{s}"].startswith("momentum estimate")
+        yaw = math.degrees(scenario.at_impact[s].yaw)
+        assert bounds[f"dir_{s}_deg"] == pytest.approx((yaw - DIRECTION_SPREAD_DEG,
+                                                        yaw + DIRECTION_SPREAD_DEG))  # fmt: skip
+        assert origin[f"dir_{s}_deg"].startswith("yaw at impact")
+        assert origin[f"dir_{s}_deg"].endswith("+/-10 deg")
+        assert bounds[f"omega_{s}"] == (-YAW_RATE_SPREAD, YAW_RATE_SPREAD)  # twin: +/-0.5
+        assert origin[f"omega_{s}"].startswith("near zero")
+    for name in ("a_deg", "e", "lambda", "K_A", "K_B", "f_A", "f_B"):
+        assert bounds[name] == scenario.bounds[name] and origin[name] == "scenario"
+    assert estimate_momentum(scenario) == estimate  # auto_bounds(scenario) recomputes the same
+    assert auto_bounds(scenario) == (bounds, origin)
+
+
+def test_auto_bounds_widen_to_a_wide_friction_range(tmp_path):
+    scenario = write_scenario(tmp_path, with_friction(twin_document(), 0.3, 1.5))
+    estimate = estimate_momentum(scenario)
+    bounds, origin = auto_bounds(scenario, estimate)
+    for s in SIDES:
+        r = estimate.speed[s]
+        assert r.low < (1 - SPEED_SPREAD) * r.nominal  # the friction spread exceeds 20 %
+        assert bounds[f"V_{s}"] == pytest.approx((r.low, max(r.high, 1.2 * r.nominal)))
+        assert "widened" in origin[f"V_{s}"]
+
+
+@pytest.mark.parametrize(
+    ("scenario_bounds", "expected", "origin_start"),
+    [
+        ([-0.5, 0.5], (-0.2, 0.2), "near zero"),
+        ([-0.5, 0.1], (-0.2, 0.1), "near zero"),
+        ([-0.1, 0.1], (-0.1, 0.1), "scenario (within"),
+        ([0.3, 0.8], (0.3, 0.8), "scenario (excludes zero"),
+        (0.4, (0.4, 0.4), "scenario (fixed)"),
+    ],
+)
+def test_auto_bounds_yaw_rates(tmp_path, scenario_bounds, expected, origin_start):
+    doc = twin_document()
+    doc["parameters"]["omega_B"] = scenario_bounds
+    scenario = write_scenario(tmp_path, doc)
+    bounds, origin = auto_bounds(scenario)
+    assert bounds["omega_B"] == pytest.approx(expected)
+    assert origin["omega_B"].startswith(origin_start)
+
+
+def test_auto_bounds_keep_what_the_scenario_fixes(tmp_path):
+    doc = twin_document()
+    doc["parameters"]["V_A"] = 11.0
+    doc["parameters"]["dir_B_deg"] = -85.0
+    scenario = write_scenario(tmp_path, doc)
+    bounds, origin = auto_bounds(scenario)
+    assert bounds["V_A"] == (11.0, 11.0) and origin["V_A"] == "scenario (fixed)"
+    assert bounds["dir_B_deg"] == (-85.0, -85.0) and origin["dir_B_deg"] == "scenario (fixed)"
+    given = estimate_momentum(scenario, directions_deg={"A": 4.0})
+    bounds, origin = auto_bounds(scenario, given)
+    assert bounds["dir_A_deg"] == pytest.approx((-6.0, 14.0))
+    assert origin["dir_A_deg"].startswith("given direction 4.0 deg")
+
+
+# --- the command ----------------------------------------------------------------------------------
+
+
+def test_command_prints_a_table(capsys):
+    assert main(["momentum", str(TWIN)]) == 0
+    out = capsys.readouterr().out
+    estimate = estimate_momentum(load_scenario(TWIN))
+    assert "condition number 1" in out
+    for s in SIDES:
+        r = estimate.speed[s]
+        assert f"V_{s} [m/s]" in out and f"{r.nominal:.2f}" in out
+        assert f"V_{s} [km/h]" in out and f"{3.6 * r.nominal:.1f}" in out
+    assert "plausible" in out
+
+
+def test_command_json_has_the_same_fields(capsys):
+    assert main(["momentum", str(TWIN), "--json"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    scenario = load_scenario(TWIN)
+    expected = estimate_momentum(scenario).to_dict()
+    assert record.pop("scenario_sha256") == scenario.sha256
+    assert record == json.loads(json.dumps(expected))
+
+
+def test_command_refuses_collinear_directions_with_exit_2(capsys):
+    assert main(["momentum", str(TWIN), "--dir-B", "180"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {TWIN}: the approach directions")
+    assert "cannot be separated" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("option", [["--max-condition", "0.5"], ["--max-condition", "nan"],
+                                    ["--dir-A", "inf"]])  # fmt: skip
+def test_command_rejects_bad_options(capsys, option):
+    assert main(["momentum", str(TWIN), *option]) == 2
+    assert capsys.readouterr().err.startswith("error: --")
+
+
+def test_command_reports_a_bad_scenario(tmp_path, capsys):
+    assert main(["momentum", str(tmp_path / "missing.yaml")]) == 2
+    assert "missing.yaml" in capsys.readouterr().err
