@@ -65,7 +65,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -442,14 +442,13 @@ def estimate_momentum(
         v1x, v1y = nominal[s] * math.cos(directions[s]), nominal[s] * math.sin(directions[s])
         cross_change = rx * (vy - v1y) - ry * (vx - v1x)
         implied[s] = state.yaw_rate + masses[s] * cross_change / vehicle.pre.yaw_inertia
-    crush = None
-    if scenario.has_crush_data():
+    crush: tuple[float, float] | None = None
+    if scenario.has_crush_data():  # paper eq. (1) at both ends of the K bounds
         k_a, k_b = scenario.bounds["K_A"], scenario.bounds["K_B"]
-        crush = tuple(
-            float(crush_energy(k_a[i], scenario.crush["A"]) + crush_energy(k_b[i],
-                                                                            scenario.crush["B"]))
-            for i in (0, 1)
-        )  # fmt: skip
+        s_a, s_b = scenario.crush["A"], scenario.crush["B"]
+        low = float(crush_energy(k_a[0], s_a) + crush_energy(k_b[0], s_b))
+        high = float(crush_energy(k_a[1], s_a) + crush_energy(k_b[1], s_b))
+        crush = (low, high)
 
     estimate = MomentumEstimate(
         scenario=scenario.path,
@@ -472,7 +471,7 @@ def estimate_momentum(
         implied_yaw_rate=implied,
         energy_before=before,
         energy_after=after,
-        crush_energy=crush,  # type: ignore[arg-type]
+        crush_energy=crush,
     )
     return _with_warnings(estimate)
 
@@ -495,7 +494,7 @@ def _with_warnings(estimate: MomentumEstimate) -> MomentumEstimate:
             f"the {least:.0f} J the crush needs (paper eq. (4)): the run-outs and directions do "
             "not fit together"
         )
-    return MomentumEstimate(**{**estimate.__dict__, "warnings": tuple(notes)})
+    return replace(estimate, warnings=tuple(notes))
 
 
 def auto_bounds(
