@@ -89,6 +89,7 @@ __all__ = [
     "condition_number",
     "estimate_momentum",
     "friction_work",
+    "implied_yaw_rate",
     "post_impact_velocity",
     "runout_geometry",
     "solve_momentum",
@@ -423,25 +424,18 @@ def estimate_momentum(
         for s in SIDES
     }  # fmt: skip
 
-    # energies at the nominal values, intact mass properties (MODEL.md, impact)
-    before = sum(0.5 * masses[s] * nominal[s] ** 2 for s in SIDES)  # pre-impact yaw rates: zero
-    after = 0.0
+    post_nominal = {side: post[side]["nominal"] for side in SIDES}
+    before, after = _impact_energies(scenario, nominal, post_nominal)
     implied = {}
-    ox, oy = scenario.impact_point
-    for s in SIDES:
-        vehicle, state = scenario.vehicles[s], post[s]["nominal"]
-        vx, vy = state.velocity
-        after += 0.5 * masses[s] * (vx * vx + vy * vy) + 0.5 * vehicle.pre.yaw_inertia * (
-            state.yaw_rate**2
-        )  # paper eq. (A2)
-        # angular momentum of each vehicle about O is conserved (the impulse acts at O):
-        # J w1 + m r x v1 = J w2 + m r x v2, r = G_pre - O
-        pose = scenario.at_impact[s]
+    for side in SIDES:
+        vehicle, pose = scenario.vehicles[side], scenario.at_impact[side]
         gx, gy = cg_world(pose.x, pose.y, pose.yaw, vehicle.pre)
-        rx, ry = gx - ox, gy - oy
-        v1x, v1y = nominal[s] * math.cos(directions[s]), nominal[s] * math.sin(directions[s])
-        cross_change = rx * (vy - v1y) - ry * (vx - v1x)
-        implied[s] = state.yaw_rate + masses[s] * cross_change / vehicle.pre.yaw_inertia
+        lever = (gx - scenario.impact_point[0], gy - scenario.impact_point[1])
+        v1 = (nominal[side] * math.cos(directions[side]),
+              nominal[side] * math.sin(directions[side]))  # fmt: skip
+        implied[side] = implied_yaw_rate(vehicle.pre.mass, vehicle.pre.yaw_inertia, lever, v1,
+                                         post_nominal[side].velocity,
+                                         post_nominal[side].yaw_rate)  # fmt: skip
     crush: tuple[float, float] | None = None
     if scenario.has_crush_data():  # paper eq. (1) at both ends of the K bounds
         k_a, k_b = scenario.bounds["K_A"], scenario.bounds["K_B"]
@@ -474,6 +468,46 @@ def estimate_momentum(
         crush_energy=crush,
     )
     return _with_warnings(estimate)
+
+
+def _impact_energies(
+    scenario: Scenario,
+    speeds: Mapping[str, float],
+    post: Mapping[str, PostImpactVelocity],
+) -> tuple[float, float]:
+    """[J] kinetic energy before and after the impact, paper eq. (A2), intact vehicles.
+
+    Before: the pre-impact yaw rates are taken as zero (linear momentum says
+    nothing about them).  After: the intact CG's velocity and the yaw rate.
+    """
+    before = after = 0.0
+    for side in SIDES:
+        props, state = scenario.vehicles[side].pre, post[side]
+        vx, vy = state.velocity
+        before += 0.5 * props.mass * speeds[side] ** 2
+        after += (
+            0.5 * props.mass * (vx * vx + vy * vy) + 0.5 * props.yaw_inertia * state.yaw_rate**2
+        )
+    return before, after
+
+
+def implied_yaw_rate(
+    mass: float,
+    inertia: float,
+    lever: tuple[float, float],
+    v_before: tuple[float, float],
+    v_after: tuple[float, float],
+    omega_after: float,
+) -> float:
+    """[rad/s] pre-impact yaw rate that angular momentum about O demands.
+
+    The impulse acts at O, so each vehicle's angular momentum about O is
+    conserved: ``J w1 + m r x v1 = J w2 + m r x v2`` with ``r = G - O``
+    (``lever`` [m]), giving ``w1 = w2 + m r x (v2 - v1) / J``.  A diagnostic:
+    a large value means the run-out estimates and the directions disagree.
+    """
+    dvx, dvy = v_after[0] - v_before[0], v_after[1] - v_before[1]
+    return omega_after + mass * (lever[0] * dvy - lever[1] * dvx) / inertia
 
 
 def _with_warnings(estimate: MomentumEstimate) -> MomentumEstimate:

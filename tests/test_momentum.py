@@ -22,6 +22,7 @@ from identify.momentum import (
     condition_number,
     estimate_momentum,
     friction_work,
+    implied_yaw_rate,
     post_impact_velocity,
     runout_geometry,
     solve_momentum,
@@ -142,6 +143,23 @@ def test_solve_momentum_inverts_the_impulse(angle_deg, restitution, ratio, omega
     u = np.array([[math.cos(directions["A"]), math.cos(directions["B"])],
                   [math.sin(directions["A"]), math.sin(directions["B"])]])  # fmt: skip
     assert cond == pytest.approx(np.linalg.cond(u))
+
+
+def test_implied_yaw_rate_inverts_the_impulse():
+    """Angular momentum about O of each vehicle survives the impulse at O (MODEL.md)."""
+    r_a, r_b = np.array([1.9, -0.2]), np.array([-0.3, 1.1])  # O - G
+    v_a, v_b = np.array([13.0, 1.0]), np.array([2.0, -9.0])
+    impact = collide(
+        r_a=r_a, r_b=r_b, v_a=v_a, v_b=v_b, omega_a=0.3, omega_b=-0.4, mass_a=1200.0,
+        mass_b=950.0, inertia_a=1900.0, inertia_b=1500.0, angle=math.radians(20.0),
+        restitution=0.3, impulse_ratio=0.5,
+    )  # fmt: skip
+    assert abs(float(impact.omega_a) - 0.3) > 0.5  # the impulse does spin A
+    cases = (("A", -r_a, v_a, impact.v_a, impact.omega_a, 1200.0, 1900.0, 0.3),
+             ("B", -r_b, v_b, impact.v_b, impact.omega_b, 950.0, 1500.0, -0.4))  # fmt: skip
+    for _side, lever, v1, v2, w2, mass, inertia, w1 in cases:
+        got = implied_yaw_rate(mass, inertia, tuple(lever), tuple(v1), tuple(v2), float(w2))
+        assert got == pytest.approx(w1, rel=1e-12)
 
 
 # --- collinear directions -------------------------------------------------------------------------
