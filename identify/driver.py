@@ -27,6 +27,7 @@ from identify.parallel import count_evaluation, run_ordered
 from identify.refine import RefineResult, penalised_costs, refine
 from identify.sample import sobol_samples
 from identify.space import ParameterSpace
+from sim.batch import warm_up
 from sim.case import simulate_cases
 from sim.scenario import Scenario
 
@@ -286,6 +287,8 @@ def identify(
 ) -> Identification:
     """Identify the 13 unknowns of ``scenario`` from its measured rest positions."""
     started = time.perf_counter()
+    if options.engine == "batch":
+        warm_up()  # before any worker is forked, so they inherit the compiled kernel
     checkpoint = checkpoint or NoCheckpoint()
     space = ParameterSpace.from_bounds(bounds or scenario.bounds)  # steps 2-3
     rows = sobol_samples(space, options.samples, options.seed)  # step 4

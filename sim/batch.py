@@ -83,6 +83,25 @@ def numba_available() -> bool:
     return True
 
 
+def warm_up(kernel: str = "auto") -> None:
+    """Compile (or load from cache) the batch kernel now, in this process.
+
+    Worker processes forked afterwards inherit the compiled code instead of
+    each importing numba and loading the kernel again (about a second each).
+    """
+    if kernel == "auto":
+        kernel = "numba" if numba_available() else "numpy"
+    if kernel == "numba":
+        from sim._batch_numba import run_out_numba
+
+        one = np.ones((1, 4))
+        setups = BatchSetups(mass=np.ones(1), yaw_inertia=np.ones(1), wheel_x=one, wheel_y=one,
+                             cos_steer=one, sin_steer=0 * one, load=one, blocked=one,
+                             mu=np.ones(1), rolling=np.zeros(1), alpha_max=np.ones(1))  # fmt: skip
+        zero = np.zeros(1)
+        run_out_numba(setups, BatchStarts(zero, zero, zero, zero, zero, zero), RunoutSettings())
+
+
 def run_out_batch(
     setups: BatchSetups,
     starts: BatchStarts,
