@@ -17,14 +17,16 @@ from tools.output import UsageError
 COMMANDS = ("replay", "identify", "momentum", "massprops", "sensitivity", "check")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser; with ``only``, just that sub-command is imported (fast start:
+    the other commands pull in scipy and matplotlib)."""
     parser = argparse.ArgumentParser(
         prog="crashrecon",
         description="Reconstruct a two-vehicle collision from the vehicles' rest positions.",
     )
     parser.add_argument("--version", action="version", version=f"crashrecon {version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in COMMANDS:
+    for name in COMMANDS if only is None else (only,):
         try:
             module = importlib.import_module(f"tools.commands.{name}")
         except ModuleNotFoundError as exc:
@@ -44,7 +46,9 @@ def version() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    chosen = next((a for a in argv if not a.startswith("-")), None)
+    parser = build_parser(chosen if chosen in COMMANDS else None)
     args = parser.parse_args(argv)
     try:
         return int(args.run(args) or 0)
