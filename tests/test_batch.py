@@ -140,9 +140,9 @@ def test_batch_stops_at_the_closed_form_distance(make_vehicle, kernel):
 def test_batch_time_cap_reports_max_time_and_not_at_rest(make_vehicle, kernel):
     setup = TyreSetup.from_vehicle(make_vehicle(blocked=WHEELS))
     settings = RunoutSettings(max_time=0.5)
-    out = run_out_batch(BatchSetups.stack([setup, setup]),
-                        stack_starts([BodyState(0, 0, 0, 10.0, 0, 0), BodyState(0, 0, 0, 1.0, 0, 0)]),
-                        settings, kernel=kernel)  # fmt: skip
+    starts = [BodyState(0, 0, 0, 10.0, 0, 0), BodyState(0, 0, 0, 1.0, 0, 0)]
+    out = run_out_batch(BatchSetups.stack([setup, setup]), stack_starts(starts), settings,
+                        kernel=kernel)  # fmt: skip
     np.testing.assert_array_equal(out.at_rest, [False, True])
     assert out.time[0] == 0.5 and out.time[1] < 0.5
     assert out.x[0] == pytest.approx(10.0 * 0.5 - 0.8 * 9.81 * 0.5**2 / 2, abs=0.01)
