@@ -15,7 +15,7 @@ import pytest
 from sim.engine_pymunk import run_out
 from sim.impact import BodyState
 from sim.settings import RunoutSettings
-from sim.tyres import TyreSetup
+from sim.tyres import TyreSetup, wheel_force
 from sim.vehicle import G, WHEELS
 
 
@@ -113,6 +113,31 @@ def test_straight_stop_matches_the_regularised_closed_form(
     assert result.x == pytest.approx(distance + speed * settings.dt / 2, abs=1e-3)
 
 
+def test_sideways_slide_on_free_wheels_stops_at_v2_over_2_mu_g(make_vehicle):
+    """Pure lateral velocity: slip angle 90 degrees on every free wheel, so the
+    bilinear law is saturated at mu F_z (MODEL.md), no rolling resistance acts
+    (v_long = 0), and the load-proportional forces have no yaw moment."""
+    result = run_one(make_vehicle(), BodyState(0.0, 0.0, 0.0, 0.0, 8.0, 0.0))
+    assert result.at_rest
+    assert result.y == pytest.approx(8.0**2 / (2 * 0.8 * G), rel=0.01)
+    assert abs(result.x) < 1e-12 and abs(result.yaw) < 1e-12
+
+
+def test_braking_the_left_wheels_yaws_the_car_left(make_vehicle):
+    """FL and RL locked at 10 m/s straight ahead: mu m g / 2 of braking at y = +track/2,
+    against f_r m g / 2 of rolling resistance on the free right wheels (no slip yet, so
+    no lateral force), gives the yaw moment (track/2)(mu - f_r) m g / 2 =
+    0.7 * 0.79 * 4905 = 2712.5 N m, so omega' = 2712.5 / 1500 = 1.8083 rad/s2.
+    Positions move with the previous step's velocity: the yaw after two steps is
+    omega' dt^2."""
+    settings = RunoutSettings(trace_every=1)
+    start = BodyState(0.0, 0.0, 0.0, 10.0, 0.0, 0.0)
+    result = run_one(make_vehicle(blocked=("FL", "RL")), start, settings)
+    yaw_acceleration = 0.7 * (0.8 - 0.01) * 1000.0 * G / 2 / 1500.0
+    assert result.trace[2][3] == pytest.approx(yaw_acceleration * settings.dt**2, rel=1e-6)
+    assert result.at_rest and result.yaw > 0.2  # it ends turned to the left
+
+
 def test_time_cap_flags_a_moving_vehicle_and_stops_where_it_is(make_vehicle):
     """10 m/s on locked wheels needs 1.27 s; capped at 0.5 s it is still moving,
     at x = v t - mu g t^2 / 2 (constant deceleration)."""
@@ -122,6 +147,80 @@ def test_time_cap_flags_a_moving_vehicle_and_stops_where_it_is(make_vehicle):
     assert not result.at_rest
     assert result.time == 0.5
     assert result.x == pytest.approx(10.0 * 0.5 - 0.8 * G * 0.5**2 / 2, abs=0.01)
+
+
+# --------------------------------------------------------------------------- tyre law and loads
+# sim.tyres.wheel_force is the force law all three engines integrate (MODEL.md,
+# "Post-impact vehicle"); load 3000 N, mu 0.8, f_r 0.01, alpha_max 10 deg, v_eps 0.2 m/s.
+
+LOAD, MU, ROLLING, ALPHA_MAX, V_EPS = 3000.0, 0.8, 0.01, math.radians(10.0), 0.2
+
+
+def free_wheel(vx, vy, steer=0.0):
+    return wheel_force(vx, vy, math.cos(steer), math.sin(steer), LOAD, MU, ROLLING, ALPHA_MAX,
+                       0.0, V_EPS)  # fmt: skip
+
+
+def locked_wheel(vx, vy):
+    return wheel_force(vx, vy, 1.0, 0.0, LOAD, MU, ROLLING, ALPHA_MAX, 1.0, V_EPS)
+
+
+@pytest.mark.parametrize(
+    "slip_deg, lateral",
+    [(5.0, -1200.0), (-2.5, 600.0), (10.0, -2400.0), (30.0, -2400.0), (90.0, -2400.0)],
+)
+def test_free_wheel_lateral_force_is_bilinear_in_slip_angle(slip_deg, lateral):
+    """F_lat = -mu F_z clip(alpha / alpha_max, -1, 1): 5 deg of 10 -> half of mu F_z = 2400 N."""
+    alpha = math.radians(slip_deg)
+    fx, fy = free_wheel(10.0 * math.cos(alpha), 10.0 * math.sin(alpha))
+    assert fy == pytest.approx(lateral, rel=1e-12)
+    expected_long = -ROLLING * LOAD if slip_deg < 90.0 else 0.0  # f_r F_z against v_long
+    assert fx == pytest.approx(expected_long, abs=1e-9)
+
+
+def test_free_wheel_rolling_backwards_pushes_forwards():
+    fx, fy = free_wheel(-5.0, 0.0)
+    assert (fx, fy) == (pytest.approx(ROLLING * LOAD), pytest.approx(0.0, abs=1e-12))
+
+
+def test_steered_wheel_force_turns_with_the_wheel():
+    """The law acts in the wheel frame: rotate velocity and steer together, the force follows."""
+    steer = 0.3
+    alpha = math.radians(4.0)
+    c, s = math.cos(steer), math.sin(steer)
+    v_wheel = (7.0 * math.cos(alpha), 7.0 * math.sin(alpha))
+    body = (c * v_wheel[0] - s * v_wheel[1], s * v_wheel[0] + c * v_wheel[1])
+    fx_w, fy_w = free_wheel(*v_wheel)
+    fx, fy = free_wheel(*body, steer=steer)
+    assert fx == pytest.approx(c * fx_w - s * fy_w, rel=1e-12)
+    assert fy == pytest.approx(s * fx_w + c * fy_w, rel=1e-12)
+    assert fy_w == pytest.approx(-MU * LOAD * 0.4, rel=1e-12)
+
+
+@pytest.mark.parametrize("speed, magnitude", [(5.0, MU * LOAD), (0.1, MU * LOAD * 0.1 / V_EPS)])
+def test_locked_wheel_slides_against_the_contact_velocity(speed, magnitude):
+    """Coulomb mu F_z against v_c; below v_eps the regularised ramp mu F_z |v| / v_eps."""
+    direction = math.radians(130.0)
+    fx, fy = locked_wheel(speed * math.cos(direction), speed * math.sin(direction))
+    assert math.hypot(fx, fy) == pytest.approx(magnitude, rel=1e-12)
+    assert math.atan2(-fy, -fx) == pytest.approx(direction, abs=1e-12)
+
+
+def test_a_wheel_at_rest_feels_no_force():
+    assert free_wheel(0.0, 0.0) == (0.0, 0.0)
+    assert locked_wheel(0.0, 0.0) == (0.0, 0.0)
+
+
+def test_static_loads_carry_the_weight_and_balance_about_the_cg(make_vehicle):
+    """MODEL.md: front m g (l - l_f)/l, rear m g l_f/l, with l_f of the actual CG; the
+    loads' resultant acts at the CG (no moment) for any CG offset inside the track."""
+    setup = TyreSetup.from_vehicle(make_vehicle(mass=1300.0, cg_offset=(0.2, -0.1)))
+    loads = np.array(setup.load)
+    assert loads.sum() == pytest.approx(1300.0 * G, rel=1e-12)
+    assert np.dot(loads, setup.wheel_x) == pytest.approx(0.0, abs=1e-9)
+    assert np.dot(loads, setup.wheel_y) == pytest.approx(0.0, abs=1e-9)
+    # l_f of the actual CG = 1.0 - 0.2 = 0.8 m of 2.5: front axle 1.7/2.5 of the weight
+    assert loads[0] + loads[1] == pytest.approx(1300.0 * G * 1.7 / 2.5, rel=1e-12)
 
 
 # --------------------------------------------------------------------------- rest and energy
