@@ -27,12 +27,12 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 from identify.driver import IdentifyOptions, identify
 from sim.case import CaseRecord, row_to_named, simulate_case
 from sim.conditions import PARAMETER_NAMES
-from sim.scenario import SIDES, Scenario
+from sim.scenario import Scenario
 from sim.variation import UNITS, format_variation, vary_mass_property
 
 __all__ = [
@@ -61,7 +61,8 @@ def study_values(values: Iterable[float]) -> tuple[float, ...]:
     each once.  Raises ``ValueError`` for a value that is not a finite number."""
     rows = [0.0]
     for value in values:
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        number = value if isinstance(value, int | float) and not isinstance(value, bool) else None
+        if number is None or not math.isfinite(number):
             raise ValueError(f"variation value {value!r}: must be a finite number")
         if float(value) not in rows:
             rows.append(float(value))
@@ -107,8 +108,8 @@ class Reference:
     case: CaseRecord
 
     def to_dict(self) -> dict:
-        return {"parameters": self.parameters, "cost": self.cost, "consistent": self.case.consistent,
-                **_rest_summary(self.case)}  # fmt: skip
+        return {"parameters": self.parameters, "cost": self.cost,
+                "consistent": self.case.consistent, **_rest_summary(self.case)}  # fmt: skip
 
 
 def reference_case(scenario: Scenario, parameters: Mapping[str, float], *,
@@ -268,7 +269,7 @@ def reidentify_study(
     vehicle: str,
     values: Iterable[float],
     bounds: Mapping[str, tuple[float, float]] | None = None,
-    options: IdentifyOptions = IdentifyOptions(),
+    options: IdentifyOptions | None = None,
     phase: str = "both",
     engine: str = "pymunk",
     should_stop: Callable[[], bool] = lambda: False,
@@ -278,12 +279,14 @@ def reidentify_study(
     """Tables 6, 8: identify the case again for each variation (``identify.driver``).
 
     The search uses ``bounds`` (default: the scenario's) and ``options`` for
-    every variation, which should be those that found ``reference``; its
+    every variation (default ``IdentifyOptions()``), which should be those that found
+    ``reference``; its
     winner is re-simulated with ``engine`` like ``crashrecon identify`` does.
     ``on_variation(index, count, value)`` is called before each identification.
     A stop request ends the study after the current identification, whose row
     is marked partial.
     """
+    options = IdentifyOptions() if options is None else options
     rows_values = study_values(values)
     varied = {v: vary_mass_property(scenario, vehicle, param, v, phase=phase)
               for v in rows_values if v != 0.0}  # validate all first  # fmt: skip
@@ -310,9 +313,10 @@ def reidentify_study(
             value=value, label=format_variation(param, value), parameters=parameters,
             cost=case.cost, ratio=cost_ratio(case.cost, reference.cost), fixed_cost=fixed.cost,
             fixed_ratio=fixed.ratio,
-            change_pct={n: percent_change(parameters[n], reference.parameters[n]) for n in REPORTED},
+            change_pct={n: percent_change(parameters[n], reference.parameters[n])
+                        for n in REPORTED},
             consistent=case.consistent, partial=found.partial, wall_s=wall, case=case,
         ))  # fmt: skip
     return ReidentifyStudy(param=param, vehicle=vehicle, phase=phase, engine=engine,
-                           options=replace(options), bounds=bounds, reference=reference,
+                           options=options, bounds=bounds, reference=reference,
                            rows=tuple(rows), notes=notes)  # fmt: skip

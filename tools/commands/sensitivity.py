@@ -26,6 +26,7 @@ import io
 import math
 import os
 import re
+import signal
 import sys
 from pathlib import Path
 
@@ -34,6 +35,7 @@ from identify.sample import check_sample_count
 from identify.sensitivity import (
     REPORTED,
     CostStudy,
+    ReidentifyRow,
     ReidentifyStudy,
     cost_study,
     reference_case,
@@ -42,7 +44,7 @@ from identify.sensitivity import (
 from sim.case import row_to_named
 from sim.conditions import PARAMETER_NAMES
 from sim.scenario import SIDES, Scenario, load_scenario
-from sim.variation import PARAMETERS, PHASES, UNITS, format_variation, vary_mass_property
+from sim.variation import PARAMETERS, PHASES, format_variation, vary_mass_property
 from tools import plot
 from tools.output import UsageError, provenance, read_json, save_figure, write_atomic, write_json
 
@@ -60,7 +62,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     # a list such as "-50,-30,10" must read as a value of --values, not as an option: accept
     # anything that starts like a negative number (the rule of Python 3.13's argparse; this
     # parser has no option that looks like one)
-    parser._negative_number_matcher = re.compile(r"^-\.?\d")  # type: ignore[attr-defined]
+    parser._negative_number_matcher = re.compile(r"^-\.?\d")
     parser.add_argument("scenario", help="scenario YAML file")
     parser.add_argument("--param", required=True, metavar="|".join(PARAMETERS),
                         help="the mass property to change: cg_x, cg_y [mm] or yaw_inertia [%%]")
@@ -84,7 +86,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"identification: Sobol' samples (default: those of --from, else "
                         f"{DEFAULTS.samples})")  # fmt: skip
     parser.add_argument("--seed", type=int, default=None,
-                        help=f"identification: seed (default: that of --from, else {DEFAULTS.seed})")
+                        help="identification: seed (default: that of --from, else "
+                        f"{DEFAULTS.seed})")  # fmt: skip
     parser.add_argument("--starts", type=int, default=None,
                         help=f"identification: Nelder-Mead starts (default: those of --from, else "
                         f"{DEFAULTS.starts})")  # fmt: skip
@@ -247,7 +250,7 @@ def csv_rows(study: CostStudy | ReidentifyStudy) -> list[dict]:
         flat = {"param": study.param, "vehicle": study.vehicle, "phase": study.phase,
                 "value": row.value, "unit": study.unit, "label": row.label,
                 "consistent": row.consistent, "cost": row.cost, "ratio": row.ratio}  # fmt: skip
-        if isinstance(study, ReidentifyStudy):
+        if isinstance(row, ReidentifyRow):
             flat.update({"fixed_cost": row.fixed_cost, "fixed_ratio": row.fixed_ratio})
             for name in REPORTED:
                 flat[name] = row.parameters[name]
@@ -288,11 +291,11 @@ def markdown_table(study: CostStudy | ReidentifyStudy) -> list[str]:
     lines = ["| variation | V_A [m/s] | % | omega_A [rad/s] | % | V_B [m/s] | % | "
              "omega_B [rad/s] | % | cost | cost / ref. | ref. conditions: cost / ref. |",
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]  # fmt: skip
-    for row in study.rows:
-        cells = [row.label + (" (partial)" if row.partial else "")]
+    for again in study.rows:
+        cells = [again.label + (" (partial)" if again.partial else "")]
         for name in REPORTED:
-            cells += [f"{row.parameters[name]:.2f}", f"{row.change_pct[name]:+.1f}"]
-        cells += [_num(row.cost), _num(row.ratio), _num(row.fixed_ratio)]
+            cells += [f"{again.parameters[name]:.2f}", f"{again.change_pct[name]:+.1f}"]
+        cells += [_num(again.cost), _num(again.ratio), _num(again.fixed_ratio)]
         lines.append("| " + " | ".join(cells) + " |")
     return lines
 
@@ -300,9 +303,10 @@ def markdown_table(study: CostStudy | ReidentifyStudy) -> list[str]:
 def markdown_text(study: CostStudy | ReidentifyStudy, scenario: Scenario, source: str) -> str:
     ref = study.reference
     p = ref.parameters
-    kind = ("identified again for each variation (the paper's Tables 6, 8)"
-            if isinstance(study, ReidentifyStudy) else
-            "the reference conditions re-run for each variation (the paper's Tables 4, 5, 7)")  # fmt: skip
+    if isinstance(study, ReidentifyStudy):
+        kind = "identified again for each variation (the paper's Tables 6, 8)"
+    else:
+        kind = "the reference conditions re-run for each variation (the paper's Tables 4, 5, 7)"
     lines = [
         f"# {scenario.name}: {PARAM_TEXT[study.param]} of vehicle {study.vehicle}",
         "",
@@ -355,6 +359,16 @@ def write_pictures(study: CostStudy | ReidentifyStudy, scenario: Scenario, out: 
 
 
 def run(args: argparse.Namespace) -> int:
+    """The command; the SIGINT / SIGTERM handlers it installs are removed when it returns."""
+    handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return _run(args)
+    finally:
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
+
+
+def _run(args: argparse.Namespace) -> int:
     from tools.commands.identify import StopFlag, choose_bounds
     from tools.progress import ProgressBar
 
