@@ -128,14 +128,16 @@ def variation_figure(scenario: Scenario, cases: list[tuple[str, dict, dict]], *,
                              label=f"{side} at impact"))  # fmt: skip
         measured = scenario.measured_rest[side]
         ax.add_patch(Polygon(outline_world(vehicle, measured.x, measured.y, measured.yaw),
-                             closed=True, fill=True, alpha=0.15, color=COLOURS[side], lw=1.5,
-                             ls="--", label=f"{side} measured rest"))  # fmt: skip
+                             closed=True, fill=False, hatch="///", alpha=0.5,
+                             color=COLOURS[side], lw=1.5, ls="--",
+                             label=f"{side} measured rest"))  # fmt: skip
         ax.add_patch(Polygon(outline_world(vehicle, measured.x, measured.y, measured.yaw, tol),
                              closed=True, fill=False, color="black", lw=1.0,
                              label="tolerance E_t_adm" if side == "A" else None))  # fmt: skip
         ax.annotate(side, (measured.x, measured.y), fontsize=11, weight="bold",
                     color=COLOURS[side], ha="center", va="center")  # fmt: skip
-        for label, traces, rest in cases:
+        # the reference last, on top of the variations
+        for label, traces, rest in sorted(cases, key=lambda case: case[0] == reference):
             is_reference = label == reference
             trace = traces.get(side) or []
             if trace:
@@ -145,7 +147,7 @@ def variation_figure(scenario: Scenario, cases: list[tuple[str, dict, dict]], *,
             yaw = math.radians(computed["yaw_deg"])
             ax.add_patch(Polygon(outline_world(vehicle, computed["x"], computed["y"], yaw),
                                  closed=True, fill=False, color=colour[label],
-                                 lw=2.2 if is_reference else 1.4,
+                                 lw=2.2 if is_reference else 1.4, zorder=3 if is_reference else 2,
                                  label=label if side == "A" else None))  # fmt: skip
             front = _front_mark(vehicle, computed["x"], computed["y"], yaw)
             ax.plot(*zip(*front, strict=True), color=colour[label],
