@@ -329,34 +329,26 @@ def test_exponent_without_sign_is_explained(twin_path, write_variant):
         load_scenario(path)
 
 
-# --------------------------------------------------------------------------- known defects
-
-
-@pytest.mark.xfail(
-    reason="sim/scenario.py _Reader.child + _Reader.mapping: a missing section (e.g. rest) is "
-    "reported twice, 'rest = <missing>: required key is missing' and then 'rest = <missing>: "
-    "expected a mapping'",
-    strict=True,
-)
 def test_missing_section_is_reported_once(twin_document, write_variant):
     path = write_variant(edit(twin_document, "rest", DELETE))
-    with pytest.raises(ScenarioError) as caught:
+    with pytest.raises(ScenarioError, match=line(path, "rest", "<missing>",
+                                                 "required key is missing$")) as caught:
         load_scenario(path)
     assert [p.key for p in caught.value.problems] == ["rest"]
 
 
-@pytest.mark.xfail(
-    reason="sim/scenario.py _not_a_number: every text that float() accepts gets the hint "
-    "'YAML reads an exponent without a decimal point as text', also a quoted '2.6' (no "
-    "exponent at all) and '1.2e3' (which has a decimal point; PyYAML needs a signed exponent)",
-    strict=True,
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("'2.6'", r"expected a number, got text$"),  # quoted: no hint about exponents
+        ("1.2e3", r"expected a number, got text \(YAML reads 1\.2e3 as text: write 1\.2e\+3\)$"),
+    ],
 )
-@pytest.mark.parametrize("text", ["'2.6'", "1.2e3"])
-def test_number_as_text_hint_fits_the_value(twin_path, write_variant, text):
+def test_number_as_text_hint_fits_the_value(twin_path, write_variant, text, message):
     source = twin_path.read_text(encoding="utf-8")
     path = write_variant(source.replace("wheelbase_m: 2.6\n", f"wheelbase_m: {text}\n", 1))
-    with pytest.raises(ScenarioError) as caught:
+    shown = repr(text.strip("'"))
+    with pytest.raises(ScenarioError, match=line(path, "vehicles.A.wheelbase_m", shown,
+                                                 message)) as caught:  # fmt: skip
         load_scenario(path)
-    (problem,) = caught.value.problems
-    assert problem.key == "vehicles.A.wheelbase_m"
-    assert "without a decimal point" not in problem.message
+    assert len(caught.value.problems) == 1
