@@ -249,7 +249,8 @@ def csv_rows(study: CostStudy | ReidentifyStudy) -> list[dict]:
     for row in study.rows:
         flat = {"param": study.param, "vehicle": study.vehicle, "phase": study.phase,
                 "value": row.value, "unit": study.unit, "label": row.label,
-                "consistent": row.consistent, "cost": row.cost, "ratio": row.ratio}  # fmt: skip
+                "consistent": row.consistent, "cost": row.cost, "ratio": row.ratio,
+                "cost_increase": row.cost - study.reference.cost}  # fmt: skip
         if isinstance(row, ReidentifyRow):
             flat.update({"fixed_cost": row.fixed_cost, "fixed_ratio": row.fixed_ratio})
             for name in REPORTED:
@@ -278,12 +279,13 @@ def csv_text(study: CostStudy | ReidentifyStudy) -> str:
 def markdown_table(study: CostStudy | ReidentifyStudy) -> list[str]:
     """The table alone (rows as the paper's, one per variation)."""
     if isinstance(study, CostStudy):
-        lines = ["| variation | cost (eq. 6) | cost / reference | consistent | "
-                 "e_A [m] | e_thA [deg] | e_B [m] | e_thB [deg] |",
-                 "|---|---:|---:|---|---:|---:|---:|---:|"]  # fmt: skip
+        lines = ["| variation | cost (eq. 6) | cost / reference | cost - reference | "
+                 "consistent | e_A [m] | e_thA [deg] | e_B [m] | e_thB [deg] |",
+                 "|---|---:|---:|---:|---|---:|---:|---:|---:|"]  # fmt: skip
         for row in study.rows:
             e = _errors(row.case)
             lines.append(f"| {row.label} | {_num(row.cost)} | {_num(row.ratio)} | "
+                         f"{row.cost - study.reference.cost:+.3g} | "
                          f"{'yes' if row.consistent else 'no'} | {e['err_A_m']:.2f} | "
                          f"{e['err_A_yaw_deg']:+.1f} | {e['err_B_m']:.2f} | "
                          f"{e['err_B_yaw_deg']:+.1f} |")  # fmt: skip
@@ -321,7 +323,7 @@ def markdown_text(study: CostStudy | ReidentifyStudy, scenario: Scenario, source
         "",
         "*cost / reference*: the cost of eq. (6) divided by the reference cost. A reference "
         "cost near zero makes these ratios large whatever the variation does; read the raw "
-        "cost beside them. e_A, e_B: rest-position errors of R (eq. 5).",
+        "cost and its increase beside them. e_A, e_B: rest-position errors of R (eq. 5).",
     ]
     if isinstance(study, ReidentifyStudy):
         o = study.options
