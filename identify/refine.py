@@ -38,6 +38,7 @@ def penalised_costs(scenario: Scenario, batch: CaseBatch) -> np.ndarray:
     """Eq. (6) cost of feasible rows; INFEASIBLE + violation for the others."""
     impact = batch.impact
     separation = np.maximum(0.0, -impact.approach_speed)  # [m/s]
+    separation += np.where(impact.impulse_normal > 0.0, 0.0, 1.0)  # pulling impulse
     created = np.maximum(0.0, deformation_energy(scenario, batch.params) - impact.energy_lost)
     violation = separation + created / np.maximum(impact.energy_before, 1.0)
     costs = np.where(batch.consistent, batch.cost, INFEASIBLE + violation)

@@ -98,13 +98,17 @@ def deformation_energy(scenario: Scenario, params: np.ndarray) -> np.ndarray:
 
 
 def is_consistent(scenario: Scenario, params: np.ndarray, impact: ImpactArrays) -> np.ndarray:
-    """Physical consistency, paper eqs. (2)-(4): the bodies approach at O and the
-    kinetic energy lost covers the crush energy (>= 0 without crush data)."""
+    """Physical consistency, paper eqs. (2)-(4): the bodies approach at O, the normal
+    impulse pushes them apart (a large lambda can make D < 0 and P_n < 0, an impulse
+    that pulls them together), and the kinetic energy lost covers the crush energy
+    (>= 0 without crush data)."""
     lost = impact.energy_lost
     # round-off guard: an elastic, frictionless impact loses exactly zero
     tolerance = 1e-9 * impact.energy_before
-    return (impact.approach_speed > 0.0) & (
-        lost >= deformation_energy(scenario, params) - tolerance
+    return (
+        (impact.approach_speed > 0.0)
+        & (impact.impulse_normal > 0.0)
+        & (lost >= deformation_energy(scenario, params) - tolerance)
     )
 
 

@@ -108,7 +108,7 @@ def run_out(
 
     results = []
     for i, (body, callback) in enumerate(zip(bodies, callbacks, strict=True)):
-        if not callback.at_rest:
+        if not callback.at_rest and traces[i][-1][0] != stop_time[i]:
             traces[i].append((stop_time[i], body.position.x, body.position.y, body.angle))
         results.append(
             RunoutResult(

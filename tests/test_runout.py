@@ -316,12 +316,6 @@ def test_trace_starts_at_the_start_and_ends_at_rest(make_vehicle):
     assert all(later > earlier for earlier, later in zip(times, times[1:], strict=False))
 
 
-@pytest.mark.xfail(
-    reason="sim/engine_pymunk.py run_out: for a vehicle still moving at the time cap, the "
-    "final trace sample is appended twice when max_steps is a multiple of trace_every "
-    "(once in the loop, once after it), so the trace has a repeated time",
-    strict=True,
-)
 def test_trace_times_strictly_increase_when_the_time_cap_is_hit(make_vehicle):
     settings = RunoutSettings(max_time=0.5)  # 500 steps, a multiple of trace_every = 20
     result = run_one(make_vehicle(blocked=WHEELS), BodyState(0, 0, 0, 10.0, 0, 0), settings)
