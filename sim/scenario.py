@@ -86,7 +86,15 @@ class Problem:
     message: str  # what is wrong
 
     def __str__(self) -> str:
-        return f"{self.path}: {self.key} = {_shown(self.value)}: {self.message}"
+        """One line, whatever the file holds: control and format characters are escaped."""
+        return (f"{_printable(self.path)}: {_printable(self.key)} = {_shown(self.value)}: "
+                f"{_printable(self.message)}")  # fmt: skip
+
+
+def _printable(text: str) -> str:
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)  # \r, \x00, \u202e
 
 
 _REPR = reprlib.Repr()
@@ -379,8 +387,9 @@ def _parse_yaml(r: _Reader, text: str) -> tuple[Any, bool]:
     A parse failure is a problem that ends the reading; a duplicate key is a
     problem too, but the rest of the file is still checked.
     """
-    loader = yaml.SafeLoader(text)
+    loader = None
     try:
+        loader = yaml.SafeLoader(text)  # reads the first characters already
         node = loader.get_single_node()
         if node is None:
             return None, True
@@ -396,7 +405,8 @@ def _parse_yaml(r: _Reader, text: str) -> tuple[Any, bool]:
     except Exception as exc:  # a value PyYAML matches but cannot build: 2021-13-45, !!float x
         r.fail("<yaml>", "<document>", f"a value cannot be read: {exc}")
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
     return None, False
 
 
