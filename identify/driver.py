@@ -22,8 +22,8 @@ from typing import Any, Protocol
 import numpy as np
 
 from identify.evidence import EvidenceSet
-from identify.pareto import nearest_to_utopia, pareto_front
 from identify.parallel import count_evaluation, run_ordered
+from identify.pareto import nearest_to_utopia, pareto_front
 from identify.refine import RefineResult, penalised_costs, refine
 from identify.sample import sobol_samples
 from identify.space import ParameterSpace
@@ -168,7 +168,9 @@ def sorting_objectives(scenario: Scenario, errors: np.ndarray) -> np.ndarray:
     return np.abs(errors) / scale
 
 
-def choose_starts(scenario: Scenario, stage: SamplingStage, count: int) -> tuple[np.ndarray, np.ndarray]:
+def choose_starts(
+    scenario: Scenario, stage: SamplingStage, count: int
+) -> tuple[np.ndarray, np.ndarray]:
     """Pareto set of the feasible samples and up to ``count`` starts nearest to utopia."""
     feasible = np.flatnonzero(stage.finished & np.isfinite(stage.costs) & (stage.costs < 1e3))
     if feasible.size == 0 or count <= 0:
@@ -215,9 +217,9 @@ def run_refinement(
                 break
             counter = [0]
 
-            def tick(counter=counter) -> None:
+            def tick(counter=counter, base=done) -> None:
                 counter[0] += 1
-                progress("refinement", done + counter[0], budget)
+                progress("refinement", base + counter[0], budget)
 
             index = start_indices[k]
             results[k] = refine(scenario, space, stage.rows[index], float(stage.costs[index]),

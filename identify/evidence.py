@@ -38,15 +38,15 @@ class EvidenceSet:
         self.count += int(keep.sum())
 
     def merge(self, other: EvidenceSet) -> None:
-        if other.count == 0:
+        if other.count == 0 or other.low is None or other.high is None:
             return
-        assert other.low is not None and other.high is not None
-        self.add(np.vstack([other.low, other.high]), np.zeros(2))
-        self.count += other.count - 2
+        self.low = other.low.copy() if self.low is None else np.minimum(self.low, other.low)
+        self.high = other.high.copy() if self.high is None else np.maximum(self.high, other.high)
+        self.count += other.count
 
     def to_dict(self) -> dict:
-        ranges = {
-            name: None if self.low is None else {"min": float(self.low[i]), "max": float(self.high[i])}
-            for i, name in enumerate(PARAMETER_NAMES)
-        }
+        ranges: dict[str, dict[str, float] | None] = {name: None for name in PARAMETER_NAMES}
+        if self.low is not None and self.high is not None:
+            for i, name in enumerate(PARAMETER_NAMES):
+                ranges[name] = {"min": float(self.low[i]), "max": float(self.high[i])}
         return {"admissible_cost": ADMISSIBLE_COST, "count": self.count, "ranges": ranges}

@@ -52,7 +52,8 @@ class ParameterSpace:
         unit = np.atleast_2d(np.asarray(unit, float))
         rows = np.tile(self.low, (unit.shape[0], 1))
         free = self.free
-        rows[:, free] = self.low[free] + np.clip(unit, 0.0, 1.0) * (self.high[free] - self.low[free])
+        span = self.high[free] - self.low[free]
+        rows[:, free] = self.low[free] + np.clip(unit, 0.0, 1.0) * span
         return rows
 
     def to_unit(self, rows: np.ndarray) -> np.ndarray:

@@ -25,7 +25,7 @@ from sim.impact import BodyState, ImpactArrays, collide, crush_energy
 from sim.scenario import SIDES, Scenario
 from sim.settings import RunoutSettings
 from sim.tyres import TyreSetup
-from sim.vehicle import Vehicle
+from sim.vehicle import Vehicle, reference_from_cg
 
 ENGINES = ("batch", "pymunk")
 COLUMN = {name: i for i, name in enumerate(PARAMETER_NAMES)}
@@ -384,7 +384,7 @@ def simulate_case(
     for side in SIDES:
         dx, dy = scenario.vehicles[side].post.cg_offset
         traces[side] = [
-            (t, x - (math.cos(a) * dx - math.sin(a) * dy), y - (math.sin(a) * dx + math.cos(a) * dy), a)
+            (t, *reference_from_cg(x, y, a, scenario.vehicles[side].post), a)
             for t, x, y, a in (details[side][0].trace if details[side] else ())
         ]
     return CaseRecord(

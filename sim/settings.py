@@ -11,8 +11,10 @@ class RunoutSettings:
 
     The defaults were chosen as follows (MODEL.md leaves them to the project):
 
-    * ``dt`` 1 ms: 5 ms moves JARI-like rest positions by 3-26 cm and the yaw
-      by up to 5 degrees; halving 1 ms moves them by under 2 cm (tested).
+    * ``dt`` 1 ms: an early prototype without this regularisation moved
+      JARI-like rest positions by 3-26 cm and the yaw by up to 5 degrees at
+      5 ms; here 5 ms moves them by 1-2 cm, and halving 1 ms moves them by
+      about 2 mm (tests/test_runout.py asserts under 2 cm).
     * ``regularisation_speed`` 0.2 m/s: below it Coulomb friction becomes a
       viscous ramp; the ramp must be wider than the per-step change of speed
       (mu g dt, about 0.009 m/s at 1 ms) by a good margin so the explicit
@@ -36,7 +38,9 @@ class RunoutSettings:
         for name in ("dt", "max_time", "rest_speed", "rest_yaw_rate", "regularisation_speed"):
             value = getattr(self, name)
             if not (value > 0.0 and value < float("inf")):
-                raise ValueError(f"run-out setting {name} must be positive and finite, got {value!r}")
+                raise ValueError(
+                    f"run-out setting {name} must be positive and finite, got {value!r}"
+                )
         if self.trace_every < 1:
             raise ValueError(f"run-out setting trace_every must be >= 1, got {self.trace_every!r}")
 

@@ -79,10 +79,10 @@ def wheel_loads(vehicle: Vehicle, props: MassProperties) -> tuple[float, ...]:
     actual CG's distance behind the front axle; a lateral CG offset shifts the
     split between left and right in proportion (moment balance on each axle).
     """
-    l = vehicle.wheelbase
+    wheelbase = vehicle.wheelbase
     l_f = vehicle.cg_to_front_axle - props.cg_offset[0]
-    front = props.mass * G * (l - l_f) / l
-    rear = props.mass * G * l_f / l
+    front = props.mass * G * (wheelbase - l_f) / wheelbase
+    rear = props.mass * G * l_f / wheelbase
     left_share = 0.5 + props.cg_offset[1] / vehicle.track
     return (
         front * left_share,

@@ -1,6 +1,6 @@
 """Validation on the JARI crash tests: writes docs/validation.md.
 
-    python tools/validate.py [--cases jari1,jari4,jari5] [--out out/validation] [--doc docs/validation.md]
+    python tools/validate.py [--cases jari1,jari4,jari5] [--out DIR] [--doc FILE]
 
 Each case is identified twice, with the very ``crashrecon identify`` command a
 user would type (printed in the document, so every number can be reproduced):
@@ -124,13 +124,14 @@ def case_section(case: str, runs: dict[str, dict], momentum: dict) -> list[str]:
         record = run["result"]
         if record.get("bounds"):
             b = record["bounds"]
+            err = record["errors"]
             lines.append(f"- {protocol}: bounds V_A {b['V_A'][0]:.2f}-{b['V_A'][1]:.2f}, "
                          f"V_B {b['V_B'][0]:.2f}-{b['V_B'][1]:.2f} m/s "
                          f"(V_A from {record['bounds_source']['V_A']}); rest errors "
-                         f"A {math.hypot(record['errors']['A']['x'], record['errors']['A']['y']):.2f} m "
-                         f"/ {record['errors']['A']['yaw_deg']:+.1f} deg, "
-                         f"B {math.hypot(record['errors']['B']['x'], record['errors']['B']['y']):.2f} m "
-                         f"/ {record['errors']['B']['yaw_deg']:+.1f} deg.")  # fmt: skip
+                         f"A {math.hypot(err['A']['x'], err['A']['y']):.2f} m "
+                         f"/ {err['A']['yaw_deg']:+.1f} deg, "
+                         f"B {math.hypot(err['B']['x'], err['B']['y']):.2f} m "
+                         f"/ {err['B']['yaw_deg']:+.1f} deg.")  # fmt: skip
         if run["code"] not in (0,):
             lines.append(f"- {protocol}: the command exited with code {run['code']}: "
                          f"{run['log'].strip().splitlines()[-1] if run['log'].strip() else ''}")

@@ -9,7 +9,6 @@ import signal
 import sys
 from pathlib import Path
 
-
 from identify.driver import Identification, IdentifyOptions, identify
 from identify.sample import check_sample_count
 from sim.case import row_to_named, simulate_case, simulate_cases
@@ -22,7 +21,8 @@ from tools.progress import ProgressBar
 from tools.records import case_record
 
 NAME = "identify"
-HELP = "Identify pre-impact speeds, directions, yaw rates and impact parameters from rest positions."
+HELP = ("Identify pre-impact speeds, directions, yaw rates and impact parameters from rest "
+        "positions.")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
