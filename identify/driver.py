@@ -222,12 +222,13 @@ def run_refinement(
                 progress("refinement", base + counter[0], budget)
 
             index = start_indices[k]
-            results[k] = refine(scenario, space, stage.rows[index], float(stage.costs[index]),
-                                max_evaluations=options.max_evaluations, engine=options.engine,
-                                should_stop=should_stop, on_evaluation=tick)  # fmt: skip
-            done += results[k].nfev
-            if not results[k].stopped:
-                checkpoint.save(f"start-{k:02d}", _result_to_saved(results[k], int(index)))
+            result = refine(scenario, space, stage.rows[index], float(stage.costs[index]),
+                            max_evaluations=options.max_evaluations, engine=options.engine,
+                            should_stop=should_stop, on_evaluation=tick)  # fmt: skip
+            results[k] = result
+            done += result.nfev
+            if not result.stopped:
+                checkpoint.save(f"start-{k:02d}", _result_to_saved(result, int(index)))
         return results
 
     def arrived(j: int, result: RefineResult) -> None:

@@ -23,6 +23,7 @@ import io
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 from identify.momentum import MomentumError, estimate_momentum
 from sim.scenario import load_scenario
@@ -30,7 +31,7 @@ from tools.cli import main as crashrecon
 from tools.output import write_atomic
 
 # The paper's published figures (Section 4, Tables 3 and 6); None where it gives none.
-PUBLISHED = {
+PUBLISHED: dict[str, dict[str, Any]] = {
     "jari1": {"V_A": 12.9, "V_B": 13.4, "err_A": "about 6 %", "err_B": "about 3 %",
               "other": "e = 0.20, lambda = 0.57"},
     "jari4": {"V_A": 13.6, "V_B": 19.6, "err_A": "about 12 %", "err_B": "about 13 %",

@@ -131,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     if not math.isfinite(found.best_cost):
-        record = {"partial": True, "parameters": None, "message": "stopped before any case "
+        record: dict = {"partial": True, "parameters": None, "message": "stopped before any case "
                   "was evaluated"} if stop() else {"partial": False, "parameters": None,
                   "message": "no physically consistent sample: widen the bounds"}  # fmt: skip
         record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,

@@ -59,8 +59,9 @@ def parameters_from_result(path: str) -> dict[str, float]:
     values = {}
     for name in PARAMETER_NAMES:
         value = params.get(name)
-        number = isinstance(value, int | float) and not isinstance(value, bool)
-        if not number or not math.isfinite(value):
+        if not isinstance(value, int | float) or isinstance(value, bool) or not math.isfinite(
+            value
+        ):
             raise UsageError(f"{path}: parameters.{name} = {value!r}: expected a finite number")
         values[name] = float(value)
     return values
