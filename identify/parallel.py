@@ -2,8 +2,9 @@
 
 Results come back in task order whatever the number of workers, and each
 task is a pure function of its inputs, so 1 and N workers give the same
-answer bit for bit.  Workers ignore SIGINT/SIGTERM: the main process decides
-when to stop, keeps every finished task and terminates the rest.
+answer bit for bit.  Workers ignore SIGINT (Ctrl-C): the main process decides
+when to stop, keeps every finished task and terminates the rest (with
+SIGTERM, which workers therefore obey).
 """
 
 from __future__ import annotations
@@ -20,8 +21,10 @@ _counter: Any = None  # shared evaluation counter, inherited by forked workers
 def _ignore_signals(counter: Any) -> None:
     global _counter
     _counter = counter
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole process group
+    # SIGTERM keeps its default: Pool.terminate() ends the workers with it, and a worker that
+    # ignored it would block forever on the queue lock terminate() holds (the run would hang)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def count_evaluation() -> None:

@@ -83,11 +83,17 @@ class StopFlag:
     def __init__(self) -> None:
         self.requested = False
         self.signal_name = ""
+        self.pid = os.getpid()
 
     def __call__(self) -> bool:
         return self.requested
 
     def handle(self, signum, frame) -> None:
+        if os.getpid() != self.pid:
+            # a worker forked before its initializer ran: the default action, quietly
+            signal.signal(signum, signal.SIG_DFL)
+            os.kill(os.getpid(), signum)
+            return
         if self.requested:
             signal.signal(signum, signal.SIG_DFL)
             raise KeyboardInterrupt
