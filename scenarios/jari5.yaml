@@ -15,6 +15,7 @@ vehicles:
     track_m: 1.35
     length_m: 3.92
     width_m: 1.60
+    front_overhang_m: 0.90
     rolling_resistance: 0.01
     max_slip_angle_deg: 10
     steer_deg: [0, 0]

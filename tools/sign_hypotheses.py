@@ -4,27 +4,29 @@ The text copy of the paper (Appendices 2-4) lost every minus sign, so each
 printed coordinate may have lost one, and a printed yaw may also be measured
 from the opposite direction of an axis (MODEL.md).  This script
 
-1. enumerates the readings of every printed pose: (+-x, +-y) and the yaw read
+1. enumerates the readings of every printed pose: (+-x, +-y) with the yaw read
    as theta, -theta, 180 - theta or theta + 180;
-2. prunes the pairs of readings at impact by geometry (O where the bodies
+2. prunes the pairs of readings at impact by geometry: O where the bodies
    touch, the bodies on either side of the contact surface, approaching at O,
-   the case description of Section 4);
-3. groups the survivors into classes of the same physics (a frame rotated by
-   180 deg, or mirrored when both cars are left-right symmetric, is the same
-   crash), simulates each class once on a Sobol' sample of the *wide* protocol
-   box (speeds 5-35 m/s: never the published speeds) and prunes the readings
-   of the rest poses by momentum and by the sense of spin;
-4. scores the survivors by the cost of paper eq. (6) reachable from the
-   sample, refined by Nelder-Mead, and picks the lowest cost, preferring the
-   reading with the fewest changes to the printed text among near-ties;
+   and the case description of Section 4 (no speed is used);
+3. groups the survivors into classes of the same physics (the case seen in a
+   frame rotated by 180 deg, or mirrored when both cars are left-right
+   symmetric, is the same crash) and screens each class once: a Sobol' sample
+   of the *wide* protocol box (speeds 5-35 m/s, never the published speeds)
+   run to rest, every reading of the rest poses judged by momentum and by the
+   sense of spin, and the best few refined by Nelder-Mead;
+4. refines the leading readings harder, scores them again with a straight
+   approach (a full-scale crash test guides both cars straight: velocity along
+   the axis, no yaw rate), and chooses (see ``choose``);
 5. writes every hypothesis and its fate to ``docs/sign_hypotheses.md`` and
-   says whether ``scenarios/jari*.yaml`` hold the chosen reading.
+   checks that ``scenarios/jari*.yaml`` hold the chosen reading, by simulating
+   the scenario file itself at the best point found.
 
-The vehicles, the parameter bounds other than ``a_deg`` and ``dir_*_deg`` and
-the admissible errors come from the scenario files; the unsigned printed
-poses are transcribed below.
+The vehicles, the bounds of e, lambda, f and the yaw rates and the admissible
+errors come from the scenario files; the unsigned printed poses are
+transcribed below.
 
-Run:  PYTHONPATH=. python tools/sign_hypotheses.py [--samples 4096] [--seed 0]
+Run:  PYTHONPATH=. python tools/sign_hypotheses.py [--samples 2048] [--workers 2]
 """
 
 from __future__ import annotations
@@ -34,22 +36,22 @@ import itertools
 import math
 import sys
 import time
-from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
+from identify.parallel import run_ordered
 from identify.refine import refine
 from identify.sample import sobol_samples
 from identify.space import ParameterSpace
-from sim.case import COLUMN, cost, rest_errors, simulate_cases, wrap_degrees
+from sim.case import COLUMN, RestArrays, cost, rest_errors, row_to_named, simulate_cases, wrap_degrees
 from sim.scenario import SIDES, Pose, Scenario, load_scenario
 from sim.vehicle import Vehicle
 
 ROOT = Path(__file__).resolve().parent.parent
 
-# --- thresholds (each one a judgement; the report repeats them) -------------------
+# --- thresholds: each one a judgement, repeated in the report --------------------------
 OUTLINE_TOLERANCE = 0.3  # [m] O may lie this far outside an intact outline (Fig. A1 pre-deforms)
 MAX_CRUSH = 1.0  # [m] deepest plausible residual crush at O for JARI speeds (<= 23 m/s)
 SURFACE_HALF_RANGE = 30.0  # [deg] a_deg searched around the paper frame's a (x normal to surface)
@@ -57,16 +59,24 @@ DIRECTION_HALF_RANGE = 30.0  # [deg] velocity direction around the yaw at impact
 SPEED_RANGE = (5.0, 35.0)  # [m/s] the wide protocol: never the published speeds
 MIN_APPROACH_FRACTION = 0.01  # [-] share of the box with g_n > 0 below which there is no impact
 OBLIQUE_TOLERANCE = 10.0  # [deg] on the 46 deg of JARI 1
-LATERAL_MIN_ANGLE = 45.0  # [deg] axes crossing at least this much for a "lateral" impact
+LATERAL_MIN_ANGLE = 45.0  # [deg] the axes of a "lateral" impact cross at least this much
 MOMENTUM_MARGIN = 45.0  # [deg] displacement allowed outside the cone of pre-impact momentum
 SPIN_DOMINANCE = 0.9  # [-] share of samples that makes a sense of spin "the impulse's"
-TIE_FRACTION = 0.10  # [-] costs within 10 % of the best are equally good: fewest changes wins
-REFINE_CANDIDATES = 3  # rest readings refined per class
-REFINE_STARTS = 2  # Nelder-Mead starts per refined reading (best sampled rows)
-REFINE_EVALUATIONS = 300  # Nelder-Mead evaluations per start
+STRAIGHT_DIRECTION = 5.0  # [deg] straight approach: velocity within this of the axis
+STRAIGHT_YAW_RATE = 0.1  # [rad/s] straight approach: |yaw rate| below this
+REACHABLE = 1.0  # [-] eq. (6) cost of a reconstructed reading: one admissible error in all
+TIE_BAND = 1.0  # [-] costs closer than this count as equally good (one admissible error)
+SCREEN_READINGS = 3  # rest readings refined per class in the screen (best straight samples) ...
+SCREEN_PLAIN = 1  # ... plus this many with the fewest changes to the printed text
+SCREEN_STARTS, SCREEN_EVALUATIONS = 2, 250  # Nelder-Mead starts x evaluations per box, screen
+FINAL_PAIRS = 8  # (class, rest reading) pairs of a case refined hard in both boxes
+FINAL_STARTS, FINAL_EVALUATIONS = 4, 600
+DEEP_PAIRS, DEEP_SAMPLES = 3, 8192  # when no pair is reachable: the best protocol pairs, resampled
+DEEP_STARTS, DEEP_EVALUATIONS = 4, 800
+BOXES = ("protocol", "straight")
 
 
-# --- the printed data ------------------------------------------------------------
+# --- the printed data -----------------------------------------------------------------------
 @dataclass(frozen=True)
 class Printed:
     """A pose as the text copy prints it: unsigned CG x, y [m] and yaw [deg]."""
@@ -89,7 +99,7 @@ class CaseText:
 
 
 CASES = (
-    CaseText(  # Appendix 2; "1.05 1.28 (continued)" is the line of the initial x
+    CaseText(  # Appendix 2; the line "1.05 1.28 (continued)" holds the initial x
         name="JARI 1",
         scenario="scenarios/jari1.yaml",
         impact={"A": Printed(1.05, 0.84, 47.0), "B": Printed(1.28, 0.07, 182.0)},
@@ -114,12 +124,12 @@ CASES = (
 )
 
 
-# --- readings of one printed pose --------------------------------------------------
-YAW_READINGS = (  # (label, function of the printed theta, changes to the text)
-    ("θ", lambda t: t, 0),
-    ("−θ", lambda t: -t, 1),  # the minus sign was lost
-    ("180−θ", lambda t: 180.0 - t, 1),  # measured from the opposite direction of the x axis
-    ("θ+180", lambda t: t + 180.0, 2),  # both: the vehicle axis taken front to rear
+# --- readings of one printed pose -------------------------------------------------------------
+YAW_READINGS = (  # (label, yaw from the printed theta, changes to the text)
+    ("θ", 1.0, 0.0, 0),
+    ("−θ", -1.0, 0.0, 1),  # the minus sign was lost
+    ("180−θ", -1.0, 180.0, 1),  # measured from the opposite direction of the x axis
+    ("θ+180", 1.0, 180.0, 2),  # both at once: the vehicle axis taken front to rear
 )
 
 
@@ -143,18 +153,25 @@ class Reading:
     def pose(self) -> Pose:
         return Pose(self.x, self.y, math.radians(self.yaw_deg))
 
+    @property
+    def yaw_as_printed(self) -> bool:
+        return self.label.endswith(" θ")
+
+    def show(self) -> str:
+        return f"({self.x:+g}, {self.y:+g}, {self.yaw_wrapped:+g}°) `{self.label}`"
+
 
 def readings(printed: Printed) -> list[Reading]:
-    """Every distinct reading of ``printed``, the fewest-change label kept for duplicates."""
+    """Every distinct reading of ``printed``; of equal ones the fewest-change label is kept."""
     found: dict[tuple[float, float, float], Reading] = {}
     for sx, sy in itertools.product((1.0, -1.0), repeat=2):
-        for label, yaw_of, yaw_changes in YAW_READINGS:
+        for label, factor, offset, yaw_changes in YAW_READINGS:
             reading = Reading(
                 x=sx * printed.x,
                 y=sy * printed.y,
-                yaw_deg=yaw_of(printed.yaw_deg),
+                yaw_deg=offset + factor * printed.yaw_deg,
                 label=f"{'+' if sx > 0 else '−'}x {'+' if sy > 0 else '−'}y {label}",
-                changes=(sx < 0) + (sy < 0) + yaw_changes,
+                changes=int(sx < 0) + int(sy < 0) + yaw_changes,
             )
             kept = found.get(reading.key())
             if kept is None or reading.changes < kept.changes:
@@ -162,37 +179,35 @@ def readings(printed: Printed) -> list[Reading]:
     return sorted(found.values(), key=lambda r: (r.changes, r.label))
 
 
-# --- contact geometry at impact ----------------------------------------------------
+def pair_key(pair: dict[str, Reading]) -> tuple:
+    return tuple(pair[s].key() for s in SIDES)
+
+
+# --- contact geometry at impact ------------------------------------------------------------------
 @dataclass(frozen=True)
 class Contact:
-    """Where O lies on one vehicle's intact outline (body frame of the vehicle)."""
+    """Where O lies on one vehicle's intact outline."""
 
-    longitudinal: float  # [m] O ahead of the CG
-    lateral: float  # [m] O left of the centre line
     outside: float  # [m] distance from O to the outline, 0 when inside
     depth: float  # [m] distance from O to the nearest face when inside: the implied crush
     face: str  # nearest face (inside) or the face O lies beyond (outside)
 
-    def describe(self) -> str:
-        where = f"{self.depth:.2f} in" if self.outside == 0.0 else f"{self.outside:.2f} out"
-        return f"{self.face} {where}"
+    def show(self) -> str:
+        return f"{self.face} {self.depth:.2f} in" if self.outside == 0.0 else (
+            f"{self.face} {self.outside:.2f} out")  # fmt: skip
 
 
-def contact(vehicle: Vehicle, reading: Reading, point=(0.0, 0.0)) -> Contact:
-    """O in the frame of a vehicle whose CG and yaw are ``reading`` (cg_offset is zero)."""
+def contact(vehicle: Vehicle, reading: Reading) -> Contact:
+    """O = (0, 0) in the frame of a vehicle whose CG and yaw are ``reading``."""
     c, s = math.cos(math.radians(reading.yaw_deg)), math.sin(math.radians(reading.yaw_deg))
-    dx, dy = point[0] - reading.x, point[1] - reading.y
-    u, v = c * dx + s * dy, -s * dx + c * dy
-    corners = vehicle.outline()  # (front-left, rear-left, rear-right, front-right)
+    u, v = -c * reading.x - s * reading.y, s * reading.x - c * reading.y  # O - G, body frame
+    corners = vehicle.outline()  # front-left, rear-left, rear-right, front-right
     front, rear, half = corners[0][0], corners[1][0], corners[0][1]
     margins = {"front": front - u, "rear": u - rear, "left": half - v, "right": v + half}
-    if min(margins.values()) >= 0.0:
-        face = min(margins, key=margins.get)  # type: ignore[arg-type]
-        return Contact(u, v, 0.0, margins[face], face)
-    beyond = min(margins, key=margins.get)  # type: ignore[arg-type]
-    ox = max(u - front, rear - u, 0.0)
-    oy = max(abs(v) - half, 0.0)
-    return Contact(u, v, math.hypot(ox, oy), 0.0, beyond)
+    face = min(margins, key=lambda k: margins[k])
+    if margins[face] >= 0.0:
+        return Contact(0.0, margins[face], face)
+    return Contact(math.hypot(max(u - front, rear - u, 0.0), max(abs(v) - half, 0.0)), 0.0, face)
 
 
 def axis_angle(yaw_a: float, yaw_b: float) -> float:
@@ -207,13 +222,7 @@ def paper_frame_surface(reading_a: Reading) -> float:
     return 0.0 if reading_a.x < 0.0 else 180.0
 
 
-def face_normal(reading: Reading, face: str) -> float:
-    """[deg] outward normal of a face of the outline, ground frame."""
-    offset = {"front": 0.0, "left": 90.0, "rear": 180.0, "right": -90.0}[face]
-    return float(wrap_degrees(np.array(reading.yaw_deg + offset)))
-
-
-# --- one hypothesis: what is tested and what happened ---------------------------------
+# --- hypotheses and their tests ------------------------------------------------------------------
 @dataclass
 class Test:
     name: str
@@ -231,7 +240,7 @@ class Initial:
     tests: list[Test] = field(default_factory=list)
     surface_deg: float = 0.0  # centre of the a_deg range
     symmetry_class: int | None = None
-    image_of: tuple[int, str] | None = None  # (representative number, symmetry) or None
+    image_of: tuple[int, str] | None = None  # (representative's number, symmetry)
 
     @property
     def changes(self) -> int:
@@ -241,54 +250,67 @@ class Initial:
     def survives(self) -> bool:
         return all(t.passed for t in self.tests)
 
-    def fate(self) -> str:
-        failed = [t for t in self.tests if not t.passed]
-        return "kept" if not failed else "pruned: " + "; ".join(f"{t.name} ({t.detail})" for t in failed)
+
+@dataclass
+class Score:
+    """Eq. (6) of one rest reading in one box: best sample, then refined."""
+
+    sampled: float = math.inf
+    refined: float | None = None
+    row: np.ndarray | None = None  # the refined point
+
+    @property
+    def best(self) -> float:
+        return self.sampled if self.refined is None else min(self.sampled, self.refined)
+
+    def offer(self, value: float, row: np.ndarray) -> None:
+        if self.refined is None or value < self.refined:
+            self.refined, self.row = value, row
 
 
 @dataclass
 class Rest:
-    """A reading of both rest poses, judged under one class of initial readings."""
+    """A reading of both rest poses, judged under one class."""
 
     readings: dict[str, Reading]
+    changes: int = 0  # fewest changes of (initial, rest) over the class's images
     tests: list[Test] = field(default_factory=list)
-    sampled_cost: float = math.inf
-    refined_cost: float | None = None
-    refined_row: np.ndarray | None = None
-
-    @property
-    def changes(self) -> int:
-        return sum(r.changes for r in self.readings.values())
+    scores: dict[str, Score] = field(default_factory=lambda: {box: Score() for box in BOXES})
+    finished: bool = False
 
     @property
     def survives(self) -> bool:
         return all(t.passed for t in self.tests)
 
     @property
-    def best_cost(self) -> float:
-        return self.sampled_cost if self.refined_cost is None else min(self.refined_cost,
-                                                                       self.sampled_cost)
+    def protocol(self) -> float:
+        # the straight box lies inside the protocol box: its best point is a protocol point too
+        return min(self.scores["protocol"].best, self.scores["straight"].best)
+
+    @property
+    def straight(self) -> float:
+        return self.scores["straight"].best
 
 
-# --- step 2: prune readings at impact ----------------------------------------------------
+# --- step 2: readings at impact ------------------------------------------------------------------
 def judge_initial(case: CaseText, scenario: Scenario, initial: Initial, rng) -> None:
-    """Attach the geometric tests to ``initial`` (none of them uses a speed)."""
+    """Attach the geometric tests to ``initial``; none of them uses a speed."""
     for side in SIDES:
         c = initial.contacts[side]
         ok = c.outside <= OUTLINE_TOLERANCE and c.depth <= MAX_CRUSH
-        initial.tests.append(Test(f"O on {side}", ok, c.describe()))
+        initial.tests.append(Test(f"O on {side}", ok, c.show()))
     ra, rb = initial.readings["A"], initial.readings["B"]
-    # Appendix 1: x is normal to the flat contact surface through O, so the two CGs
-    # must lie on opposite sides of x = 0
-    initial.tests.append(Test("opposite sides", ra.x * rb.x < 0.0, f"x_A {ra.x:+.2f}, x_B {rb.x:+.2f}"))
+    # Appendix 1: x is normal to the flat contact surface through O, so the two CGs lie
+    # on opposite sides of x = 0
+    initial.tests.append(Test("opposite sides", ra.x * rb.x < 0.0, f"x_A {ra.x:+g}, x_B {rb.x:+g}"))
     initial.surface_deg = paper_frame_surface(ra)
     share = approach_fraction(scenario, initial, rng)
-    initial.tests.append(Test("approach", share >= MIN_APPROACH_FRACTION, f"g_n>0 in {share:.0%}"))
+    initial.tests.append(Test("approach", share >= MIN_APPROACH_FRACTION, f"g_n > 0 in {share:.0%}"))
     initial.tests.append(description_test(case, initial))
 
 
 def approach_fraction(scenario: Scenario, initial: Initial, rng, count: int = 4000) -> float:
-    """Share of the box (a, directions, protocol speeds, yaw rates) where O's points approach."""
+    """Share of the protocol box where the material points at O approach (g_n > 0)."""
     a = np.radians(initial.surface_deg + rng.uniform(-SURFACE_HALF_RANGE, SURFACE_HALF_RANGE, count))
     n = np.stack([np.cos(a), np.sin(a)], axis=-1)
     w = {}
@@ -297,23 +319,21 @@ def approach_fraction(scenario: Scenario, initial: Initial, rng, count: int = 40
         heading = np.radians(r.yaw_deg + rng.uniform(-DIRECTION_HALF_RANGE, DIRECTION_HALF_RANGE, count))
         speed = rng.uniform(*SPEED_RANGE, count)
         low, high = scenario.bounds[f"omega_{side}"]
-        omega = rng.uniform(low, high, count) if high > low else np.full(count, low)
-        lever = np.array([-r.x, -r.y])  # O - G
-        w[side] = np.stack([speed * np.cos(heading) - omega * lever[1],
-                            speed * np.sin(heading) + omega * lever[0]], axis=-1)  # fmt: skip
-    g_n = np.sum((w["A"] - w["B"]) * n, axis=-1)
-    return float(np.mean(g_n > 0.0))
+        omega = rng.uniform(low, high, count)
+        # velocity of the body point at O: v + omega x (O - G), MODEL.md
+        w[side] = np.stack([speed * np.cos(heading) + omega * r.y,
+                            speed * np.sin(heading) - omega * r.x], axis=-1)  # fmt: skip
+    return float(np.mean(np.sum((w["A"] - w["B"]) * n, axis=-1) > 0.0))
 
 
 def description_test(case: CaseText, initial: Initial) -> Test:
     """Section 4: a front strikes (a crash test drives a car into the other) and the axes
     cross as described: at 46 deg (JARI 1, oblique) or well across (JARI 4, 5, lateral)."""
-    ra, rb = initial.readings["A"], initial.readings["B"]
-    angle = axis_angle(ra.yaw_deg, rb.yaw_deg)
+    angle = axis_angle(initial.readings["A"].yaw_deg, initial.readings["B"].yaw_deg)
     faces = f"{initial.contacts['A'].face}/{initial.contacts['B'].face}"
     fronts = sum(initial.contacts[s].face == "front" for s in SIDES)
-    if case.kind == "oblique":
-        ok_angle = abs(angle - case.oblique_angle_deg) <= OBLIQUE_TOLERANCE  # type: ignore[operator]
+    if case.oblique_angle_deg is not None:
+        ok_angle = abs(angle - case.oblique_angle_deg) <= OBLIQUE_TOLERANCE
     else:
         ok_angle = angle >= LATERAL_MIN_ANGLE
     return Test("description", fronts >= 1 and ok_angle, f"{faces}, axes {angle:.0f}°")
@@ -323,16 +343,15 @@ def initial_hypotheses(case: CaseText, scenario: Scenario, rng) -> list[Initial]
     found = []
     pairs = itertools.product(readings(case.impact["A"]), readings(case.impact["B"]))
     for number, (ra, rb) in enumerate(pairs, start=1):
-        initial = Initial(number, {"A": ra, "B": rb},
-                          {"A": contact(scenario.vehicles["A"], ra),
-                           "B": contact(scenario.vehicles["B"], rb)})  # fmt: skip
+        pair = {"A": ra, "B": rb}
+        initial = Initial(number, pair, {s: contact(scenario.vehicles[s], pair[s]) for s in SIDES})
         judge_initial(case, scenario, initial, rng)
         found.append(initial)
     return found
 
 
-# --- step 3a: classes of the same physics --------------------------------------------------
-SYMMETRIES = {  # (x, y, yaw_deg) -> image; a_deg likewise through the same map of angles
+# --- step 3a: classes of the same physics ------------------------------------------------------------
+SYMMETRIES = {  # frame change: (x, y, yaw_deg) -> image; any angle maps like the yaw
     "rot180": (lambda x, y, t: (-x, -y, t + 180.0)),
     "mirror y": (lambda x, y, t: (x, -y, -t)),
     "mirror x": (lambda x, y, t: (-x, y, 180.0 - t)),
@@ -348,30 +367,27 @@ def mirror_symmetric(vehicle: Vehicle) -> bool:
 
 
 def exact_symmetries(scenario: Scenario) -> list[str]:
-    """The frame changes that map this case onto itself exactly (rot180 always)."""
+    """The frame changes that map the case onto itself exactly: rot180 always, mirrors when
+    both cars are left-right symmetric (JARI 5's A has only its left front wheel locked)."""
     if all(mirror_symmetric(scenario.vehicles[s]) for s in SIDES):
         return list(SYMMETRIES)
     return ["rot180"]
 
 
-def image_key(readings_: dict[str, Reading], symmetry: str) -> tuple:
+def image_key(pair: dict[str, Reading], symmetry: str) -> tuple:
     out = []
     for side in SIDES:
-        r = readings_[side]
+        r = pair[side]
         x, y, t = SYMMETRIES[symmetry](r.x, r.y, r.yaw_deg)
         out.append((round(x, 6), round(y, 6), round(float(wrap_degrees(np.array(t))) % 360.0, 6)))
     return tuple(out)
 
 
-def pose_key(readings_: dict[str, Reading]) -> tuple:
-    return tuple(readings_[s].key() for s in SIDES)
-
-
 def group_classes(initials: list[Initial], symmetries: list[str]) -> list[Initial]:
     """Mark the survivors' classes; return one representative (fewest changes) per class."""
     survivors = sorted((i for i in initials if i.survives), key=lambda i: (i.changes, i.number))
-    by_key = {pose_key(i.readings): i for i in survivors}
-    representatives = []
+    by_key = {pair_key(i.readings): i for i in survivors}
+    representatives: list[Initial] = []
     for initial in survivors:
         if initial.symmetry_class is not None:
             continue
@@ -385,436 +401,631 @@ def group_classes(initials: list[Initial], symmetries: list[str]) -> list[Initia
     return representatives
 
 
-# --- step 3b: simulate a class on the protocol box -------------------------------------------
-@dataclass
-class ClassRun:
-    """The Sobol' sample of one class and its run-outs."""
-
-    representative: Initial
-    scenario: Scenario  # the case with this class's poses and bounds
-    space: ParameterSpace
-    rows: np.ndarray  # consistent sampled rows
-    rest_x: dict[str, np.ndarray]
-    rest_y: dict[str, np.ndarray]
-    rest_yaw_deg: dict[str, np.ndarray]  # unwrapped
-    spin_up: dict[str, float]  # share of samples the impulse turns counter-clockwise
-    sampled: int
-    seconds: float
-    rests: list[Rest] = field(default_factory=list)
+def map_row(row: np.ndarray, symmetry: str) -> np.ndarray:
+    """A parameter row seen in the image frame: angles map like yaws; a mirror reverses spins."""
+    mapped = row.copy()
+    for name in ("a_deg", "dir_A_deg", "dir_B_deg"):
+        mapped[COLUMN[name]] = SYMMETRIES[symmetry](0.0, 0.0, row[COLUMN[name]])[2]
+    if symmetry != "rot180":
+        for name in ("omega_A", "omega_B"):
+            mapped[COLUMN[name]] = -row[COLUMN[name]]
+    return mapped
 
 
-def hypothesis_bounds(scenario: Scenario, initial: Initial) -> dict[str, tuple[float, float]]:
-    """The scenario's bounds with a_deg, dir_*_deg and the speeds of the protocol."""
+# --- step 3b: screen a class on the protocol box -----------------------------------------------------
+def box_bounds(scenario: Scenario, initial: Initial, straight: bool) -> dict[str, tuple[float, float]]:
+    """The scenario's bounds with a_deg from the paper frame, the protocol speeds and, per
+    vehicle, the direction around its yaw (a straight approach also stills the yaw rate)."""
     bounds = dict(scenario.bounds)
     bounds["a_deg"] = (initial.surface_deg - SURFACE_HALF_RANGE, initial.surface_deg + SURFACE_HALF_RANGE)
+    half = STRAIGHT_DIRECTION if straight else DIRECTION_HALF_RANGE
     for side in SIDES:
         yaw = initial.readings[side].yaw_deg
-        bounds[f"dir_{side}_deg"] = (yaw - DIRECTION_HALF_RANGE, yaw + DIRECTION_HALF_RANGE)
+        bounds[f"dir_{side}_deg"] = (yaw - half, yaw + half)
         bounds[f"V_{side}"] = SPEED_RANGE
+        if straight:
+            bounds[f"omega_{side}"] = (-STRAIGHT_YAW_RATE, STRAIGHT_YAW_RATE)
     return bounds
 
 
-def with_poses(scenario: Scenario, at_impact=None, rest=None, bounds=None) -> Scenario:
+def with_poses(scenario: Scenario, *, at_impact=None, rest=None, bounds=None) -> Scenario:
     return replace(
         scenario,
-        at_impact=at_impact if at_impact is not None else scenario.at_impact,
-        measured_rest=rest if rest is not None else scenario.measured_rest,
-        bounds=bounds if bounds is not None else scenario.bounds,
+        at_impact=scenario.at_impact if at_impact is None else at_impact,
+        measured_rest=scenario.measured_rest if rest is None else rest,
+        bounds=scenario.bounds if bounds is None else bounds,
     )
 
 
-def simulate_class(scenario: Scenario, initial: Initial, samples: int, seed: int) -> ClassRun:
-    started = time.perf_counter()
-    bounds = hypothesis_bounds(scenario, initial)
-    variant = with_poses(scenario, at_impact={s: initial.readings[s].pose() for s in SIDES},
-                         bounds=bounds)  # fmt: skip
+def poses(pair: dict[str, Reading]) -> dict[str, Pose]:
+    return {s: pair[s].pose() for s in SIDES}
+
+
+@dataclass
+class Sample:
+    """A Sobol' sample of one class's box, run to rest (rows where both cars stopped)."""
+
+    scenario: Scenario  # the case with the class's poses at impact and the box's bounds
+    space: ParameterSpace
+    rows: np.ndarray
+    rest: RestArrays
+    spin_up: dict[str, float]  # share of consistent samples the impulse turns counter-clockwise
+    drawn: int
+
+    def costs(self, rest: dict[str, Reading]) -> np.ndarray:
+        """Eq. (6) of every sampled run-out against a rest reading (sim.case.cost)."""
+        scenario = with_poses(self.scenario, rest=poses(rest))
+        return cost(scenario, rest_errors(scenario, self.rest))
+
+
+def draw_sample(scenario: Scenario, initial: Initial, samples: int, seed: int, straight: bool) -> Sample:
+    bounds = box_bounds(scenario, initial, straight)
+    variant = with_poses(scenario, at_impact=poses(initial.readings), bounds=bounds)
     space = ParameterSpace.from_bounds(bounds)
     rows = sobol_samples(space, samples, seed)
     batch = simulate_cases(variant, rows)
-    keep = np.flatnonzero(batch.consistent)
     rest = batch.rest
-    assert rest is not None, "no consistent sample"  # the approach test guarantees some
-    stopped = rest.at_rest["A"] & rest.at_rest["B"]
+    if rest is None:
+        raise RuntimeError(f"no consistent sample for #{initial.number}")  # approach test prevents
+    keep = np.flatnonzero(batch.consistent)
     # the change of yaw rate the impulse gives each car, eqs. (A12)-(A13)
     change = {"A": batch.impact.omega_a - rows[:, COLUMN["omega_A"]],
               "B": batch.impact.omega_b - rows[:, COLUMN["omega_B"]]}  # fmt: skip
     spin_up = {s: float(np.mean(change[s][keep] > 0.0)) for s in SIDES}
-    return ClassRun(
-        representative=initial,
-        scenario=variant,
-        space=space,
-        rows=rows[keep][stopped],
-        rest_x={s: rest.x[s][stopped] for s in SIDES},
-        rest_y={s: rest.y[s][stopped] for s in SIDES},
-        rest_yaw_deg={s: np.degrees(rest.yaw[s][stopped]) for s in SIDES},
-        spin_up=spin_up,
-        sampled=samples,
-        seconds=time.perf_counter() - started,
-    )
+    stopped = rest.at_rest["A"] & rest.at_rest["B"]
+    kept = RestArrays(**{f: {s: getattr(rest, f)[s][stopped] for s in SIDES}
+                         for f in RestArrays.__dataclass_fields__})  # fmt: skip
+    return Sample(variant, space, rows[keep][stopped], kept, spin_up, samples)
 
 
-# --- step 3c: prune readings of the rest poses ------------------------------------------------
-def momentum_test(run: ClassRun, rest: Rest) -> Test:
-    """The mass-weighted displacement to rest, sum m (rest - impact), is the time integral of
-    the total momentum; it should point roughly within the cone of pre-impact momenta
-    (positive speeds, directions within +-30 deg of each yaw)."""
-    init = run.representative.readings
+def momentum_test(initial: Initial, scenario: Scenario, rest: dict[str, Reading]) -> Test:
+    """Sum m (rest - impact) is the time integral of the total momentum; it should point
+    roughly within the cone of pre-impact momenta (positive speeds, directions +-30 deg)."""
     total = np.zeros(2)
-    arcs = []
     for side in SIDES:
-        m = run.scenario.vehicles[side].pre.mass
-        total += m * np.array([rest.readings[side].x - init[side].x, rest.readings[side].y - init[side].y])
-        arcs.append(init[side].yaw_deg)
+        start = initial.readings[side]
+        total += scenario.vehicles[side].pre.mass * np.array([rest[side].x - start.x, rest[side].y - start.y])
     direction = math.degrees(math.atan2(total[1], total[0]))
-    outside = angle_outside_cone(direction, arcs, DIRECTION_HALF_RANGE)
+    yaw_a, yaw_b = (initial.readings[s].yaw_deg for s in SIDES)
+    outside = angle_outside_cone(direction, yaw_a, yaw_b, DIRECTION_HALF_RANGE)
     return Test("momentum", outside <= MOMENTUM_MARGIN, f"{outside:.0f}° outside")
 
 
-def angle_outside_cone(direction: float, centres: Iterable[float], half: float) -> float:
-    """[deg] how far ``direction`` lies outside the positive span of arcs centre +- half."""
-    centres = list(centres)
-    a, b = centres
-    gap = float(wrap_degrees(np.array(b - a)))  # from arc A's centre to arc B's, shorter way
+def angle_outside_cone(direction: float, centre_a: float, centre_b: float, half: float) -> float:
+    """[deg] how far ``direction`` lies outside the positive span of two arcs centre +- half."""
+    gap = float(wrap_degrees(np.array(centre_b - centre_a)))  # the shorter way from a to b
     width = abs(gap) + 2.0 * half
     if width >= 180.0:
-        return 0.0  # the span covers a half-plane or more: any direction is a positive mix
-    middle = a + gap / 2.0
-    off = abs(float(wrap_degrees(np.array(direction - middle))))
+        return 0.0  # a half-plane or more: every direction is a positive mix
+    off = abs(float(wrap_degrees(np.array(direction - (centre_a + gap / 2.0)))))
     return max(0.0, off - width / 2.0)
 
 
-def spin_test(run: ClassRun, rest: Rest, admissible_deg: float) -> Test:
+def spin_test(initial: Initial, sample: Sample, rest: dict[str, Reading], admissible_deg: float) -> Test:
     """When the impulse turns a car one way in >= 90 % of the samples, some sampled run-out
-    turning it that way must end within E_theta_adm of the reading."""
+    turning it that way must end within E_theta_adm of the rest yaw reading."""
     details, ok = [], True
     for side in SIDES:
-        up = run.spin_up[side]
-        if SPIN_DOMINANCE > up > 1.0 - SPIN_DOMINANCE:
+        up = sample.spin_up[side]
+        if 1.0 - SPIN_DOMINANCE < up < SPIN_DOMINANCE:
             details.append(f"{side} either way")
             continue
         sense = 1.0 if up >= SPIN_DOMINANCE else -1.0
-        turned = run.rest_yaw_deg[side] - run.representative.readings[side].yaw_deg
+        start = initial.readings[side].yaw_deg
+        turned = np.degrees(sample.rest.yaw[side]) - start
         same_way = turned[np.sign(turned) == sense]
-        miss = np.abs(wrap_degrees(rest.readings[side].yaw_deg - run.representative.readings[side].yaw_deg
-                                   - same_way))  # fmt: skip
-        reached = same_way.size > 0 and float(miss.min()) <= admissible_deg
-        ok &= reached
+        reached = same_way.size > 0 and float(
+            np.abs(wrap_degrees(rest[side].yaw_deg - start - same_way)).min()) <= admissible_deg
+        ok = ok and reached
         details.append(f"{side} {'ccw' if sense > 0 else 'cw'} {'reached' if reached else 'unreached'}")
     return Test("spin", ok, ", ".join(details))
 
 
-def sampled_costs(run: ClassRun, rest: Rest) -> np.ndarray:
-    """Eq. (6) of every sampled run-out against this rest reading (sim.case.cost)."""
-    scenario = with_poses(run.scenario, rest={s: rest.readings[s].pose() for s in SIDES})
-    from sim.case import RestArrays  # the case module's own container
-
-    arrays = RestArrays(
-        x=run.rest_x, y=run.rest_y, yaw={s: np.radians(run.rest_yaw_deg[s]) for s in SIDES},
-        time={s: np.zeros(run.rows.shape[0]) for s in SIDES},
-        at_rest={s: np.ones(run.rows.shape[0], bool) for s in SIDES},
-    )  # fmt: skip
-    return cost(scenario, rest_errors(scenario, arrays))
-
-
-def judge_rests(case: CaseText, run: ClassRun) -> None:
-    admissible = math.degrees(run.scenario.admissible_yaw)
-    for ra, rb in itertools.product(readings(case.rest["A"]), readings(case.rest["B"])):
-        rest = Rest({"A": ra, "B": rb})
-        rest.tests.append(momentum_test(run, rest))
-        rest.tests.append(spin_test(run, rest, admissible))
-        costs = sampled_costs(run, rest)
-        rest.sampled_cost = float(costs.min())
-        run.rests.append(rest)
+def refine_from(scenario: Scenario, sample: Sample, costs: np.ndarray, starts: int, evaluations: int,
+                extra: np.ndarray | None = None) -> tuple[float, np.ndarray]:
+    """Nelder-Mead (identify.refine) from the best sampled rows (and ``extra``); best of all."""
+    seeds = [(sample.rows[i], float(costs[i])) for i in np.argsort(costs)[:starts]]
+    if extra is not None:
+        seeds.append((extra, math.inf))
+    best = (math.inf, seeds[0][0])
+    for row, start_cost in seeds:
+        result = refine(scenario, sample.space, row, start_cost, max_evaluations=evaluations)
+        if result.cost < best[0]:
+            best = (result.cost, result.row)
+    return best
 
 
-# --- step 4: refine and choose -----------------------------------------------------------------
-def refine_best(run: ClassRun) -> None:
-    """Nelder-Mead (identify.refine) from the best sampled rows of the top surviving readings."""
-    survivors = sorted((r for r in run.rests if r.survives), key=lambda r: r.sampled_cost)
-    for rest in survivors[:REFINE_CANDIDATES]:
-        scenario = with_poses(run.scenario, rest={s: rest.readings[s].pose() for s in SIDES})
-        costs = sampled_costs(run, rest)
-        for index in np.argsort(costs)[:REFINE_STARTS]:
-            result = refine(scenario, run.space, run.rows[index], float(costs[index]),
-                            max_evaluations=REFINE_EVALUATIONS)  # fmt: skip
-            if rest.refined_cost is None or result.cost < rest.refined_cost:
-                rest.refined_cost, rest.refined_row = result.cost, result.row
+def refine_rest(samples: dict[str, Sample], rest: Rest, starts: int, evaluations: int) -> None:
+    """Refine one rest reading in both boxes, starting also from its earlier best points."""
+    for box in BOXES:
+        sample, score = samples[box], rest.scores[box]
+        scenario = with_poses(sample.scenario, rest=poses(rest.readings))
+        value, row = refine_from(scenario, sample, sample.costs(rest.readings), starts, evaluations,
+                                 extra=score.row)  # fmt: skip
+        score.offer(value, row)
 
 
 @dataclass
-class Choice:
+class ClassRun:
+    """One class: its representative, a sample of each box and the judged rest readings."""
+
+    representative: Initial
+    samples: dict[str, Sample]  # "protocol", "straight"
+    rests: list[Rest]
+    seconds: float
+
+
+@dataclass(frozen=True)
+class ScreenTask:
+    case: CaseText
+    scenario: Scenario
+    representative: Initial
+    members: tuple[Initial, ...]  # the representative's images
+    samples: int
+    seed: int
+
+
+def screen_class(task: ScreenTask) -> ClassRun:
+    """Sample both boxes, judge every rest reading, refine the most promising ones."""
+    started = time.perf_counter()
+    rep = task.representative
+    samples = {box: draw_sample(task.scenario, rep, task.samples, task.seed, straight=box == "straight")
+               for box in BOXES}  # fmt: skip
+    admissible = math.degrees(task.scenario.admissible_yaw)
+    by_key = rest_pairs_by_key(task.case)
+    rests = []
+    for ra, rb in itertools.product(readings(task.case.rest["A"]), readings(task.case.rest["B"])):
+        pair = {"A": ra, "B": rb}
+        rest = Rest(pair, changes=fewest_changes(task, pair, by_key))
+        rest.tests = [momentum_test(rep, task.scenario, pair),
+                      spin_test(rep, samples["protocol"], pair, admissible)]  # fmt: skip
+        for box in BOXES:
+            rest.scores[box].sampled = float(samples[box].costs(pair).min())
+        rests.append(rest)
+    survivors = [r for r in rests if r.survives]
+    chosen = sorted(survivors, key=lambda r: r.straight)[:SCREEN_READINGS]
+    chosen += [r for r in sorted(survivors, key=lambda r: (r.changes, r.straight))
+               if r not in chosen][:SCREEN_PLAIN]  # fmt: skip
+    for rest in chosen:
+        refine_rest(samples, rest, SCREEN_STARTS, SCREEN_EVALUATIONS)
+    return ClassRun(rep, samples, rests, time.perf_counter() - started)
+
+
+def fewest_changes(task: ScreenTask, rest: dict[str, Reading], by_key: dict[tuple, dict[str, Reading]]) -> int:
+    """Changes of (initial, rest) in the most parsimonious frame of the class."""
+    best = task.representative.changes + sum(r.changes for r in rest.values())
+    for member in task.members:
+        mapped = by_key.get(image_key(rest, member.image_of[1]))  # type: ignore[index]
+        if mapped is not None:
+            best = min(best, member.changes + sum(r.changes for r in mapped.values()))
+    return best
+
+
+def rest_pairs_by_key(case: CaseText) -> dict[tuple, dict[str, Reading]]:
+    return {pair_key({"A": a, "B": b}): {"A": a, "B": b}
+            for a, b in itertools.product(readings(case.rest["A"]), readings(case.rest["B"]))}
+
+
+# --- step 4: the leading readings, refined hard in both boxes, and the choice ----------------------
+def finish_pair(task: tuple[ClassRun, Rest]) -> Rest:
+    run, rest = task
+    refine_rest(run.samples, rest, FINAL_STARTS, FINAL_EVALUATIONS)
+    rest.finished = True
+    return rest
+
+
+@dataclass(frozen=True)
+class DeepTask:
+    scenario: Scenario
     run: ClassRun
     rest: Rest
-    initial: Initial  # the most parsimonious member of the class's images
-    rest_readings: dict[str, Reading]
-    changes: int
+    seed: int
 
 
-def choose(case: CaseText, runs: list[ClassRun], initials: list[Initial]) -> tuple[Choice | None, float]:
-    """Lowest cost among survivors; among costs within TIE_FRACTION of it, fewest changes."""
-    candidates = [(run, rest) for run in runs for rest in run.rests
-                  if rest.survives and rest.refined_cost is not None]  # fmt: skip
-    if not candidates:
-        return None, math.inf
-    best = min(rest.best_cost for _, rest in candidates)
-    tied = [(run, rest) for run, rest in candidates if rest.best_cost <= best * (1.0 + TIE_FRACTION)]
-    options = []
-    for run, rest in tied:
-        for member, rest_readings in class_members(case, run, rest, initials):
-            changes = member.changes + sum(r.changes for r in rest_readings.values())
-            options.append((changes, rest.best_cost, member.number, run, rest, member, rest_readings))
-    changes, _, _, run, rest, member, rest_readings = min(options, key=lambda o: o[:3])
-    return Choice(run, rest, member, rest_readings, changes), best
+def deepen_pair(task: DeepTask) -> Rest:
+    """A larger fresh protocol sample and a longer refinement, for a case nothing reaches."""
+    run, rest = task.run, task.rest
+    sample = draw_sample(task.scenario, run.representative, DEEP_SAMPLES, task.seed + 1, straight=False)
+    scenario = with_poses(sample.scenario, rest=poses(rest.readings))
+    value, row = refine_from(scenario, sample, sample.costs(rest.readings), DEEP_STARTS, DEEP_EVALUATIONS,
+                             extra=rest.scores["protocol"].row)  # fmt: skip
+    rest.scores["protocol"].offer(value, row)
+    return rest
 
 
-def class_members(case: CaseText, run: ClassRun, rest: Rest, initials: list[Initial]):
-    """Every member of the class of run.representative, with the rest reading mapped to it."""
+def leading_pairs(runs: list[ClassRun]) -> list[tuple[ClassRun, Rest]]:
+    """The refined pairs with the best straight-approach costs among those the protocol box
+    reaches (all of them if none does), plus any pair within two tie bands of the best that
+    changes the printed text less (so that parsimony has its candidates)."""
+    refined = [(run, r) for run in runs for r in run.rests if r.survives and r.scores["straight"].refined is not None]
+    if not refined:
+        return []
+    reachable = [p for p in refined if p[1].protocol <= REACHABLE] or refined
+    reachable.sort(key=lambda p: p[1].straight)
+    lead = reachable[:FINAL_PAIRS]
+    best = lead[0][1].straight
+    fewest = min(r.changes for _, r in lead)
+    lead += [p for p in reachable[FINAL_PAIRS:] if p[1].straight <= best + 2 * TIE_BAND and p[1].changes < fewest]
+    return lead
+
+
+def choose(pairs: list[tuple[ClassRun, Rest]]) -> tuple[tuple[ClassRun, Rest] | None, bool]:
+    """(1) Reachable: protocol cost <= REACHABLE (else, when no pair is, within TIE_BAND of the
+    best protocol cost); (2) of these, a straight-approach cost within TIE_BAND of their best;
+    (3) of these, the fewest changes to the printed text, then the lower straight cost.
+    Returns the pair and whether any pair was reachable."""
+    if not pairs:
+        return None, False
+    reachable = [p for p in pairs if p[1].protocol <= REACHABLE]
+    found = bool(reachable)
+    if not found:
+        best = min(p[1].protocol for p in pairs)
+        reachable = [p for p in pairs if p[1].protocol <= best + TIE_BAND]
+    straight_best = min(p[1].straight for p in reachable)
+    plausible = [p for p in reachable if p[1].straight <= straight_best + TIE_BAND]
+    return min(plausible, key=lambda p: (p[1].changes, p[1].straight)), found
+
+
+# --- the chosen frame and the checks ---------------------------------------------------------------
+@dataclass
+class Chosen:
+    run: ClassRun
+    rest: Rest
+    member: Initial  # the class member in the chosen frame
+    symmetry: str | None  # frame change from the representative, None for itself
+    rest_readings: dict[str, Reading]  # the rest reading in that frame
+    rows: dict[str, np.ndarray]  # best point of each box, in that frame
+    reachable: bool  # did any pair of the case reach REACHABLE in the protocol box?
+
+
+def chosen_frame(case: CaseText, run: ClassRun, rest: Rest, initials: list[Initial], reachable: bool) -> Chosen:
+    """The member of the class (with the rest reading mapped to it) with the fewest changes;
+    of equals, the one that keeps the yaws at impact as printed (the printed 182, 269.5 and
+    269 deg show that the source measures yaws in [0, 360), where no minus sign is needed)."""
+    by_key = rest_pairs_by_key(case)
     rep = run.representative
-    rest_lookup = {}
-    for ra, rb in itertools.product(readings(case.rest["A"]), readings(case.rest["B"])):
-        rest_lookup[pose_key({"A": ra, "B": rb})] = {"A": ra, "B": rb}
-    yield rep, rest.readings
+    options = [(rep, None, rest.readings)]
     for member in initials:
         if member.image_of is None or member.image_of[0] != rep.number:
             continue
-        mapped = rest_lookup.get(image_key(rest.readings, member.image_of[1]))
+        mapped = by_key.get(image_key(rest.readings, member.image_of[1]))
         if mapped is not None:
-            yield member, mapped
+            options.append((member, member.image_of[1], mapped))
+
+    def order(option) -> tuple[int, int, int]:
+        member, _, rest_pair = option
+        changes = member.changes + sum(r.changes for r in rest_pair.values())
+        reinterpreted = sum(not r.yaw_as_printed for r in member.readings.values())
+        return changes, reinterpreted, member.number
+
+    member, symmetry, mapped = min(options, key=order)
+    protocol, straight = rest.scores["protocol"], rest.scores["straight"]
+    best = {"protocol": protocol.row if protocol.best <= straight.best else straight.row,  # nested boxes
+            "straight": straight.row}  # fmt: skip
+    rows = {}
+    for box, row in best.items():
+        assert row is not None  # a chosen pair has been refined in both boxes
+        rows[box] = row if symmetry is None else map_row(row, symmetry)
+    return Chosen(run, rest, member, symmetry, mapped, rows, reachable)
 
 
-# --- a numerical check of the symmetry argument --------------------------------------------------
-def symmetry_check(case: CaseText, scenario: Scenario, run: ClassRun, initials: list[Initial]) -> str:
-    """Simulate 32 rows of one image directly and compare with the mapped representative."""
+def symmetry_check(scenario: Scenario, run: ClassRun, initials: list[Initial]) -> str:
+    """Simulate 32 sampled rows of one image directly; compare with the mapped representative."""
     images = [i for i in initials if i.image_of is not None and i.image_of[0] == run.representative.number]
     if not images:
-        return "no image among the survivors"
+        return "the class has no image among the survivors"
     image = images[0]
     symmetry = image.image_of[1]  # type: ignore[index]
-    rows = run.rows[:32].copy()
-    mapped = rows.copy()
-    for col in ("a_deg", "dir_A_deg", "dir_B_deg"):
-        mapped[:, COLUMN[col]] = [SYMMETRIES[symmetry](0.0, 0.0, t)[2] for t in rows[:, COLUMN[col]]]
-    if symmetry != "rot180":  # a mirror reverses every sense of rotation
-        for col in ("omega_A", "omega_B"):
-            mapped[:, COLUMN[col]] = -rows[:, COLUMN[col]]
-    variant = with_poses(scenario, at_impact={s: image.readings[s].pose() for s in SIDES})
-    batch = simulate_cases(variant, mapped)
+    sample = run.samples["protocol"]
+    rows = sample.rows[:32]
+    mapped = np.array([map_row(row, symmetry) for row in rows])
+    batch = simulate_cases(with_poses(scenario, at_impact=poses(image.readings)), mapped)
+    assert batch.rest is not None and batch.consistent.all()
     worst = 0.0
     for side in SIDES:
         for k in range(rows.shape[0]):
-            x, y, t = SYMMETRIES[symmetry](run.rest_x[side][k], run.rest_y[side][k], run.rest_yaw_deg[side][k])
-            rest = batch.rest
-            assert rest is not None
-            worst = max(worst, math.hypot(rest.x[side][k] - x, rest.y[side][k] - y),
-                        abs(float(wrap_degrees(np.array(math.degrees(rest.yaw[side][k]) - t)))) / 100.0)
-    return f"#{image.number} ({symmetry} of #{run.representative.number}): max rest difference {worst:.1e} m"
+            x, y, t = SYMMETRIES[symmetry](sample.rest.x[side][k], sample.rest.y[side][k],
+                                           math.degrees(sample.rest.yaw[side][k]))  # fmt: skip
+            gap_yaw = abs(float(wrap_degrees(np.array(math.degrees(batch.rest.yaw[side][k]) - t))))
+            worst = max(worst, math.hypot(batch.rest.x[side][k] - x, batch.rest.y[side][k] - y), gap_yaw)
+    return (f"32 rows of #{image.number} ({symmetry} image of #{run.representative.number}) simulated "
+            f"directly differ from the mapped representative by at most {worst:.1e} (m or deg)")
 
 
-# --- the report ----------------------------------------------------------------------------------
-def fmt_reading(r: Reading) -> str:
-    return f"({r.x:+g}, {r.y:+g}, {r.yaw_wrapped:+g}°) `{r.label}`"
+def scenario_check(scenario: Scenario, chosen: Chosen) -> str:
+    """Does the scenario file hold the chosen reading? Then its cost at the best points."""
+    wrong = []
+    for label, held, want in (("impact", scenario.at_impact, chosen.member.readings),
+                              ("rest", scenario.measured_rest, chosen.rest_readings)):  # fmt: skip
+        for side in SIDES:
+            p, r = held[side], want[side]
+            yaw_gap = abs(float(wrap_degrees(np.array(math.degrees(p.yaw) - r.yaw_deg))))
+            if abs(p.x - r.x) > 1e-9 or abs(p.y - r.y) > 1e-9 or yaw_gap > 1e-9:
+                wrong.append(f"{label}.{side} is ({p.x:g}, {p.y:g}, {math.degrees(p.yaw):g}°), "
+                             f"chosen {r.show()}")  # fmt: skip
+    if wrong:
+        return "MISMATCH: " + "; ".join(wrong)
+    costs = {box: float(simulate_cases(scenario, chosen.rows[box][None, :]).cost[0]) for box in BOXES}
+    outside = [n for n, (lo, hi) in scenario.bounds.items()
+               if not lo - 1e-6 <= chosen.rows["protocol"][COLUMN[n]] <= hi + 1e-6]  # fmt: skip
+    return (f"holds the chosen reading; the file simulated at the best protocol point costs "
+            f"{costs['protocol']:.3f}, at the best straight point {costs['straight']:.3f}"
+            + (f" (the protocol point lies outside the file's bounds of {', '.join(outside)})" if outside else ""))
 
 
+# --- the report --------------------------------------------------------------------------------------
 @dataclass
 class CaseResult:
     case: CaseText
     initials: list[Initial]
     runs: list[ClassRun]
-    choice: Choice | None
-    best_cost: float
-    symmetry_note: str
-    yaml_note: str
-    bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
+    finished: list[tuple[ClassRun, Rest]]
+    chosen: Chosen | None
+    notes: list[str]
 
 
-def yaml_agreement(scenario: Scenario, choice: Choice) -> str:
-    """Do the scenario file's poses equal the chosen reading?"""
-    wrong = []
-    for label, poses, chosen in (("impact", scenario.at_impact, choice.initial.readings),
-                                 ("rest", scenario.measured_rest, choice.rest_readings)):  # fmt: skip
-        for side in SIDES:
-            p, r = poses[side], chosen[side]
-            yaw_gap = abs(float(wrap_degrees(np.array(math.degrees(p.yaw) - r.yaw_deg))))
-            if abs(p.x - r.x) > 1e-9 or abs(p.y - r.y) > 1e-9 or yaw_gap > 1e-9:
-                wrong.append(f"{label}.{side} is ({p.x:g}, {p.y:g}, {math.degrees(p.yaw):g}°), "
-                             f"chosen {fmt_reading(r)}")  # fmt: skip
-    return "the scenario file holds the chosen reading" if not wrong else "MISMATCH: " + "; ".join(wrong)
-
-
-def report(results: list[CaseResult], args) -> str:
-    out = [
+def rules(args) -> list[str]:
+    return [
         "# Sign and angle-reading hypotheses of the JARI cases",
         "",
-        "Generated by `tools/sign_hypotheses.py` "
-        f"(`--samples {args.samples} --seed {args.seed}`); do not edit by hand.",
+        f"Generated by `tools/sign_hypotheses.py --samples {args.samples} --seed {args.seed}`; "
+        "do not edit by hand.",
         "",
         "The text copy of the paper lost every minus sign. Each printed pose (CG x, y and yaw) is",
         "read as (±x, ±y) with the yaw as θ, −θ (sign lost), 180−θ (measured from the opposite",
         "direction of the x axis) or θ+180 (vehicle axis taken front to rear); equal angles are",
         "merged. *Changes* counts the minus signs added plus the angle reinterpretations (θ+180",
-        "counts 2). Readings are shown as (x, y, yaw wrapped to (−180, 180]).",
+        "counts 2). A reading is shown as (x, y, yaw wrapped to (−180°, 180°]) and its label.",
         "",
         "## Rules",
         "",
-        "At impact (no speed is used):",
-        f"- **O on A / O on B**: O lies inside the intact outline, or at most {OUTLINE_TOLERANCE} m",
-        "  outside it (the paper's Fig. A1 pre-deforms the bodies), and at most "
-        f"{MAX_CRUSH} m deep (the implied residual crush at O). Outlines use the scenario's",
-        "  assumed length and width. `front 0.43 in` = O is 0.43 m inside, nearest the front face.",
-        "- **opposite sides**: Appendix 1 puts the x axis normal to the flat contact surface through",
-        "  O, so the CGs of A and B lie on opposite sides of x = 0. This also fixes the centre of the",
-        f"  a_deg range: 0 when A is on the −x side (n points from A into B), else 180; ±{SURFACE_HALF_RANGE:g}°.",
-        "- **approach**: share of the box (a_deg range, directions within "
-        f"±{DIRECTION_HALF_RANGE:g}° of each yaw, speeds",
-        f"  {SPEED_RANGE[0]:g}–{SPEED_RANGE[1]:g} m/s, the scenario's yaw rates) where O's material points approach",
-        f"  (g_n > 0); below {MIN_APPROACH_FRACTION:.0%} there is no impact.",
-        "- **description** (Section 4): at least one front is at O (a crash test drives a car into",
-        f"  the other); JARI 1 *oblique 46°*: the axes cross at 46 ± {OBLIQUE_TOLERANCE:g}°; JARI 4, 5 *lateral*:",
-        f"  the axes cross at {LATERAL_MIN_ANGLE:g}° or more.",
+        "Readings at impact (no speed is used):",
+        f"- **O on A / O on B**: O lies inside the intact outline or at most {OUTLINE_TOLERANCE} m outside it",
+        f"  (Fig. A1 pre-deforms the bodies), and at most {MAX_CRUSH} m deep (the implied residual crush",
+        "  at O). Outlines are the scenario's assumed lengths and widths. `front 0.42 in`: O is 0.42 m",
+        "  inside, nearest the front face.",
+        "- **opposite sides**: Appendix 1 puts the x axis normal to the flat contact surface through O,",
+        "  so the CGs lie on opposite sides of x = 0. This also centres the a_deg range: 0 when A is on",
+        f"  the −x side (n points from A into B), else 180; ±{SURFACE_HALF_RANGE:g}°.",
+        f"- **approach**: share of the protocol box (a_deg range, directions ±{DIRECTION_HALF_RANGE:g}° around each",
+        f"  yaw, speeds {SPEED_RANGE[0]:g}–{SPEED_RANGE[1]:g} m/s, the scenario's yaw rates) where the points at O "
+        f"approach (g_n > 0); under {MIN_APPROACH_FRACTION:.0%}",
+        "  there is no impact.",
+        "- **description** (Section 4): at least one front is at O (a crash test drives a car into the",
+        f"  other); JARI 1, *oblique 46°*: the axes cross at 46 ± {OBLIQUE_TOLERANCE:g}°; JARI 4 and 5, *lateral*:",
+        f"  they cross at {LATERAL_MIN_ANGLE:g}° or more.",
         "",
-        "Survivors that are the same crash in another frame (rotated by 180°; mirrored too when both",
-        "cars are left-right symmetric) form a *class*; each class is simulated once, on a Sobol'",
-        "sample of the wide protocol box (never the published speeds), with the scenario's bounds",
-        "for e, lambda, f and the yaw rates. The readings of the rest poses are then judged per class:",
-        f"- **momentum**: Σ m (rest − impact) is the time integral of the total momentum; it may lie at",
+        "Survivors that are the same crash in another frame (rotated by 180°; mirrored as well when both",
+        "cars are left-right symmetric) form a *class*, sampled once per box (Sobol', "
+        f"{args.samples} rows, the",
+        "scenario's bounds for e, lambda and f):",
+        f"- the **protocol** box: speeds {SPEED_RANGE[0]:g}–{SPEED_RANGE[1]:g} m/s, directions ±{DIRECTION_HALF_RANGE:g}° "
+        "around each yaw, the scenario's yaw rates;",
+        f"- the **straight** box: the same, but directions ±{STRAIGHT_DIRECTION:g}° and |yaw rate| ≤ {STRAIGHT_YAW_RATE:g} rad/s,",
+        "  as in a full-scale crash test, which guides both cars straight into the impact.",
+        "",
+        "Every rest reading is judged under every class:",
+        "- **momentum**: Σ m (rest − impact) is the time integral of the total momentum; it may point at",
         f"  most {MOMENTUM_MARGIN:g}° outside the cone of pre-impact momenta (positive speeds, directions ±30°).",
-        f"- **spin**: when the impulse turns a car one way in ≥ {SPIN_DOMINANCE:.0%} of the samples, some sampled",
-        "  run-out turning it that way must end within E_θ_adm of the rest yaw reading.",
-        f"- **cost**: eq. (6) at the best sample; the {REFINE_CANDIDATES} best surviving readings of each class are refined",
-        f"  by Nelder-Mead (`identify.refine`, {REFINE_STARTS} starts × {REFINE_EVALUATIONS} evaluations).",
+        f"- **spin**: when the impulse turns a car one way in ≥ {SPIN_DOMINANCE:.0%} of the protocol samples, some",
+        "  sampled run-out turning it that way must end within E_θ_adm of the rest yaw reading.",
+        f"- **cost** (eq. 6) in each box: best sample; the {SCREEN_READINGS} best (straight box) and the {SCREEN_PLAIN} "
+        "least-changed",
+        f"  surviving readings of each class are refined in both boxes (`identify.refine`, {SCREEN_STARTS} × "
+        f"{SCREEN_EVALUATIONS} evaluations),",
+        f"  then the {FINAL_PAIRS} leading pairs of the case again ({FINAL_STARTS} × {FINAL_EVALUATIONS}, also from "
+        "the earlier best points).",
         "",
-        f"Choice: the lowest cost among survivors; readings within {TIE_FRACTION:.0%} of it count as equally good",
-        "and the one with the fewest changes to the printed text wins (so that noise in the cost",
-        "does not add minus signs).",
+        "**Choice.** With 11 free parameters against 6 rest coordinates, the protocol box fits many",
+        "readings almost exactly, so its cost is a test, not a ranking: a reading is *reachable* when",
+        f"its protocol cost is ≤ {REACHABLE:g} (one admissible error: 1 m or 17° over both cars). When no",
+        f"pair of a case is, its {DEEP_PAIRS} best protocol pairs are searched again, harder ({DEEP_SAMPLES} fresh",
+        f"samples, {DEEP_STARTS} × {DEEP_EVALUATIONS} evaluations); if still none is, the case is reported as not",
+        f"reconstructed and the pairs within {TIE_BAND:g} of the best protocol cost stand in for the reachable.",
+        f"Of the reachable, those whose straight-approach cost is within {TIE_BAND:g} of the best are equally",
+        "plausible (the straight box is the discriminating one), and of these the fewest changes to",
+        "the printed text wins, then the lower straight cost. The chosen reading is given in the",
+        "least-changed frame of its class; of equally changed frames, the one that keeps the yaws at",
+        "impact as printed (the printed 182°, 269.5° and 269° show yaws measured in [0°, 360°)).",
         "",
     ]
-    for result in results:
-        out += case_report(result)
-    return "\n".join(out) + "\n"
 
 
 def case_report(result: CaseResult) -> list[str]:
-    case, initials, runs, choice = result.case, result.initials, result.runs, result.choice
-    rest_count = sum(len(run.rests) for run in runs)
-    kept_initial = sum(i.survives for i in initials)
-    kept_rest = sum(r.survives for run in runs for r in run.rests)
-    out = [f"## {case.name}", ""]
-    p = case.impact
-    q = case.rest
-    out += [
-        f"Printed (unsigned): impact A ({p['A'].x}, {p['A'].y}, {p['A'].yaw_deg}°), "
-        f"B ({p['B'].x}, {p['B'].y}, {p['B'].yaw_deg}°); rest A ({q['A'].x}, {q['A'].y}, "
-        f"{q['A'].yaw_deg}°), B ({q['B'].x}, {q['B'].y}, {q['B'].yaw_deg}°). "
-        f"Description: {case.kind}" + (f" {case.oblique_angle_deg:g}°." if case.oblique_angle_deg else "."),
+    case, initials, runs = result.case, result.initials, result.runs
+    p, q = case.impact, case.rest
+    kept = sum(i.survives for i in initials)
+    rest_total = sum(len(run.rests) for run in runs)
+    rest_kept = sum(r.survives for run in runs for r in run.rests)
+    refined = sum(r.scores["straight"].refined is not None for run in runs for r in run.rests)
+    reachable = sum(r.survives and r.protocol <= REACHABLE for run in runs for r in run.rests)
+    out = [
+        f"## {case.name}",
         "",
-        f"Tried {len(initials)} readings at impact ({kept_initial} kept, in {len(runs)} classes) and "
-        f"{rest_count} (class, rest reading) pairs ({kept_rest} kept by momentum and spin).",
+        f"Printed (unsigned): impact A ({p['A'].x}, {p['A'].y}, {p['A'].yaw_deg}°), B ({p['B'].x}, "
+        f"{p['B'].y}, {p['B'].yaw_deg}°); rest A ({q['A'].x}, {q['A'].y}, {q['A'].yaw_deg}°), B ({q['B'].x}, "
+        f"{q['B'].y}, {q['B'].yaw_deg}°). Section 4: {case.kind}"
+        + (f" {case.oblique_angle_deg:g}°." if case.oblique_angle_deg else "."),
+        "",
+        f"Tried {len(initials)} readings at impact: {kept} kept, in {len(runs)} classes. Tried "
+        f"{rest_total} (class, rest reading) pairs: {rest_kept} kept by momentum and spin, {refined} refined, "
+        f"{len(result.finished)} finished; {reachable} reach a protocol cost ≤ {REACHABLE:g}.",
         "",
     ]
-    if choice is None:
-        out += ["**No reading survives: this case cannot be reconstructed as printed.**", ""]
-    else:
-        rest = choice.rest
-        out += [
-            f"**Chosen**: impact A {fmt_reading(choice.initial.readings['A'])}, "
-            f"B {fmt_reading(choice.initial.readings['B'])}; rest A {fmt_reading(choice.rest_readings['A'])}, "
-            f"B {fmt_reading(choice.rest_readings['B'])}; {choice.changes} changes; class "
-            f"{choice.initial.symmetry_class}; best cost {rest.best_cost:.3f} "
-            f"(sampled {rest.sampled_cost:.3f}).",
-            "",
-        ]
-        if rest.refined_row is not None:
-            named = {n: float(v) for n, v in zip(_names(), rest.refined_row, strict=True)}
-            shown = ", ".join(f"{k} {v:.3g}" for k, v in named.items())
-            out += [f"Best point (class representative's frame): {shown}.", ""]
-        out += [f"Scenario file: {result.yaml_note}.", "", f"Symmetry check: {result.symmetry_note}.", ""]
-    out += ["### Classes", "", "| class | representative | members | a_deg | consistent samples | "
-            "best rest reading | cost sampled | cost refined | s |", "|---|---|---|---|---|---|---|---|---|"]
-    for run in runs:
-        rep = run.representative
-        members = [i.number for i in initials if i.symmetry_class == rep.symmetry_class]
-        best = min((r for r in run.rests if r.survives), key=lambda r: r.best_cost, default=None)
-        reading = "none survives" if best is None else (
-            f"A {fmt_reading(best.readings['A'])}, B {fmt_reading(best.readings['B'])}")
-        refined = "" if best is None or best.refined_cost is None else f"{best.refined_cost:.3f}"
-        sampled = "" if best is None else f"{best.sampled_cost:.3f}"
-        lo, hi = run.space.low[COLUMN["a_deg"]], run.space.high[COLUMN["a_deg"]]
-        out.append(f"| {rep.symmetry_class} | #{rep.number} | {', '.join(f'#{m}' for m in members)} | "
-                   f"[{lo:g}, {hi:g}] | {run.rows.shape[0]}/{run.sampled} | {reading} | {sampled} | "
-                   f"{refined} | {run.seconds:.1f} |")  # fmt: skip
-    out += ["", "### Readings at impact", "",
-            "| # | A | B | changes | O on A | O on B | fate |", "|---|---|---|---|---|---|---|"]
-    for i in initials:
-        fate = i.fate()
-        if i.survives:
-            fate = (f"kept, class {i.symmetry_class}" + ("" if i.image_of is None else
-                    f" ({i.image_of[1]} image of #{i.image_of[0]})"))  # fmt: skip
-            fate += "; " + "; ".join(f"{t.name}: {t.detail}" for t in i.tests[2:])
-        out.append(f"| {i.number} | {fmt_reading(i.readings['A'])} | {fmt_reading(i.readings['B'])} | "
-                   f"{i.changes} | {i.contacts['A'].describe()} | {i.contacts['B'].describe()} | {fate} |")
-    for run in runs:
-        out += ["", f"### Rest readings under class {run.representative.symmetry_class} "
-                f"(#{run.representative.number})", "",
-                f"Impulse turns A counter-clockwise in {run.spin_up['A']:.0%} of the samples, "
-                f"B in {run.spin_up['B']:.0%}.", "",
-                "| A at rest | B at rest | changes | momentum | spin | cost sampled | cost refined | fate |",
-                "|---|---|---|---|---|---|---|---|"]  # fmt: skip
-        for rest in sorted(run.rests, key=lambda r: (not r.survives, r.best_cost)):
-            tests = {t.name: t for t in rest.tests}
-            fate = "kept" if rest.survives else "pruned: " + ", ".join(t.name for t in rest.tests if not t.passed)
-            refined = "" if rest.refined_cost is None else f"{rest.refined_cost:.3f}"
-            out.append(f"| {fmt_reading(rest.readings['A'])} | {fmt_reading(rest.readings['B'])} | "
-                       f"{rest.changes} | {tests['momentum'].detail} | {tests['spin'].detail} | "
-                       f"{rest.sampled_cost:.2f} | {refined} | {fate} |")
-    out.append("")
+    out += result.notes
+    out += finished_table(result) + classes_table(result) + initial_table(initials) + rest_matrix(result)
     return out
 
 
-def _names():
-    from sim.conditions import PARAMETER_NAMES
+def finished_table(result: CaseResult) -> list[str]:
+    out = ["### Finished pairs", "",
+           "| class | A at rest | B at rest | changes | protocol cost | straight cost | |",
+           "|---|---|---|---|---|---|---|"]  # fmt: skip
+    chosen = result.chosen
+    for run, rest in sorted(result.finished, key=lambda p: p[1].straight):
+        mark = "**chosen**" if chosen is not None and chosen.rest is rest else ""
+        out.append(f"| {run.representative.symmetry_class} | {rest.readings['A'].show()} | "
+                   f"{rest.readings['B'].show()} | {rest.changes} | {rest.protocol:.3f} | "
+                   f"{rest.straight:.3f} | {mark} |")  # fmt: skip
+    return out + [""]
 
-    return PARAMETER_NAMES
+
+def classes_table(result: CaseResult) -> list[str]:
+    out = ["### Classes", "", "| class | members | representative: A, B at impact | a_deg | rows at rest "
+           "(protocol) | impulse turns A / B ccw | best protocol / straight cost | s |",
+           "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for run in result.runs:
+        rep = run.representative
+        members = ", ".join(f"#{i.number}" for i in result.initials if i.symmetry_class == rep.symmetry_class)
+        alive = [r for r in run.rests if r.survives]
+        best = (f"{min(r.protocol for r in alive):.2f} / {min(r.straight for r in alive):.2f}" if alive
+                else "none survives")  # fmt: skip
+        sample = run.samples["protocol"]
+        lo, hi = sample.space.low[COLUMN["a_deg"]], sample.space.high[COLUMN["a_deg"]]
+        out.append(f"| {rep.symmetry_class} | {members} | #{rep.number}: {rep.readings['A'].show()}, "
+                   f"{rep.readings['B'].show()} | [{lo:g}, {hi:g}] | {sample.rows.shape[0]}/{sample.drawn} | "
+                   f"{sample.spin_up['A']:.0%} / {sample.spin_up['B']:.0%} | {best} | {run.seconds:.0f} |")
+    return out + [""]
 
 
-# --- driver ------------------------------------------------------------------------------------
-def run_case(case: CaseText, samples: int, seed: int, log) -> CaseResult:
+def initial_table(initials: list[Initial]) -> list[str]:
+    out = ["### Readings at impact", "", "| # | A | B | changes | O on A | O on B | approach | "
+           "description | fate |", "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for i in initials:
+        tests = {t.name: t for t in i.tests}
+        if i.survives:
+            fate = f"kept, class {i.symmetry_class}" + (
+                "" if i.image_of is None else f" ({i.image_of[1]} of #{i.image_of[0]})")
+        else:
+            fate = "pruned: " + ", ".join(t.name for t in i.tests if not t.passed)
+        out.append(f"| {i.number} | {i.readings['A'].show()} | {i.readings['B'].show()} | {i.changes} | "
+                   f"{i.contacts['A'].show()} | {i.contacts['B'].show()} | {tests['approach'].detail} | "
+                   f"{tests['description'].detail} | {fate} |")  # fmt: skip
+    return out + [""]
+
+
+def rest_matrix(result: CaseResult) -> list[str]:
+    """Every rest reading under every class, one cell each."""
+    runs = result.runs
+    if not runs:
+        return []
+    out = ["### Rest readings under each class", "",
+           "Cell: protocol / straight cost, best sample, or refined (`r`) when refined; `✗m` pruned by "
+           "momentum, `✗sA` / `✗sB` by the spin of A / B; **bold**: the chosen pair.", "",
+           "| A at rest | B at rest | " + " | ".join(f"class {r.representative.symmetry_class}" for r in runs) + " |",
+           "|---|---|" + "---|" * len(runs)]  # fmt: skip
+    chosen = result.chosen
+    for index, first in enumerate(runs[0].rests):
+        cells = [rest_cell(run.rests[index], chosen is not None and chosen.rest is run.rests[index])
+                 for run in runs]  # fmt: skip
+        out.append(f"| {first.readings['A'].show()} | {first.readings['B'].show()} | " + " | ".join(cells) + " |")
+    return out + [""]
+
+
+def rest_cell(rest: Rest, chosen: bool) -> str:
+    failed = [t for t in rest.tests if not t.passed]
+    if failed:
+        marks = []
+        for t in failed:
+            if t.name == "momentum":
+                marks.append("m")
+            else:
+                marks += [f"s{part[0]}" for part in t.detail.split(", ") if part.endswith("unreached")]
+        return "✗" + ",".join(marks)
+    refined = rest.scores["straight"].refined is not None
+    text = f"{'r' if refined else ''}{rest.protocol:.2f} / {rest.straight:.2f}"
+    return f"**{text}**" if chosen else text
+
+
+# --- driver ------------------------------------------------------------------------------------------
+def run_case(case: CaseText, args, log) -> CaseResult:
     scenario = load_scenario(ROOT / case.scenario)
-    rng = np.random.default_rng(seed)
-    initials = initial_hypotheses(case, scenario, rng)
+    initials = initial_hypotheses(case, scenario, np.random.default_rng(args.seed))
     representatives = group_classes(initials, exact_symmetries(scenario))
     log(f"{case.name}: {len(initials)} readings at impact, {sum(i.survives for i in initials)} kept, "
         f"{len(representatives)} classes")
-    runs = []
-    for rep in representatives:
-        run = simulate_class(scenario, rep, samples, seed)
-        judge_rests(case, run)
-        refine_best(run)
-        runs.append(run)
-        best = min((r.best_cost for r in run.rests if r.survives), default=math.inf)
-        log(f"  class {rep.symmetry_class} (#{rep.number}): best cost {best:.3f} ({run.seconds:.1f} s)")
-    choice, best_cost = choose(case, runs, initials)
-    symmetry_note = symmetry_check(case, scenario, choice.run, initials) if choice else "n/a"
-    yaml_note = yaml_agreement(scenario, choice) if choice else "n/a"
-    return CaseResult(case, initials, runs, choice, best_cost, symmetry_note, yaml_note)
+    tasks = [ScreenTask(case, scenario, rep, tuple(i for i in initials if i.image_of is not None
+                                                   and i.image_of[0] == rep.number),
+                        args.samples, args.seed) for rep in representatives]  # fmt: skip
+
+    def screened(i: int, run: ClassRun) -> None:
+        alive = [r for r in run.rests if r.survives] or run.rests
+        log(f"  class {i + 1}: best protocol {min(r.protocol for r in alive):.2f}, straight "
+            f"{min(r.straight for r in alive):.2f} ({run.seconds:.0f} s)")
+
+    runs = run_ordered(screen_class, tasks, workers=args.workers, should_stop=lambda: False, on_result=screened)
+    pairs = leading_pairs(runs)
+    # workers return copies: put the finished scores back on the runs' own Rest objects
+    finished = run_ordered(finish_pair, pairs, workers=args.workers, should_stop=lambda: False,
+                           on_result=lambda i, r: None)  # fmt: skip
+    for (run, rest), done in zip(pairs, finished, strict=True):
+        rest.scores, rest.finished = done.scores, True
+    deepened: list[Rest] = []
+    if pairs and not any(p[1].protocol <= REACHABLE for p in pairs):
+        log(f"{case.name}: no pair reaches {REACHABLE:g}; searching the best {DEEP_PAIRS} harder")
+        deep = sorted(pairs, key=lambda p: p[1].protocol)[:DEEP_PAIRS]
+        done_deep = run_ordered(deepen_pair, [DeepTask(scenario, run, rest, args.seed) for run, rest in deep],
+                                workers=args.workers, should_stop=lambda: False, on_result=lambda i, r: None)
+        for (run, rest), done in zip(deep, done_deep, strict=True):
+            rest.scores = done.scores
+            deepened.append(rest)
+    picked, reachable = choose(pairs)
+    chosen = None if picked is None else chosen_frame(case, *picked, initials, reachable)
+    notes = chosen_notes(scenario, chosen, initials, deepened) if chosen is not None else [
+        "**No reading survives the tests: this case cannot be reconstructed as printed.**", ""]
+    log(f"{case.name}: " + notes[0].strip())
+    log(f"{case.name}: " + notes[6].strip() if chosen is not None else "")
+    return CaseResult(case, initials, runs, pairs, chosen, notes)
+
+
+def chosen_notes(scenario: Scenario, chosen: Chosen, initials: list[Initial], deepened: list[Rest]) -> list[str]:
+    rest = chosen.rest
+    frame = "" if chosen.symmetry is None else (
+        f" (the {chosen.symmetry} image of class representative #{chosen.run.representative.number})")
+
+    def point(box: str) -> str:
+        named = row_to_named(chosen.rows[box])
+        return ", ".join(f"{k} {v:.3g}" for k, v in named.items() if k not in ("K_A", "K_B"))
+
+    verdict = "" if chosen.reachable else (
+        f" **No reading reaches a protocol cost of {REACHABLE:g}, even after a deeper search of the "
+        f"{len(deepened)} best pairs ({DEEP_SAMPLES} fresh samples, {DEEP_STARTS} × {DEEP_EVALUATIONS} "
+        f"evaluations; they reach {', '.join(f'{r.protocol:.2f}' for r in deepened)}): the case is not "
+        "reconstructed as read, and this is the least bad reading.**")
+    lines = [
+        f"**Chosen**: #{chosen.member.number}{frame}: impact A {chosen.member.readings['A'].show()}, "
+        f"B {chosen.member.readings['B'].show()}; rest A {chosen.rest_readings['A'].show()}, "
+        f"B {chosen.rest_readings['B'].show()}; {rest.changes} changes. Protocol cost {rest.protocol:.3f}, "
+        f"straight-approach cost {rest.straight:.3f}.{verdict}",
+        f"Best protocol point (chosen frame): {point('protocol')}.",
+        f"Best straight-approach point (chosen frame): {point('straight')}.",
+        f"Scenario file: {scenario_check(scenario, chosen)}.",
+        f"Symmetry check: {symmetry_check(scenario, chosen.run, initials)}.",
+    ]
+    return [x for line in lines for x in (line, "")]
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--samples", type=int, default=4096, help="Sobol' rows per class (power of two)")
+    parser.add_argument("--samples", type=int, default=2048, help="Sobol' rows per class and box (power of 2)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--cases", nargs="*", default=[c.name for c in CASES], help='e.g. "JARI 1"')
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "sign_hypotheses.md")
     args = parser.parse_args(argv)
 
     def log(message: str) -> None:
-        print(message, file=sys.stderr, flush=True)
+        if message:
+            print(message, file=sys.stderr, flush=True)
 
-    results = [run_case(case, args.samples, args.seed, log) for case in CASES if case.name in args.cases]
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(report(results, args), encoding="utf-8")
+    started = time.perf_counter()
+    results = [run_case(case, args, log) for case in CASES if case.name in args.cases]
+    text = rules(args)
     for result in results:
-        log(f"{result.case.name}: {result.yaml_note}")
-    log(f"wrote {args.out}")
+        text += case_report(result)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text("\n".join(text) + "\n", encoding="utf-8")
+    log(f"wrote {args.out} in {time.perf_counter() - started:.0f} s")
     return 0
 
 
