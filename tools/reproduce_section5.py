@@ -211,13 +211,23 @@ def reference_section(results: dict, cases: list[str]) -> list[str]:
              "| case | vehicle varied | V_A [m/s] | omega_A [rad/s] | V_B [m/s] | omega_B [rad/s] "
              "| cost (eq. 6) | e_A [m] / [deg] | e_B [m] / [deg] | paper |",
              "|---|---|---:|---:|---:|---:|---:|---|---|---|"]  # fmt: skip
+    at_bounds = []
     for c in cases:
         r = results[c]["reference"]
         p, e = r["parameters"], r["errors"]
+        edge = [n for n, (lo, hi) in r["bounds"].items() if lo < hi
+                and min(p[n] - lo, hi - p[n]) <= 0.005 * (hi - lo)]  # fmt: skip
+        if edge:
+            at_bounds.append(f"{TITLES[c]}: {', '.join(edge)}")
         err = {s: f"{math.hypot(e[s]['x'], e[s]['y']):.2f} / {e[s]['yaw_deg']:+.1f}" for s in "AB"}
         lines.append(f"| {TITLES[c]} | {STUDIED[c]} | {fmt(p['V_A'])} | {fmt(p['omega_A'], 3)} | "
                      f"{fmt(p['V_B'])} | {fmt(p['omega_B'], 3)} | {fmt(r['cost'], 3)} | "
                      f"{err['A']} | {err['B']} | {PAPER_IDENTIFIED[c]} |")  # fmt: skip
+    lines += ["", "e_A, e_B: rest-position error of R (eq. 5), distance / yaw. A cost of eq. "
+              "(6) above 1 is outside the admissible errors (the evidence set test)."]  # fmt: skip
+    if at_bounds:
+        lines.append("Reference parameters within 0.5 % of a search bound (the re-identification "
+                     "may be held by that bound too): " + "; ".join(at_bounds) + ".")  # fmt: skip
     return lines + [""]
 
 
@@ -342,6 +352,21 @@ def discussion(results: dict, cases: list[str]) -> list[str]:
                      f"our Table 7 ratios span {fmt(lo)}-{fmt(hi)} (paper {plo:g}-{phi:g}), "
                      f"Table 4 {fmt(x_lo)}-{fmt(x_hi)} (paper {px_lo:g}-{px_hi:g}).")  # fmt: skip
     lines += facts + [""]
+    median = {c: statistics.median(r["ratio"] for name in ("cg_x", "cg_y", "yaw_inertia")
+                                   for r in results[c][name]["rows"] if r["value"] != 0)
+              for c in cases}  # fmt: skip
+    order = sorted(cases, key=lambda c: -median[c])
+    lines.append("- Sensitivity order by the median ratio of Tables 4, 5, 7: "
+                 + " > ".join(f"{TITLES[c]} ({median[c]:.2f})" for c in order)
+                 + " (paper: JARI 1 > JARI 4 > JARI 5).")  # fmt: skip
+    lower = [f"{TITLES[c]} {r['label']} ({name})" for c in cases
+             for name in ("cg_x", "cg_y", "yaw_inertia") for r in results[c][name]["rows"]
+             if r["ratio"] < 1.0]  # fmt: skip
+    if lower:
+        lines.append("- Variations that *lower* our cost (the reference is not a minimum of the "
+                     "cost in that direction, e.g. because it does not fit the rest positions): "
+                     + ", ".join(lower) + ". The paper's ratios are all above 1.")  # fmt: skip
+    lines.append("")
     if "jari4" in results:
         j4 = results["jari4"]
         change = reidentify_cells(j4["yaw_inertia-reidentify"], 10)[1]
