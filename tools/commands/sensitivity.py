@@ -100,7 +100,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="identification bounds (default: those recorded in --from, else "
                         "the scenario's); 'auto' as in crashrecon identify")  # fmt: skip
     parser.add_argument("--out", default=None, metavar="DIR",
-                        help="output folder (default out/sensitivity/<scenario>-<param>-<vehicle>)")
+                        help="output folder (default out/sensitivity/<scenario>-<param>-<vehicle>"
+                        "[-reidentify])")  # fmt: skip
     parser.add_argument("--quiet", action="store_true", help="no progress output")
 
 
@@ -380,7 +381,8 @@ def _run(args: argparse.Namespace) -> int:
         print(f"warning: {warning}", file=sys.stderr)
     check_variations(scenario, args, values)
     out = (Path(args.out) if args.out else Path("out") / "sensitivity" /
-           f"{Path(args.scenario).stem}-{args.param}-{args.vehicle}")  # fmt: skip
+           f"{Path(args.scenario).stem}-{args.param}-{args.vehicle}"
+           + ("-reidentify" if args.reidentify else ""))  # fmt: skip
 
     recorded = read_reference(args.from_result, scenario) if args.from_result else {}
     options = identify_options(args, recorded.get("options", {}))
