@@ -380,9 +380,9 @@ def _run(args: argparse.Namespace) -> int:
     for warning in scenario.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     check_variations(scenario, args, values)
-    out = (Path(args.out) if args.out else Path("out") / "sensitivity" /
-           f"{Path(args.scenario).stem}-{args.param}-{args.vehicle}"
-           + ("-reidentify" if args.reidentify else ""))  # fmt: skip
+    default = f"{Path(args.scenario).stem}-{args.param}-{args.vehicle}" + (
+        "-reidentify" if args.reidentify else "")
+    out = Path(args.out) if args.out else Path("out") / "sensitivity" / default
 
     recorded = read_reference(args.from_result, scenario) if args.from_result else {}
     options = identify_options(args, recorded.get("options", {}))
