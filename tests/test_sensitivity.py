@@ -298,3 +298,11 @@ def test_command_refuses_a_result_without_parameters(tmp_path, capsys):
                  "--from", str(tmp_path / "missing.json")])  # fmt: skip
     assert code == 2
     assert "cannot read the result file" in capsys.readouterr().err
+
+
+def test_command_default_output_folder(tmp_path, result_file, monkeypatch):
+    twin = str(Path(TWIN).resolve())
+    monkeypatch.chdir(tmp_path)
+    assert main(["sensitivity", twin, "--param", "cg_x", "--vehicle", "A", "--values", "20",
+                 "--from", str(result_file), "--quiet"]) == 0  # fmt: skip
+    assert (tmp_path / "out" / "sensitivity" / "twin-cg_x-A" / "sensitivity.csv").exists()
