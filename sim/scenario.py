@@ -29,7 +29,7 @@ import hashlib
 import math
 import re
 import reprlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -598,22 +598,18 @@ def _vehicle(r: _Reader, node: dict | None,
             _check_inertia(r, f"{key}.yaw_inertia_kgm2", geometry, pre, warn=True)
     post = _post_impact(r, node, key, pre, geometry, crush)
 
-    if len(r.problems) > before or None in (pre, post, geometry, rolling, slip, steer, blocked):
+    if (len(r.problems) > before or pre is None or post is None or geometry is None
+            or rolling is None or slip is None or steer is None or blocked is None):  # fmt: skip
         return None, geometry, crush
-    vehicle = Vehicle(
-        wheelbase=wheelbase,  # type: ignore[arg-type]
-        track=track,  # type: ignore[arg-type]
-        cg_to_front_axle=l_f,  # type: ignore[arg-type]
-        length=length,  # type: ignore[arg-type]
-        width=width,  # type: ignore[arg-type]
-        pre=pre,  # type: ignore[arg-type]
-        post=post,  # type: ignore[arg-type]
+    vehicle = replace(
+        geometry,
+        pre=pre,
+        post=post,
         friction=0.8,  # replaced by f_A / f_B of each case
-        rolling_resistance=rolling,  # type: ignore[arg-type]
-        max_slip_angle=math.radians(slip),  # type: ignore[arg-type]
-        steer=(math.radians(steer[0]), math.radians(steer[1])),  # type: ignore[index]
-        blocked=blocked,  # type: ignore[arg-type]
-        front_overhang=overhang,
+        rolling_resistance=rolling,
+        max_slip_angle=math.radians(slip),
+        steer=(math.radians(steer[0]), math.radians(steer[1])),
+        blocked=blocked,
     )
     return vehicle, geometry, crush
 
@@ -821,7 +817,8 @@ _PARAMETER_RANGES: dict[str, tuple[float | None, float | None]] = {
 _POSITIVE_PARAMETERS = ("f_A", "f_B")  # a tyre on a road always has some friction
 
 
-def _bounds(r: _Reader, node: dict | None, has_crush: bool) -> dict[str, tuple[float, float]] | None:
+def _bounds(r: _Reader, node: dict | None,
+            has_crush: bool) -> dict[str, tuple[float, float]] | None:  # fmt: skip
     if node is None:
         return None
     result: dict[str, tuple[float, float]] = {}
@@ -898,7 +895,7 @@ _SETTING_LIMITS = {"dt_s": 0.05, "max_time_s": 600.0}  # [s] upper limits
 def _settings(r: _Reader, node: dict | None) -> RunoutSettings | None:
     if node is None:
         return RunoutSettings()
-    values = {}
+    values: dict[str, Any] = {}
     r.known_keys(node, "settings", (*_SETTING_KEYS, "notes"), "setting")
     for k, v in node.items():
         if k not in _SETTING_KEYS:

@@ -300,8 +300,9 @@ def test_from_crush_builds_the_crashed_vehicle_with_massprops(twin_document, wri
 
 def test_from_crush_side_crush_and_the_vehicles_crush_m(twin_document, write_variant):
     twin_document["vehicles"]["B"]["crush_m"] = 0.25
-    twin_document["vehicles"]["B"]["post_impact"] = {"from_crush": {"crushed_end": "left",
-                                                                    "deformed_mass_kg": 200}}
+    twin_document["vehicles"]["B"]["post_impact"] = {
+        "from_crush": {"crushed_end": "left", "deformed_mass_kg": 200}
+    }
     vehicle = load_scenario(write_variant(twin_document)).vehicles["B"]
     # crush_m defaults to the vehicle's; deformed_shift_m to half the crush (0.125 m)
     assert vehicle.post.yaw_inertia == pytest.approx(1500.0 * (16.0 + 1.4**2) / (16.0 + 1.65**2))

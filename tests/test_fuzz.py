@@ -114,8 +114,9 @@ scalars = st.one_of(
 )
 values = st.recursive(
     scalars,
-    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner,
-                                                                 max_size=3),  # fmt: skip
+    lambda inner: (
+        st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner, max_size=3)
+    ),  # fmt: skip
     max_leaves=8,
 )
 keys = st.one_of(st.sampled_from(["mass_kg", "A", "B", "x_m", "notes", "V_A", "crush_m",
@@ -265,7 +266,7 @@ def test_loader_on_mutated_text(name, data):
     elif kind == "splice":
         text = text[:at] + data.draw(st.text(max_size=10)) + text[at:]
     elif kind == "delete":
-        text = text[:at] + text[at + data.draw(st.integers(min_value=1, max_value=40)):]
+        text = text[:at] + text[at + data.draw(st.integers(min_value=1, max_value=40)) :]
     elif kind == "hostile":
         text = data.draw(st.sampled_from(HOSTILE_TEXTS))
     elif kind == "prefix":

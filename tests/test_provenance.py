@@ -71,4 +71,3 @@ def test_replay_from_a_result_reproduces_its_rest_positions(runs):
         assert replay["rest"][side]["yaw_deg"] == pytest.approx(result["rest"][side]["yaw_deg"],
                                                                 abs=1e-9)  # fmt: skip
     assert replay["cost"] == pytest.approx(result["cost"], abs=1e-12)
-
