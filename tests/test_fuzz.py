@@ -7,12 +7,12 @@ subtrees shared through anchors and aliases (also loops), merge keys, the
 text truncated, spliced or replaced by hostile YAML, the bytes by something
 that is not UTF-8.  Whatever comes in, ``load_scenario`` returns a
 ``Scenario`` whose numbers are finite or raises ``ScenarioError`` with a
-message for each problem: no other exception, ever.  The CLI answers such a
-file with exit code 2 and no traceback.
+message for each problem: no other exception, ever.  What it accepts, the
+forward model runs to finite rest positions.  The CLI answers a refused file
+with exit code 2 and no traceback.
 
 The run is bounded and reproducible: derandomized hypothesis, no example
-database, a fixed number of examples per test (about 700 in all, a few
-seconds).
+database, a fixed number of examples per test (about 1400 in all, under 30 s).
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from hypothesis.control import currently_in_test_context
 
+from sim.case import simulate_case
 from sim.scenario import Scenario, ScenarioError, load_scenario, parse_scenario
 from tools.cli import main
 
@@ -178,6 +179,40 @@ def test_loader_on_mutated_documents(case, unicode):
     name, document = case
     text = yaml.safe_dump(document, sort_keys=False, allow_unicode=unicode)
     assert_accepts_or_refuses(lambda: parse_scenario(text, source=f"mutated-{name}"))
+
+
+def numeric_paths(document) -> list[tuple]:
+    return [
+        path
+        for path in node_paths(document)
+        if isinstance(v := parent_of(document, path)[path[-1]], int | float)
+        and not isinstance(v, bool)
+    ]
+
+
+@settings(FUZZ, max_examples=150)
+@given(st.sampled_from(sorted(SEED_DOCUMENTS)), st.data())
+def test_accepted_odd_scenarios_simulate_to_finite_rest(name, data):
+    """What the loader accepts, the forward model runs: numbers scaled, negated, zeroed."""
+    document = copy.deepcopy(SEED_DOCUMENTS[name])
+    paths = numeric_paths(document)
+    for _ in range(data.draw(st.integers(min_value=1, max_value=4))):
+        path = data.draw(st.sampled_from(paths))
+        parent = parent_of(document, path)
+        factor = data.draw(st.sampled_from([0, -1, 0.01, 0.3, 3, 30, 1e3]))
+        parent[path[-1]] = parent[path[-1]] * factor
+    scenario = assert_accepts_or_refuses(lambda: parse_scenario(yaml.safe_dump(document)))
+    if scenario is None:
+        return
+    fractions = data.draw(st.lists(st.floats(0, 1), min_size=13, max_size=13))
+    parameters = {
+        k: lo + f * (hi - lo)
+        for (k, (lo, hi)), f in zip(scenario.bounds.items(), fractions, strict=True)
+    }
+    case = simulate_case(scenario, parameters, engine="batch")
+    for side in ("A", "B"):
+        assert all(_finite(float(case.rest[side][k])) for k in ("x", "y", "yaw_deg"))
+    assert math.isfinite(case.cost) or not case.consistent
 
 
 # ---- anchors and aliases on the node graph -----------------------------------------------------
