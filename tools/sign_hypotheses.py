@@ -66,8 +66,9 @@ STRAIGHT_DIRECTION = 5.0  # [deg] straight approach: velocity within this of the
 STRAIGHT_YAW_RATE = 0.1  # [rad/s] straight approach: |yaw rate| below this
 REACHABLE = 1.0  # [-] eq. (6) cost of a reconstructed reading: one admissible error in all
 TIE_BAND = 1.0  # [-] costs closer than this count as equally good (one admissible error)
-SCREEN_READINGS = 3  # rest readings refined per class in the screen (best straight samples) ...
-SCREEN_PLAIN = 1  # ... plus this many with the fewest changes to the printed text
+SCREEN_READINGS = 2  # rest readings refined per class in the screen: best straight samples, ...
+SCREEN_PROTOCOL = 2  # ... best protocol samples ...
+SCREEN_PLAIN = 1  # ... and the fewest changes to the printed text
 SCREEN_STARTS, SCREEN_EVALUATIONS = 2, 250  # Nelder-Mead starts x evaluations per box, screen
 FINAL_PAIRS = 8  # (class, rest reading) pairs of a case refined hard in both boxes
 FINAL_STARTS, FINAL_EVALUATIONS = 4, 600
@@ -583,9 +584,10 @@ def screen_class(task: ScreenTask) -> ClassRun:
             rest.scores[box].sampled = float(samples[box].costs(pair).min())
         rests.append(rest)
     survivors = [r for r in rests if r.survives]
-    chosen = sorted(survivors, key=lambda r: r.straight)[:SCREEN_READINGS]
-    chosen += [r for r in sorted(survivors, key=lambda r: (r.changes, r.straight))
-               if r not in chosen][:SCREEN_PLAIN]  # fmt: skip
+    chosen: list[Rest] = []
+    for order, count in ((lambda r: r.straight, SCREEN_READINGS), (lambda r: r.protocol, SCREEN_PROTOCOL),
+                         (lambda r: (r.changes, r.straight), SCREEN_PLAIN)):  # fmt: skip
+        chosen += [r for r in sorted(survivors, key=order) if r not in chosen][:count]
     for rest in chosen:
         refine_rest(samples, rest, SCREEN_STARTS, SCREEN_EVALUATIONS)
     return ClassRun(rep, samples, rests, time.perf_counter() - started)
@@ -647,6 +649,15 @@ def leading_pairs(runs: list[ClassRun]) -> list[tuple[ClassRun, Rest]]:
     fewest = min(r.changes for _, r in lead)
     lead += [p for p in reachable[FINAL_PAIRS:] if p[1].straight <= best + 2 * TIE_BAND and p[1].changes < fewest]
     return lead
+
+
+def yaw_challengers(run: ClassRun, leader: Rest) -> list[Rest]:
+    """Surviving readings of the leader's class with the same rest positions but other rest yaw
+    readings that change the printed text less: parsimony's candidates against the leader."""
+    where = {s: (leader.readings[s].x, leader.readings[s].y) for s in SIDES}
+    return [r for r in run.rests if r is not leader and r.survives and not r.finished
+            and r.changes < leader.changes
+            and all((r.readings[s].x, r.readings[s].y) == where[s] for s in SIDES)]  # fmt: skip
 
 
 def choose(pairs: list[tuple[ClassRun, Rest]]) -> tuple[tuple[ClassRun, Rest] | None, bool]:
@@ -809,10 +820,9 @@ def rules(args) -> list[str]:
         f"  most {MOMENTUM_MARGIN:g}° outside the cone of pre-impact momenta (positive speeds, directions ±30°).",
         f"- **spin**: when the impulse turns a car one way in ≥ {SPIN_DOMINANCE:.0%} of the protocol samples, some",
         "  sampled run-out turning it that way must end within E_θ_adm of the rest yaw reading.",
-        f"- **cost** (eq. 6) in each box: best sample; the {SCREEN_READINGS} best (straight box) and the {SCREEN_PLAIN} "
-        "least-changed",
-        f"  surviving readings of each class are refined in both boxes (`identify.refine`, {SCREEN_STARTS} × "
-        f"{SCREEN_EVALUATIONS} evaluations),",
+        f"- **cost** (eq. 6) in each box: best sample; of each class, the {SCREEN_READINGS} best surviving readings in the",
+        f"  straight box, the {SCREEN_PROTOCOL} best in the protocol box and the {SCREEN_PLAIN} least changed are refined in both",
+        f"  boxes (`identify.refine`, {SCREEN_STARTS} × {SCREEN_EVALUATIONS} evaluations),",
         f"  then the {FINAL_PAIRS} leading pairs of the case again ({FINAL_STARTS} × {FINAL_EVALUATIONS}, also from "
         "the earlier best points).",
         "",
@@ -824,7 +834,9 @@ def rules(args) -> list[str]:
         f"reconstructed and the pairs within {TIE_BAND:g} of the best protocol cost stand in for the reachable.",
         f"Of the reachable, those whose straight-approach cost is within {TIE_BAND:g} of the best are equally",
         "plausible (the straight box is the discriminating one), and of these the fewest changes to",
-        "the printed text wins, then the lower straight cost. The chosen reading is given in the",
+        "the printed text wins, then the lower straight cost. Before the choice is final, every",
+        "less-changed reading of its class that differs from it only in the rest yaws is finished too",
+        "and the choice is made again. The chosen reading is given in the",
         "least-changed frame of its class; of equally changed frames, the one that keeps the yaws at",
         "impact as printed (the printed 182°, 269.5° and 269° show yaws measured in [0°, 360°)).",
         "",
@@ -970,6 +982,16 @@ def run_case(case: CaseText, args, log) -> CaseResult:
             rest.scores = done.scores
             deepened.append(rest)
     picked, reachable = choose(pairs)
+    if picked is not None:
+        challengers = [(picked[0], r) for r in yaw_challengers(*picked)]
+        if challengers:
+            log(f"{case.name}: refining {len(challengers)} less-changed rest yaw readings of the choice")
+            done_challengers = run_ordered(finish_pair, challengers, workers=args.workers,
+                                           should_stop=lambda: False, on_result=lambda i, r: None)  # fmt: skip
+            for (run, rest), done in zip(challengers, done_challengers, strict=True):
+                rest.scores, rest.finished = done.scores, True
+            pairs += challengers
+            picked, reachable = choose(pairs)
     chosen = None if picked is None else chosen_frame(case, *picked, initials, reachable)
     notes = chosen_notes(scenario, chosen, initials, deepened) if chosen is not None else [
         "**No reading survives the tests: this case cannot be reconstructed as printed.**", ""]
