@@ -21,7 +21,7 @@ from sim.vehicle import MassProperties
 from tools.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
-JARI1 = ROOT / "scenarios" / "jari1.yaml"
+JARI1 = ROOT / "tests" / "data" / "jari1_check_base.yaml"  # frozen copy of scenarios/jari1.yaml
 SCENARIOS = sorted((ROOT / "scenarios").glob("jari*.yaml"))
 
 

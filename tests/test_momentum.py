@@ -525,6 +525,10 @@ def test_command_json_has_the_same_fields(capsys):
     scenario = load_scenario(TWIN)
     expected = estimate_momentum(scenario).to_dict()
     assert record.pop("scenario_sha256") == scenario.sha256
+    # the provenance block every JSON output carries (tools.output.provenance)
+    assert record.pop("command_line") == ["crashrecon", "momentum", str(TWIN), "--json"]
+    for key in ("version", "versions", "seed"):
+        record.pop(key)
     assert record == json.loads(json.dumps(expected))
 
 

@@ -21,7 +21,9 @@ FOLDER = "checkpoint"
 
 
 class FileCheckpoint:
-    def __init__(self, out: Path, manifest: dict[str, Any], *, resume: bool) -> None:
+    def __init__(
+        self, out: Path, manifest: dict[str, Any], *, resume: bool, restart: bool = False
+    ) -> None:
         self.folder = out / FOLDER
         text = json.dumps(manifest, sort_keys=True, indent=1)
         manifest_path = self.folder / "manifest.json"
@@ -33,6 +35,11 @@ class FileCheckpoint:
                                  "(scenario, bounds, seed, samples or options); run without "
                                  "--resume or choose another --out")  # fmt: skip
         else:
+            if manifest_path.exists() and not restart:
+                raise UsageError(
+                    f"{self.folder}: holds the checkpoint of an interrupted run; add --resume "
+                    "to continue it, or --restart to discard it"
+                )
             shutil.rmtree(self.folder, ignore_errors=True)
             write_atomic(manifest_path, text.encode())
 

@@ -11,7 +11,7 @@ import importlib
 import sys
 
 from sim.scenario import ScenarioError
-from tools.output import UsageError
+from tools.output import UsageError, set_command_line
 
 # each module defines NAME, HELP, add_arguments(parser) and run(args) -> int
 COMMANDS = ("replay", "identify", "momentum", "massprops", "sensitivity", "check")
@@ -47,6 +47,7 @@ def version() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    set_command_line(argv)
     chosen = next((a for a in argv if not a.startswith("-")), None)
     parser = build_parser(chosen if chosen in COMMANDS else None)
     args = parser.parse_args(argv)
@@ -59,6 +60,9 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

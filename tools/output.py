@@ -23,7 +23,18 @@ def crashrecon_version() -> str:
         return "0+unknown"
 
 
-def provenance(*, scenario_path: str, scenario_sha256: str, seed: int | None = None) -> dict:
+_command_line: list[str] | None = None
+
+
+def set_command_line(argv: list[str]) -> None:
+    """Record the arguments this invocation was given (tools.cli.main calls it)."""
+    global _command_line
+    _command_line = list(argv)
+
+
+def provenance(
+    *, scenario_path: str | None, scenario_sha256: str | None, seed: int | None = None
+) -> dict:
     """What a third party needs to re-run a result: versions, command line, inputs."""
 
     def version_of(name: str) -> str | None:
@@ -38,7 +49,7 @@ def provenance(*, scenario_path: str, scenario_sha256: str, seed: int | None = N
             "python": sys.version.split()[0],
             **{name: version_of(name) for name in ("pymunk", "numpy", "scipy", "numba")},
         },
-        "command_line": ["crashrecon", *sys.argv[1:]],
+        "command_line": ["crashrecon", *(sys.argv[1:] if _command_line is None else _command_line)],
         "scenario": scenario_path,
         "scenario_sha256": scenario_sha256,
         "seed": seed,

@@ -47,6 +47,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="output folder (default out/<scenario name>)")  # fmt: skip
     parser.add_argument("--resume", action="store_true",
                         help="continue an interrupted run from the checkpoint in DIR")  # fmt: skip
+    parser.add_argument("--restart", action="store_true",
+                        help="discard the checkpoint of an interrupted run in DIR")  # fmt: skip
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -127,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
         "max_evaluations": options.max_evaluations,
         "settings": scenario.settings.to_dict(),
     }
-    checkpoint = FileCheckpoint(out, manifest, resume=args.resume)
+    checkpoint = FileCheckpoint(out, manifest, resume=args.resume, restart=args.restart)
     stop = StopFlag()
     stop.install()
     bar = ProgressBar(enabled=False if args.quiet else None)

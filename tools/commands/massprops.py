@@ -13,7 +13,7 @@ from sim.massprops import (
     crashed_mass_properties,
 )
 from sim.vehicle import MassProperties
-from tools.output import UsageError
+from tools.output import UsageError, provenance
 
 NAME = "massprops"
 HELP = ("Estimate the yaw inertia of a vehicle as a box (paper eq. (7)) and how crush "
@@ -138,6 +138,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     if args.json:
+        record.update(provenance(scenario_path=None, scenario_sha256=None))
         print(json.dumps(record, indent=2, allow_nan=False))  # every number checked finite
     else:
         print(table(record))

@@ -9,7 +9,7 @@ import sys
 
 from identify.momentum import MAX_CONDITION, MomentumError, MomentumEstimate, estimate_momentum
 from sim.scenario import SIDES, load_scenario
-from tools.output import UsageError
+from tools.output import UsageError, provenance
 
 NAME = "momentum"
 HELP = (
@@ -107,7 +107,8 @@ def run(args: argparse.Namespace) -> int:
     for note in estimate.warnings:
         print(f"warning: {note}", file=sys.stderr)
     if args.json:
-        record = {**estimate.to_dict(), "scenario_sha256": scenario.sha256}
+        record = {**estimate.to_dict(),
+                  **provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256)}
         print(json.dumps(record, indent=2, allow_nan=False))  # every value is finite
     else:
         print(table(estimate))

@@ -51,8 +51,12 @@ def parse_assignments(assignments: list[str]) -> dict[str, float]:
     return values
 
 
-def parameters_from_result(path: str) -> dict[str, float]:
+def parameters_from_result(path: str, scenario_sha256: str | None = None) -> dict[str, float]:
     data = read_json(path)
+    recorded = data.get("scenario_sha256")
+    if scenario_sha256 and recorded and recorded != scenario_sha256:
+        print(f"warning: {path} was computed from a different scenario file (SHA-256 "
+              f"{recorded[:12]}..., this one {scenario_sha256[:12]}...)", file=sys.stderr)
     params = data.get("parameters")
     if not isinstance(params, dict):
         raise UsageError(f"{path}: key 'parameters' is missing or not an object")
@@ -73,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"warning: {warning}", file=sys.stderr)
     parameters = scenario.middle()
     if args.from_result:
-        parameters.update(parameters_from_result(args.from_result))
+        parameters.update(parameters_from_result(args.from_result, scenario.sha256))
     parameters.update(parse_assignments(args.assignments))
     for name, value in parameters.items():
         lo, hi = scenario.bounds[name]
