@@ -156,6 +156,7 @@ class Scenario:
     sha256: str  # of the file's bytes
     document: dict = field(repr=False)  # the parsed file, for result records
     warnings: tuple[Problem, ...] = ()
+    bounds_mode: str = "scenario"  # "auto": identify's speed/direction/yaw-rate bounds from momentum
 
     def has_crush_data(self) -> bool:
         return all(self.crush[s] is not None for s in SIDES)
@@ -449,7 +450,8 @@ def _duplicate_keys(r: _Reader, root: yaml.Node) -> None:
 # ---- the document -----------------------------------------------------------------------------
 
 _ROOT_KEYS = {"name", "description", "source", "vehicles", "impact", "rest", "admissible",
-              "parameters", "reference", "settings", "notes"}  # fmt: skip
+              "parameters", "reference", "settings", "identification", "notes"}  # fmt: skip
+BOUNDS_MODES = ("scenario", "auto")
 
 
 def _build(r: _Reader, root: dict, sha256: str) -> Scenario | None:
@@ -489,6 +491,11 @@ def _build(r: _Reader, root: dict, sha256: str) -> Scenario | None:
     bounds = _bounds(r, r.section(root, "parameters", "parameters"), has_crush)
     reference = _reference(r, r.section(root, "reference", "reference", optional=True), bounds)
     settings = _settings(r, r.section(root, "settings", "settings", optional=True))
+    ident = r.section(root, "identification", "identification", optional=True)
+    r.known_keys(ident, "identification", {"bounds", "notes"})
+    bounds_mode = r.text(ident, "bounds", "identification.bounds", default="scenario")
+    if bounds_mode not in BOUNDS_MODES:
+        r.fail("identification.bounds", bounds_mode, f"expected one of {', '.join(BOUNDS_MODES)}")
 
     if point is not None:
         for side in SIDES:
@@ -516,6 +523,7 @@ def _build(r: _Reader, root: dict, sha256: str) -> Scenario | None:
         sha256=sha256,
         document=root,
         warnings=tuple(r.warnings),
+        bounds_mode=bounds_mode,
     )
 
 

@@ -156,7 +156,7 @@ BAD_VALUES = [
     ("wheels-not-a-list", "vehicles.A.blocked_wheels", "FL", "vehicles.A.blocked_wheels", "'FL'",
      r"expected a list of wheel names from FL, FR, RL, RR"),
     ("unknown-top-key", "colour", "red", "colour", "'red'",
-     r"unknown key \(expected one of admissible, description, impact, .*vehicles\)"),
+     r"unknown key \(expected one of admissible, description, identification, impact, .*vehicles\)"),
     ("unknown-vehicle-key", "vehicles.A.massa_kg", 1200, "vehicles.A.massa_kg", "1200",
      r"unknown vehicle key"),
     ("unknown-impact-key", "impact.point", [1.0, 2.0], "impact.point", "[1.0, 2.0]",
@@ -352,3 +352,15 @@ def test_number_as_text_hint_fits_the_value(twin_path, write_variant, text, mess
                                                  message)) as caught:  # fmt: skip
         load_scenario(path)
     assert len(caught.value.problems) == 1
+
+
+def test_identification_bounds_mode_is_read_and_checked(twin_path, tmp_path):
+    twin_text = twin_path.read_text(encoding="utf-8")
+    path = tmp_path / "auto.yaml"
+    path.write_text(twin_text + "identification: {bounds: auto}\n", encoding="utf-8")
+    assert load_scenario(path).bounds_mode == "auto"
+    assert load_scenario(twin_path).bounds_mode == "scenario"
+    path.write_text(twin_text + "identification: {bounds: wide}\n", encoding="utf-8")
+    with pytest.raises(ScenarioError, match=r"identification\.bounds = 'wide': expected one of "
+                       r"scenario, auto"):  # fmt: skip
+        load_scenario(path)

@@ -38,9 +38,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--engine", choices=("batch", "pymunk"), default="batch",
                         help="run-out engine of the search; the winner is always re-simulated "
                         "with pymunk")  # fmt: skip
-    parser.add_argument("--bounds", choices=("scenario", "auto"), default="scenario",
+    parser.add_argument("--bounds", choices=("scenario", "auto"), default=None,
                         help="'auto': speed, direction and yaw-rate bounds from the momentum "
-                        "estimate (crashrecon momentum)")  # fmt: skip
+                        "estimate (crashrecon momentum); default: the scenario's "
+                        "identification.bounds, else 'scenario'")  # fmt: skip
     parser.add_argument("--max-evaluations", type=int, default=800,
                         help="Nelder-Mead evaluations per start (default 800)")  # fmt: skip
     parser.add_argument("--out", default=None, metavar="DIR",
@@ -114,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     for warning in scenario.warnings:
         print(f"warning: {warning}", file=sys.stderr)
-    bounds, bounds_source = choose_bounds(scenario, args.bounds)
+    bounds, bounds_source = choose_bounds(scenario, args.bounds or scenario.bounds_mode)
     out = Path(args.out) if args.out else Path("out") / Path(args.scenario).stem
     options = IdentifyOptions(samples=args.samples, seed=args.seed, starts=args.starts,
                               workers=args.workers, engine=args.engine,
