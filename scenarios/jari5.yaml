@@ -5,7 +5,28 @@ description: >-
 source: >-
   Gobbi, Mastinu & Previati, Appendix 4 and Table 3 (data from the JARI report, ref. [10]).
 notes: >-
-  PROVISIONAL - being written.
+  NOT RECONSTRUCTED. The text copy lost every minus sign;
+  tools/sign_hypotheses.py tries every reading (+-x, +-y; yaw as printed,
+  -yaw, 180-yaw, yaw+180), prunes them by geometry and physics and scores the
+  survivors, without the published speeds (docs/sign_hypotheses.md has every
+  hypothesis and its fate). The geometry is clear at impact: O lies on A's
+  centre line 1.86 m ahead of its CG (A's front) and 0.12 m inside B's front,
+  0.29 m from its centre line (B's front corner); the axes cross at 65 deg
+  (Section 4.3, lateral); Appendix 1 puts the CGs on either side of x = 0,
+  which fixes A at (-1.713, -0.730) heading 24 deg (or its rotated image).
+  B's heading (+y or -y, 89 or 91 deg) and all rest readings are left open by
+  the geometry, and NO reading reproduces the rest poses: the best protocol
+  cost (eq. 6) after the script's deeper search is about 10-11, with a
+  straight approach about 17-19, against 0.001 for JARI 4 and 0.33 for
+  JARI 1. A separate, longer search (16384 samples, 4 x 600 Nelder-Mead
+  evaluations) of the reading with B heading -y (269 as printed) and rest
+  A (6.22, 20.3, 74), B (22.83, -7.35, -101) reached 7.1, still far from
+  reconstructed. The poses below are the script's choice by its rule (the
+  least bad reachable cost, then the straight approach, then the fewest
+  changes); they are the least bad reading found, not a reconstruction,
+  and the signs of B and of the rest poses should be treated as unknown.
+  PARAMETERS: Appendix 4 ranges for e, lambda and f; K_A, K_B drop out (no
+  crush data). REFERENCE: only V_A (23.1, Table 3) is measured.
 vehicles:
   A:
     mass_kg: 977
@@ -33,26 +54,38 @@ vehicles:
     steer_deg: [0, 0]
     blocked_wheels: [RL, RR]    # Appendix 4 "Both rear"
 impact:
-  point_m: [0, 0]
-  A: {x_m: -1.713, y_m: -0.730, yaw_deg: 24}
-  B: {x_m: 0.322, y_m: 1.586, yaw_deg: 269}
+  point_m: [0, 0]               # O, origin of the paper's Fig. A1 frame (x normal to the contact surface)
+  A:
+    x_m: -1.713                 # printed 1.713: A's CG on the -x side, B's on the +x side (Appendix 1)
+    y_m: -0.730                 # printed 0.730: O then lies 1.86 m straight ahead of A, on its centre line (A's front)
+    yaw_deg: 24                 # as printed: A heads into O
+  B:
+    x_m: 0.322                  # as printed: O 0.29 m left of B's centre line
+    y_m: -1.586                 # printed 1.586: O 1.59 m ahead of B, 0.12 m inside its front (front-left corner)
+    yaw_deg: 89                 # printed 269, read 269+180 (axis taken front to rear): B heads +y into O; axes cross at 65 deg
 rest:
-  A: {x_m: 6.22, y_m: 20.3, yaw_deg: 74}
-  B: {x_m: 22.83, y_m: 7.35, yaw_deg: 101}
+  A:
+    x_m: 6.22                   # as printed
+    y_m: 20.3                   # as printed
+    yaw_deg: 106                # printed 74, read 180-74
+  B:
+    x_m: 22.83                  # as printed
+    y_m: 7.35                   # as printed
+    yaw_deg: -101               # printed 101, read -101
 admissible: {position_m: 1.0, yaw_deg: 17}
 parameters:
-  a_deg: [-30, 25]
-  e: [0.05, 0.1]
-  lambda: [0.6, 0.9]
-  K_A: 0
+  a_deg: [-30, 30]              # paper frame: x normal to the contact surface, A on the -x side: a = 0; +-30 covers the normal of A's front (24 deg)
+  e: [0.05, 0.1]                # Appendix 4
+  lambda: [0.6, 0.9]            # Appendix 4
+  K_A: 0                        # no crush data: drops out
   K_B: 0
-  f_A: [0.7, 1.0]
+  f_A: [0.7, 1.0]               # Appendix 4
   f_B: [0.7, 1.0]
-  V_A: [5, 35]
+  V_A: [5, 35]                  # wide protocol, never the measured speed
   V_B: [5, 35]
-  dir_A_deg: [-6, 54]
-  dir_B_deg: [239, 299]
-  omega_A: [-1.5, 1.5]
+  dir_A_deg: [-6, 54]           # yaw at impact +-30
+  dir_B_deg: [59, 119]
+  omega_A: [-1.5, 1.5]          # rad/s
   omega_B: [-1.5, 1.5]
 reference:
-  V_A: 23.1
+  V_A: 23.1                     # Table 3, measured

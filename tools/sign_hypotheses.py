@@ -45,13 +45,21 @@ from identify.parallel import run_ordered
 from identify.refine import refine
 from identify.sample import sobol_samples
 from identify.space import ParameterSpace
-from sim.case import COLUMN, RestArrays, cost, rest_errors, row_to_named, simulate_cases, wrap_degrees
+from sim.case import (
+    COLUMN,
+    RestArrays,
+    cost,
+    rest_errors,
+    row_to_named,
+    simulate_cases,
+    wrap_degrees,
+)
 from sim.scenario import SIDES, Pose, Scenario, load_scenario
 from sim.vehicle import Vehicle
 
 ROOT = Path(__file__).resolve().parent.parent
 
-# --- thresholds: each one a judgement, repeated in the report --------------------------
+# --- thresholds: each one a judgement, repeated in the report ------------------------------------
 OUTLINE_TOLERANCE = 0.3  # [m] O may lie this far outside an intact outline (Fig. A1 pre-deforms)
 MAX_CRUSH = 1.0  # [m] deepest plausible residual crush at O for JARI speeds (<= 23 m/s)
 SURFACE_HALF_RANGE = 30.0  # [deg] a_deg searched around the paper frame's a (x normal to surface)
@@ -77,7 +85,7 @@ DEEP_STARTS, DEEP_EVALUATIONS = 4, 800
 BOXES = ("protocol", "straight")
 
 
-# --- the printed data -----------------------------------------------------------------------
+# --- the printed data ----------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Printed:
     """A pose as the text copy prints it: unsigned CG x, y [m] and yaw [deg]."""
@@ -125,7 +133,7 @@ CASES = (
 )
 
 
-# --- readings of one printed pose -------------------------------------------------------------
+# --- readings of one printed pose ----------------------------------------------------------------
 YAW_READINGS = (  # (label, yaw from the printed theta, changes to the text)
     ("θ", 1.0, 0.0, 0),
     ("−θ", -1.0, 0.0, 1),  # the minus sign was lost
@@ -194,8 +202,11 @@ class Contact:
     face: str  # nearest face (inside) or the face O lies beyond (outside)
 
     def show(self) -> str:
-        return f"{self.face} {self.depth:.2f} in" if self.outside == 0.0 else (
-            f"{self.face} {self.outside:.2f} out")  # fmt: skip
+        return (
+            f"{self.face} {self.depth:.2f} in"
+            if self.outside == 0.0
+            else (f"{self.face} {self.outside:.2f} out")
+        )
 
 
 def contact(vehicle: Vehicle, reading: Reading) -> Contact:
@@ -306,24 +317,31 @@ def judge_initial(case: CaseText, scenario: Scenario, initial: Initial, rng) -> 
     initial.tests.append(Test("opposite sides", ra.x * rb.x < 0.0, f"x_A {ra.x:+g}, x_B {rb.x:+g}"))
     initial.surface_deg = paper_frame_surface(ra)
     share = approach_fraction(scenario, initial, rng)
-    initial.tests.append(Test("approach", share >= MIN_APPROACH_FRACTION, f"g_n > 0 in {share:.0%}"))
+    initial.tests.append(
+        Test("approach", share >= MIN_APPROACH_FRACTION, f"g_n > 0 in {share:.0%}")
+    )
     initial.tests.append(description_test(case, initial))
 
 
 def approach_fraction(scenario: Scenario, initial: Initial, rng, count: int = 4000) -> float:
     """Share of the protocol box where the material points at O approach (g_n > 0)."""
-    a = np.radians(initial.surface_deg + rng.uniform(-SURFACE_HALF_RANGE, SURFACE_HALF_RANGE, count))
+    a = np.radians(
+        initial.surface_deg + rng.uniform(-SURFACE_HALF_RANGE, SURFACE_HALF_RANGE, count)
+    )
     n = np.stack([np.cos(a), np.sin(a)], axis=-1)
     w = {}
     for side in SIDES:
         r = initial.readings[side]
-        heading = np.radians(r.yaw_deg + rng.uniform(-DIRECTION_HALF_RANGE, DIRECTION_HALF_RANGE, count))
+        heading = np.radians(
+            r.yaw_deg + rng.uniform(-DIRECTION_HALF_RANGE, DIRECTION_HALF_RANGE, count)
+        )
         speed = rng.uniform(*SPEED_RANGE, count)
         low, high = scenario.bounds[f"omega_{side}"]
         omega = rng.uniform(low, high, count)
         # velocity of the body point at O: v + omega x (O - G), MODEL.md
-        w[side] = np.stack([speed * np.cos(heading) + omega * r.y,
-                            speed * np.sin(heading) - omega * r.x], axis=-1)  # fmt: skip
+        w[side] = np.stack(
+            [speed * np.cos(heading) + omega * r.y, speed * np.sin(heading) - omega * r.x], axis=-1
+        )
     return float(np.mean(np.sum((w["A"] - w["B"]) * n, axis=-1) > 0.0))
 
 
@@ -351,7 +369,7 @@ def initial_hypotheses(case: CaseText, scenario: Scenario, rng) -> list[Initial]
     return found
 
 
-# --- step 3a: classes of the same physics ------------------------------------------------------------
+# --- step 3a: classes of the same physics --------------------------------------------------------
 SYMMETRIES = {  # frame change: (x, y, yaw_deg) -> image; any angle maps like the yaw
     "rot180": (lambda x, y, t: (-x, -y, t + 180.0)),
     "mirror y": (lambda x, y, t: (x, -y, -t)),
@@ -362,9 +380,12 @@ SYMMETRIES = {  # frame change: (x, y, yaw_deg) -> image; any angle maps like th
 def mirror_symmetric(vehicle: Vehicle) -> bool:
     """A left-right swap leaves the car unchanged (blocked wheels, steer, CG on the centre line)."""
     swap = {"FL": "FR", "FR": "FL", "RL": "RR", "RR": "RL"}
-    return (frozenset(swap[w] for w in vehicle.blocked) == vehicle.blocked
-            and math.isclose(vehicle.steer[0], -vehicle.steer[1], abs_tol=1e-12)
-            and vehicle.pre.cg_offset[1] == 0.0 and vehicle.post.cg_offset[1] == 0.0)  # fmt: skip
+    return (
+        frozenset(swap[w] for w in vehicle.blocked) == vehicle.blocked
+        and math.isclose(vehicle.steer[0], -vehicle.steer[1], abs_tol=1e-12)
+        and vehicle.pre.cg_offset[1] == 0.0
+        and vehicle.post.cg_offset[1] == 0.0
+    )
 
 
 def exact_symmetries(scenario: Scenario) -> list[str]:
@@ -413,15 +434,20 @@ def map_row(row: np.ndarray, symmetry: str) -> np.ndarray:
     return mapped
 
 
-# --- step 3b: screen a class on the protocol box -----------------------------------------------------
-def box_bounds(scenario: Scenario, initial: Initial, straight: bool) -> dict[str, tuple[float, float]]:
+# --- step 3b: screen a class on the protocol box -------------------------------------------------
+def box_bounds(
+    scenario: Scenario, initial: Initial, straight: bool
+) -> dict[str, tuple[float, float]]:
     """The scenario's bounds with a_deg from the paper frame, the protocol speeds and, per
     vehicle, the direction around its yaw (a straight approach also stills the yaw rate)."""
     bounds = dict(scenario.bounds)
-    bounds["a_deg"] = (initial.surface_deg - SURFACE_HALF_RANGE, initial.surface_deg + SURFACE_HALF_RANGE)
+    bounds["a_deg"] = (
+        initial.surface_deg - SURFACE_HALF_RANGE,
+        initial.surface_deg + SURFACE_HALF_RANGE,
+    )
     half = STRAIGHT_DIRECTION if straight else DIRECTION_HALF_RANGE
     for side in SIDES:
-        yaw = initial.readings[side].yaw_deg
+        yaw = initial.readings[side].yaw_wrapped
         bounds[f"dir_{side}_deg"] = (yaw - half, yaw + half)
         bounds[f"V_{side}"] = SPEED_RANGE
         if straight:
@@ -459,7 +485,9 @@ class Sample:
         return cost(scenario, rest_errors(scenario, self.rest))
 
 
-def draw_sample(scenario: Scenario, initial: Initial, samples: int, seed: int, straight: bool) -> Sample:
+def draw_sample(
+    scenario: Scenario, initial: Initial, samples: int, seed: int, straight: bool
+) -> Sample:
     bounds = box_bounds(scenario, initial, straight)
     variant = with_poses(scenario, at_impact=poses(initial.readings), bounds=bounds)
     space = ParameterSpace.from_bounds(bounds)
@@ -470,12 +498,18 @@ def draw_sample(scenario: Scenario, initial: Initial, samples: int, seed: int, s
         raise RuntimeError(f"no consistent sample for #{initial.number}")  # approach test prevents
     keep = np.flatnonzero(batch.consistent)
     # the change of yaw rate the impulse gives each car, eqs. (A12)-(A13)
-    change = {"A": batch.impact.omega_a - rows[:, COLUMN["omega_A"]],
-              "B": batch.impact.omega_b - rows[:, COLUMN["omega_B"]]}  # fmt: skip
+    change = {
+        "A": batch.impact.omega_a - rows[:, COLUMN["omega_A"]],
+        "B": batch.impact.omega_b - rows[:, COLUMN["omega_B"]],
+    }
     spin_up = {s: float(np.mean(change[s][keep] > 0.0)) for s in SIDES}
     stopped = rest.at_rest["A"] & rest.at_rest["B"]
-    kept = RestArrays(**{f: {s: getattr(rest, f)[s][stopped] for s in SIDES}
-                         for f in RestArrays.__dataclass_fields__})  # fmt: skip
+    kept = RestArrays(
+        **{
+            f: {s: getattr(rest, f)[s][stopped] for s in SIDES}
+            for f in RestArrays.__dataclass_fields__
+        }
+    )
     return Sample(variant, space, rows[keep][stopped], kept, spin_up, samples)
 
 
@@ -485,7 +519,9 @@ def momentum_test(initial: Initial, scenario: Scenario, rest: dict[str, Reading]
     total = np.zeros(2)
     for side in SIDES:
         start = initial.readings[side]
-        total += scenario.vehicles[side].pre.mass * np.array([rest[side].x - start.x, rest[side].y - start.y])
+        total += scenario.vehicles[side].pre.mass * np.array(
+            [rest[side].x - start.x, rest[side].y - start.y]
+        )
     direction = math.degrees(math.atan2(total[1], total[0]))
     yaw_a, yaw_b = (initial.readings[s].yaw_deg for s in SIDES)
     outside = angle_outside_cone(direction, yaw_a, yaw_b, DIRECTION_HALF_RANGE)
@@ -502,7 +538,9 @@ def angle_outside_cone(direction: float, centre_a: float, centre_b: float, half:
     return max(0.0, off - width / 2.0)
 
 
-def spin_test(initial: Initial, sample: Sample, rest: dict[str, Reading], admissible_deg: float) -> Test:
+def spin_test(
+    initial: Initial, sample: Sample, rest: dict[str, Reading], admissible_deg: float
+) -> Test:
     """When the impulse turns a car one way in >= 90 % of the samples, some sampled run-out
     turning it that way must end within E_theta_adm of the rest yaw reading."""
     details, ok = [], True
@@ -515,15 +553,26 @@ def spin_test(initial: Initial, sample: Sample, rest: dict[str, Reading], admiss
         start = initial.readings[side].yaw_deg
         turned = np.degrees(sample.rest.yaw[side]) - start
         same_way = turned[np.sign(turned) == sense]
-        reached = same_way.size > 0 and float(
-            np.abs(wrap_degrees(rest[side].yaw_deg - start - same_way)).min()) <= admissible_deg
+        reached = (
+            same_way.size > 0
+            and float(np.abs(wrap_degrees(rest[side].yaw_deg - start - same_way)).min())
+            <= admissible_deg
+        )
         ok = ok and reached
-        details.append(f"{side} {'ccw' if sense > 0 else 'cw'} {'reached' if reached else 'unreached'}")
+        details.append(
+            f"{side} {'ccw' if sense > 0 else 'cw'} {'reached' if reached else 'unreached'}"
+        )
     return Test("spin", ok, ", ".join(details))
 
 
-def refine_from(scenario: Scenario, sample: Sample, costs: np.ndarray, starts: int, evaluations: int,
-                extra: np.ndarray | None = None) -> tuple[float, np.ndarray]:
+def refine_from(
+    scenario: Scenario,
+    sample: Sample,
+    costs: np.ndarray,
+    starts: int,
+    evaluations: int,
+    extra: np.ndarray | None = None,
+) -> tuple[float, np.ndarray]:
     """Nelder-Mead (identify.refine) from the best sampled rows (and ``extra``); best of all."""
     seeds = [(sample.rows[i], float(costs[i])) for i in np.argsort(costs)[:starts]]
     if extra is not None:
@@ -541,8 +590,9 @@ def refine_rest(samples: dict[str, Sample], rest: Rest, starts: int, evaluations
     for box in BOXES:
         sample, score = samples[box], rest.scores[box]
         scenario = with_poses(sample.scenario, rest=poses(rest.readings))
-        value, row = refine_from(scenario, sample, sample.costs(rest.readings), starts, evaluations,
-                                 extra=score.row)  # fmt: skip
+        value, row = refine_from(
+            scenario, sample, sample.costs(rest.readings), starts, evaluations, extra=score.row
+        )
         score.offer(value, row)
 
 
@@ -570,30 +620,39 @@ def screen_class(task: ScreenTask) -> ClassRun:
     """Sample both boxes, judge every rest reading, refine the most promising ones."""
     started = time.perf_counter()
     rep = task.representative
-    samples = {box: draw_sample(task.scenario, rep, task.samples, task.seed, straight=box == "straight")
-               for box in BOXES}  # fmt: skip
+    samples = {
+        box: draw_sample(task.scenario, rep, task.samples, task.seed, straight=box == "straight")
+        for box in BOXES
+    }
     admissible = math.degrees(task.scenario.admissible_yaw)
     by_key = rest_pairs_by_key(task.case)
     rests = []
     for ra, rb in itertools.product(readings(task.case.rest["A"]), readings(task.case.rest["B"])):
         pair = {"A": ra, "B": rb}
         rest = Rest(pair, changes=fewest_changes(task, pair, by_key))
-        rest.tests = [momentum_test(rep, task.scenario, pair),
-                      spin_test(rep, samples["protocol"], pair, admissible)]  # fmt: skip
+        rest.tests = [
+            momentum_test(rep, task.scenario, pair),
+            spin_test(rep, samples["protocol"], pair, admissible),
+        ]
         for box in BOXES:
             rest.scores[box].sampled = float(samples[box].costs(pair).min())
         rests.append(rest)
     survivors = [r for r in rests if r.survives]
     chosen: list[Rest] = []
-    for order, count in ((lambda r: r.straight, SCREEN_READINGS), (lambda r: r.protocol, SCREEN_PROTOCOL),
-                         (lambda r: (r.changes, r.straight), SCREEN_PLAIN)):  # fmt: skip
+    for order, count in (
+        (lambda r: r.straight, SCREEN_READINGS),
+        (lambda r: r.protocol, SCREEN_PROTOCOL),
+        (lambda r: (r.changes, r.straight), SCREEN_PLAIN),
+    ):
         chosen += [r for r in sorted(survivors, key=order) if r not in chosen][:count]
     for rest in chosen:
         refine_rest(samples, rest, SCREEN_STARTS, SCREEN_EVALUATIONS)
     return ClassRun(rep, samples, rests, time.perf_counter() - started)
 
 
-def fewest_changes(task: ScreenTask, rest: dict[str, Reading], by_key: dict[tuple, dict[str, Reading]]) -> int:
+def fewest_changes(
+    task: ScreenTask, rest: dict[str, Reading], by_key: dict[tuple, dict[str, Reading]]
+) -> int:
     """Changes of (initial, rest) in the most parsimonious frame of the class."""
     best = task.representative.changes + sum(r.changes for r in rest.values())
     for member in task.members:
@@ -604,11 +663,13 @@ def fewest_changes(task: ScreenTask, rest: dict[str, Reading], by_key: dict[tupl
 
 
 def rest_pairs_by_key(case: CaseText) -> dict[tuple, dict[str, Reading]]:
-    return {pair_key({"A": a, "B": b}): {"A": a, "B": b}
-            for a, b in itertools.product(readings(case.rest["A"]), readings(case.rest["B"]))}
+    return {
+        pair_key({"A": a, "B": b}): {"A": a, "B": b}
+        for a, b in itertools.product(readings(case.rest["A"]), readings(case.rest["B"]))
+    }
 
 
-# --- step 4: the leading readings, refined hard in both boxes, and the choice ----------------------
+# --- step 4: the leading readings, refined hard in both boxes, and the choice --------------------
 def finish_pair(task: tuple[ClassRun, Rest]) -> Rest:
     run, rest = task
     refine_rest(run.samples, rest, FINAL_STARTS, FINAL_EVALUATIONS)
@@ -627,10 +688,18 @@ class DeepTask:
 def deepen_pair(task: DeepTask) -> Rest:
     """A larger fresh protocol sample and a longer refinement, for a case nothing reaches."""
     run, rest = task.run, task.rest
-    sample = draw_sample(task.scenario, run.representative, DEEP_SAMPLES, task.seed + 1, straight=False)
+    sample = draw_sample(
+        task.scenario, run.representative, DEEP_SAMPLES, task.seed + 1, straight=False
+    )
     scenario = with_poses(sample.scenario, rest=poses(rest.readings))
-    value, row = refine_from(scenario, sample, sample.costs(rest.readings), DEEP_STARTS, DEEP_EVALUATIONS,
-                             extra=rest.scores["protocol"].row)  # fmt: skip
+    value, row = refine_from(
+        scenario,
+        sample,
+        sample.costs(rest.readings),
+        DEEP_STARTS,
+        DEEP_EVALUATIONS,
+        extra=rest.scores["protocol"].row,
+    )
     rest.scores["protocol"].offer(value, row)
     return rest
 
@@ -639,7 +708,12 @@ def leading_pairs(runs: list[ClassRun]) -> list[tuple[ClassRun, Rest]]:
     """The refined pairs with the best straight-approach costs among those the protocol box
     reaches (all of them if none does), plus any pair within two tie bands of the best that
     changes the printed text less (so that parsimony has its candidates)."""
-    refined = [(run, r) for run in runs for r in run.rests if r.survives and r.scores["straight"].refined is not None]
+    refined = [
+        (run, r)
+        for run in runs
+        for r in run.rests
+        if r.survives and r.scores["straight"].refined is not None
+    ]
     if not refined:
         return []
     reachable = [p for p in refined if p[1].protocol <= REACHABLE] or refined
@@ -647,7 +721,11 @@ def leading_pairs(runs: list[ClassRun]) -> list[tuple[ClassRun, Rest]]:
     lead = reachable[:FINAL_PAIRS]
     best = lead[0][1].straight
     fewest = min(r.changes for _, r in lead)
-    lead += [p for p in reachable[FINAL_PAIRS:] if p[1].straight <= best + 2 * TIE_BAND and p[1].changes < fewest]
+    lead += [
+        p
+        for p in reachable[FINAL_PAIRS:]
+        if p[1].straight <= best + 2 * TIE_BAND and p[1].changes < fewest
+    ]
     return lead
 
 
@@ -655,9 +733,15 @@ def yaw_challengers(run: ClassRun, leader: Rest) -> list[Rest]:
     """Surviving readings of the leader's class with the same rest positions but other rest yaw
     readings that change the printed text less: parsimony's candidates against the leader."""
     where = {s: (leader.readings[s].x, leader.readings[s].y) for s in SIDES}
-    return [r for r in run.rests if r is not leader and r.survives and not r.finished
-            and r.changes < leader.changes
-            and all((r.readings[s].x, r.readings[s].y) == where[s] for s in SIDES)]  # fmt: skip
+    return [
+        r
+        for r in run.rests
+        if r is not leader
+        and r.survives
+        and not r.finished
+        and r.changes < leader.changes
+        and all((r.readings[s].x, r.readings[s].y) == where[s] for s in SIDES)
+    ]
 
 
 def choose(pairs: list[tuple[ClassRun, Rest]]) -> tuple[tuple[ClassRun, Rest] | None, bool]:
@@ -677,7 +761,7 @@ def choose(pairs: list[tuple[ClassRun, Rest]]) -> tuple[tuple[ClassRun, Rest] | 
     return min(plausible, key=lambda p: (p[1].changes, p[1].straight)), found
 
 
-# --- the chosen frame and the checks ---------------------------------------------------------------
+# --- the chosen frame and the checks -------------------------------------------------------------
 @dataclass
 class Chosen:
     run: ClassRun
@@ -689,13 +773,15 @@ class Chosen:
     reachable: bool  # did any pair of the case reach REACHABLE in the protocol box?
 
 
-def chosen_frame(case: CaseText, run: ClassRun, rest: Rest, initials: list[Initial], reachable: bool) -> Chosen:
+def chosen_frame(
+    case: CaseText, run: ClassRun, rest: Rest, initials: list[Initial], reachable: bool
+) -> Chosen:
     """The member of the class (with the rest reading mapped to it) with the fewest changes;
     of equals, the one that keeps the yaws at impact as printed (the printed 182, 269.5 and
     269 deg show that the source measures yaws in [0, 360), where no minus sign is needed)."""
     by_key = rest_pairs_by_key(case)
     rep = run.representative
-    options = [(rep, None, rest.readings)]
+    options: list[tuple[Initial, str | None, dict[str, Reading]]] = [(rep, None, rest.readings)]
     for member in initials:
         if member.image_of is None or member.image_of[0] != rep.number:
             continue
@@ -711,18 +797,36 @@ def chosen_frame(case: CaseText, run: ClassRun, rest: Rest, initials: list[Initi
 
     member, symmetry, mapped = min(options, key=order)
     protocol, straight = rest.scores["protocol"], rest.scores["straight"]
-    best = {"protocol": protocol.row if protocol.best <= straight.best else straight.row,  # nested boxes
-            "straight": straight.row}  # fmt: skip
+    best = {
+        "protocol": protocol.row
+        if protocol.best <= straight.best
+        else straight.row,  # nested boxes
+        "straight": straight.row,
+    }
     rows = {}
     for box, row in best.items():
         assert row is not None  # a chosen pair has been refined in both boxes
-        rows[box] = row if symmetry is None else map_row(row, symmetry)
+        mapped_row = row if symmetry is None else map_row(row, symmetry)
+        rows[box] = near_box(
+            mapped_row, box_bounds(run.samples[box].scenario, member, box == "straight")
+        )
     return Chosen(run, rest, member, symmetry, mapped, rows, reachable)
+
+
+def near_box(row: np.ndarray, bounds: dict[str, tuple[float, float]]) -> np.ndarray:
+    """The same point with each angle shifted by whole turns to lie nearest its bounds."""
+    shifted = row.copy()
+    for name in ("a_deg", "dir_A_deg", "dir_B_deg"):
+        middle = 0.5 * sum(bounds[name])
+        shifted[COLUMN[name]] = middle + float(wrap_degrees(np.array(row[COLUMN[name]] - middle)))
+    return shifted
 
 
 def symmetry_check(scenario: Scenario, run: ClassRun, initials: list[Initial]) -> str:
     """Simulate 32 sampled rows of one image directly; compare with the mapped representative."""
-    images = [i for i in initials if i.image_of is not None and i.image_of[0] == run.representative.number]
+    images = [
+        i for i in initials if i.image_of is not None and i.image_of[0] == run.representative.number
+    ]
     if not images:
         return "the class has no image among the survivors"
     image = images[0]
@@ -735,36 +839,59 @@ def symmetry_check(scenario: Scenario, run: ClassRun, initials: list[Initial]) -
     worst = 0.0
     for side in SIDES:
         for k in range(rows.shape[0]):
-            x, y, t = SYMMETRIES[symmetry](sample.rest.x[side][k], sample.rest.y[side][k],
-                                           math.degrees(sample.rest.yaw[side][k]))  # fmt: skip
+            x, y, t = SYMMETRIES[symmetry](
+                sample.rest.x[side][k],
+                sample.rest.y[side][k],
+                math.degrees(sample.rest.yaw[side][k]),
+            )
             gap_yaw = abs(float(wrap_degrees(np.array(math.degrees(batch.rest.yaw[side][k]) - t))))
-            worst = max(worst, math.hypot(batch.rest.x[side][k] - x, batch.rest.y[side][k] - y), gap_yaw)
-    return (f"32 rows of #{image.number} ({symmetry} image of #{run.representative.number}) simulated "
-            f"directly differ from the mapped representative by at most {worst:.1e} (m or deg)")
+            worst = max(
+                worst, math.hypot(batch.rest.x[side][k] - x, batch.rest.y[side][k] - y), gap_yaw
+            )
+    return (
+        f"32 rows of #{image.number} ({symmetry} image of #{run.representative.number}) simulated "
+        f"directly differ from the mapped representative by at most {worst:.1e} (m or deg)"
+    )
 
 
 def scenario_check(scenario: Scenario, chosen: Chosen) -> str:
     """Does the scenario file hold the chosen reading? Then its cost at the best points."""
     wrong = []
-    for label, held, want in (("impact", scenario.at_impact, chosen.member.readings),
-                              ("rest", scenario.measured_rest, chosen.rest_readings)):  # fmt: skip
+    for label, held, want in (
+        ("impact", scenario.at_impact, chosen.member.readings),
+        ("rest", scenario.measured_rest, chosen.rest_readings),
+    ):
         for side in SIDES:
             p, r = held[side], want[side]
             yaw_gap = abs(float(wrap_degrees(np.array(math.degrees(p.yaw) - r.yaw_deg))))
             if abs(p.x - r.x) > 1e-9 or abs(p.y - r.y) > 1e-9 or yaw_gap > 1e-9:
-                wrong.append(f"{label}.{side} is ({p.x:g}, {p.y:g}, {math.degrees(p.yaw):g}°), "
-                             f"chosen {r.show()}")  # fmt: skip
+                wrong.append(
+                    f"{label}.{side} is ({p.x:g}, {p.y:g}, {math.degrees(p.yaw):g}°), "
+                    f"chosen {r.show()}"
+                )
     if wrong:
         return "MISMATCH: " + "; ".join(wrong)
-    costs = {box: float(simulate_cases(scenario, chosen.rows[box][None, :]).cost[0]) for box in BOXES}
-    outside = [n for n, (lo, hi) in scenario.bounds.items()
-               if not lo - 1e-6 <= chosen.rows["protocol"][COLUMN[n]] <= hi + 1e-6]  # fmt: skip
-    return (f"holds the chosen reading; the file simulated at the best protocol point costs "
-            f"{costs['protocol']:.3f}, at the best straight point {costs['straight']:.3f}"
-            + (f" (the protocol point lies outside the file's bounds of {', '.join(outside)})" if outside else ""))
+    costs = {
+        box: float(simulate_cases(scenario, chosen.rows[box][None, :]).cost[0]) for box in BOXES
+    }
+    point = near_box(chosen.rows["protocol"], scenario.bounds)  # angles compared modulo 360
+    outside = [
+        n
+        for n, (lo, hi) in scenario.bounds.items()
+        if not lo - 1e-6 <= point[COLUMN[n]] <= hi + 1e-6
+    ]
+    return (
+        f"holds the chosen reading; the file simulated at the best protocol point costs "
+        f"{costs['protocol']:.3f}, at the best straight point {costs['straight']:.3f}"
+        + (
+            f" (the protocol point lies outside the file's bounds of {', '.join(outside)})"
+            if outside
+            else ""
+        )
+    )
 
 
-# --- the report --------------------------------------------------------------------------------------
+# --- the report ----------------------------------------------------------------------------------
 @dataclass
 class CaseResult:
     case: CaseText
@@ -775,72 +902,110 @@ class CaseResult:
     notes: list[str]
 
 
+RULES = """\
+# Sign and angle-reading hypotheses of the JARI cases
+
+Generated by `tools/sign_hypotheses.py --samples {samples} --seed {seed}`; do not edit by hand.
+
+The text copy of the paper lost every minus sign. Each printed pose (CG x, y and yaw) is read
+as (±x, ±y) with the yaw as θ, −θ (sign lost), 180−θ (measured from the opposite direction
+of the x axis) or θ+180 (vehicle axis taken front to rear); equal angles are merged.
+*Changes* counts the minus signs added plus the angle reinterpretations (θ+180 counts 2). A
+reading is shown as (x, y, yaw wrapped to (−180°, 180°]) and its label.
+
+## Rules
+
+Readings at impact (no speed is used):
+- **O on A / O on B**: O lies inside the intact outline or at most {outline} m outside it
+  (Fig. A1 pre-deforms the bodies), and at most {crush} m deep (the implied residual crush at
+  O). Outlines are the scenario's assumed lengths and widths. `front 0.42 in`: O is 0.42 m
+  inside, nearest the front face.
+- **opposite sides**: Appendix 1 puts the x axis normal to the flat contact surface through
+  O, so the CGs lie on opposite sides of x = 0. This also centres the a_deg range: 0 when A
+  is on the −x side (n points from A into B), else 180; ±{surface:g}°.
+- **approach**: share of the protocol box (a_deg range, directions ±{direction:g}° around each
+  yaw, speeds {v_low:g}–{v_high:g} m/s, the scenario's yaw rates) where the points at O approach
+  (g_n > 0); under {approach:.0%} there is no impact.
+- **description** (Section 4): at least one front is at O (a crash test drives a car into
+  the other); JARI 1, *oblique 46°*: the axes cross at 46 ± {oblique:g}°; JARI 4 and 5,
+  *lateral*: they cross at {lateral:g}° or more.
+
+Survivors that are the same crash in another frame (rotated by 180°; mirrored as well when
+both cars are left-right symmetric) form a *class*, sampled once per box (Sobol', {samples}
+rows, the scenario's bounds for e, lambda and f):
+- the **protocol** box: speeds {v_low:g}–{v_high:g} m/s, directions ±{direction:g}° around each
+  yaw, the scenario's yaw rates;
+- the **straight** box: the same, but directions ±{straight_direction:g}° and |yaw rate| ≤
+  {straight_rate:g} rad/s, as in a full-scale crash test, which guides both cars straight into
+  the impact. It lies inside the protocol box, so a reading's protocol cost is never above
+  its straight cost.
+
+Every rest reading is judged under every class:
+- **momentum**: Σ m (rest − impact) is the time integral of the total momentum; it may point
+  at most {momentum:g}° outside the cone of pre-impact momenta (positive speeds, directions
+  ±{direction:g}°).
+- **spin**: when the impulse turns a car one way in ≥ {spin:.0%} of the protocol samples, some
+  sampled run-out turning it that way must end within E_θ_adm of the rest yaw reading.
+- **cost** (eq. 6) in each box: best sample; of each class, the {screen_straight} best surviving
+  readings in the straight box, the {screen_protocol} best in the protocol box and the
+  {screen_plain} least changed are refined in both boxes (`identify.refine`, {screen_starts} ×
+  {screen_evaluations} evaluations), then the {final_pairs} leading pairs of the case again
+  ({final_starts} × {final_evaluations}, also from the earlier best points).
+
+**Choice.** With 11 free parameters against 6 rest coordinates, the protocol box fits many
+readings almost exactly, so its cost is a test, not a ranking: a reading is *reachable* when
+its protocol cost is ≤ {reachable:g} (one admissible error: 1 m or 17° over both cars). When no
+pair of a case is, its {deep_pairs} best protocol pairs are searched again, harder
+({deep_samples} fresh samples, {deep_starts} × {deep_evaluations} evaluations); if still none is,
+the case is reported as not reconstructed and the pairs within {tie:g} of the best protocol
+cost stand in for the reachable. Of the reachable, those whose straight-approach cost is
+within {tie:g} of the best are equally plausible (the straight box is the discriminating one),
+and of these the fewest changes to the printed text wins, then the lower straight cost.
+Before the choice is final, every less-changed reading of its class that differs from it
+only in the rest yaws is finished too and the choice is made again. The chosen reading is
+given in the least-changed frame of its class; of equally changed frames, the one that keeps
+the yaws at impact as printed (the printed 182°, 269.5° and 269° show yaws measured in
+[0°, 360°)).
+"""
+
+
 def rules(args) -> list[str]:
-    return [
-        "# Sign and angle-reading hypotheses of the JARI cases",
-        "",
-        f"Generated by `tools/sign_hypotheses.py --samples {args.samples} --seed {args.seed}`; "
-        "do not edit by hand.",
-        "",
-        "The text copy of the paper lost every minus sign. Each printed pose (CG x, y and yaw) is",
-        "read as (±x, ±y) with the yaw as θ, −θ (sign lost), 180−θ (measured from the opposite",
-        "direction of the x axis) or θ+180 (vehicle axis taken front to rear); equal angles are",
-        "merged. *Changes* counts the minus signs added plus the angle reinterpretations (θ+180",
-        "counts 2). A reading is shown as (x, y, yaw wrapped to (−180°, 180°]) and its label.",
-        "",
-        "## Rules",
-        "",
-        "Readings at impact (no speed is used):",
-        f"- **O on A / O on B**: O lies inside the intact outline or at most {OUTLINE_TOLERANCE} m outside it",
-        f"  (Fig. A1 pre-deforms the bodies), and at most {MAX_CRUSH} m deep (the implied residual crush",
-        "  at O). Outlines are the scenario's assumed lengths and widths. `front 0.42 in`: O is 0.42 m",
-        "  inside, nearest the front face.",
-        "- **opposite sides**: Appendix 1 puts the x axis normal to the flat contact surface through O,",
-        "  so the CGs lie on opposite sides of x = 0. This also centres the a_deg range: 0 when A is on",
-        f"  the −x side (n points from A into B), else 180; ±{SURFACE_HALF_RANGE:g}°.",
-        f"- **approach**: share of the protocol box (a_deg range, directions ±{DIRECTION_HALF_RANGE:g}° around each",
-        f"  yaw, speeds {SPEED_RANGE[0]:g}–{SPEED_RANGE[1]:g} m/s, the scenario's yaw rates) where the points at O "
-        f"approach (g_n > 0); under {MIN_APPROACH_FRACTION:.0%}",
-        "  there is no impact.",
-        "- **description** (Section 4): at least one front is at O (a crash test drives a car into the",
-        f"  other); JARI 1, *oblique 46°*: the axes cross at 46 ± {OBLIQUE_TOLERANCE:g}°; JARI 4 and 5, *lateral*:",
-        f"  they cross at {LATERAL_MIN_ANGLE:g}° or more.",
-        "",
-        "Survivors that are the same crash in another frame (rotated by 180°; mirrored as well when both",
-        "cars are left-right symmetric) form a *class*, sampled once per box (Sobol', "
-        f"{args.samples} rows, the",
-        "scenario's bounds for e, lambda and f):",
-        f"- the **protocol** box: speeds {SPEED_RANGE[0]:g}–{SPEED_RANGE[1]:g} m/s, directions ±{DIRECTION_HALF_RANGE:g}° "
-        "around each yaw, the scenario's yaw rates;",
-        f"- the **straight** box: the same, but directions ±{STRAIGHT_DIRECTION:g}° and |yaw rate| ≤ {STRAIGHT_YAW_RATE:g} rad/s,",
-        "  as in a full-scale crash test, which guides both cars straight into the impact.",
-        "",
-        "Every rest reading is judged under every class:",
-        "- **momentum**: Σ m (rest − impact) is the time integral of the total momentum; it may point at",
-        f"  most {MOMENTUM_MARGIN:g}° outside the cone of pre-impact momenta (positive speeds, directions ±30°).",
-        f"- **spin**: when the impulse turns a car one way in ≥ {SPIN_DOMINANCE:.0%} of the protocol samples, some",
-        "  sampled run-out turning it that way must end within E_θ_adm of the rest yaw reading.",
-        f"- **cost** (eq. 6) in each box: best sample; of each class, the {SCREEN_READINGS} best surviving readings in the",
-        f"  straight box, the {SCREEN_PROTOCOL} best in the protocol box and the {SCREEN_PLAIN} least changed are refined in both",
-        f"  boxes (`identify.refine`, {SCREEN_STARTS} × {SCREEN_EVALUATIONS} evaluations),",
-        f"  then the {FINAL_PAIRS} leading pairs of the case again ({FINAL_STARTS} × {FINAL_EVALUATIONS}, also from "
-        "the earlier best points).",
-        "",
-        "**Choice.** With 11 free parameters against 6 rest coordinates, the protocol box fits many",
-        "readings almost exactly, so its cost is a test, not a ranking: a reading is *reachable* when",
-        f"its protocol cost is ≤ {REACHABLE:g} (one admissible error: 1 m or 17° over both cars). When no",
-        f"pair of a case is, its {DEEP_PAIRS} best protocol pairs are searched again, harder ({DEEP_SAMPLES} fresh",
-        f"samples, {DEEP_STARTS} × {DEEP_EVALUATIONS} evaluations); if still none is, the case is reported as not",
-        f"reconstructed and the pairs within {TIE_BAND:g} of the best protocol cost stand in for the reachable.",
-        f"Of the reachable, those whose straight-approach cost is within {TIE_BAND:g} of the best are equally",
-        "plausible (the straight box is the discriminating one), and of these the fewest changes to",
-        "the printed text wins, then the lower straight cost. Before the choice is final, every",
-        "less-changed reading of its class that differs from it only in the rest yaws is finished too",
-        "and the choice is made again. The chosen reading is given in the",
-        "least-changed frame of its class; of equally changed frames, the one that keeps the yaws at",
-        "impact as printed (the printed 182°, 269.5° and 269° show yaws measured in [0°, 360°)).",
-        "",
-    ]
+    text = RULES.format(
+        samples=args.samples,
+        seed=args.seed,
+        outline=OUTLINE_TOLERANCE,
+        crush=MAX_CRUSH,
+        surface=SURFACE_HALF_RANGE,
+        direction=DIRECTION_HALF_RANGE,
+        v_low=SPEED_RANGE[0],
+        v_high=SPEED_RANGE[1],
+        approach=MIN_APPROACH_FRACTION,
+        oblique=OBLIQUE_TOLERANCE,
+        lateral=LATERAL_MIN_ANGLE,
+        straight_direction=STRAIGHT_DIRECTION,
+        straight_rate=STRAIGHT_YAW_RATE,
+        momentum=MOMENTUM_MARGIN,
+        spin=SPIN_DOMINANCE,
+        screen_straight=SCREEN_READINGS,
+        screen_protocol=SCREEN_PROTOCOL,
+        screen_plain=SCREEN_PLAIN,
+        screen_starts=SCREEN_STARTS,
+        screen_evaluations=SCREEN_EVALUATIONS,
+        final_pairs=FINAL_PAIRS,
+        final_starts=FINAL_STARTS,
+        final_evaluations=FINAL_EVALUATIONS,
+        reachable=REACHABLE,
+        deep_pairs=DEEP_PAIRS,
+        deep_samples=DEEP_SAMPLES,
+        deep_starts=DEEP_STARTS,
+        deep_evaluations=DEEP_EVALUATIONS,
+        tie=TIE_BAND,
+    )
+    return text.splitlines()
+
+
+def printed(pose: Printed) -> str:
+    return f"({pose.x}, {pose.y}, {pose.yaw_deg}°)"
 
 
 def case_report(result: CaseResult) -> list[str]:
@@ -854,65 +1019,94 @@ def case_report(result: CaseResult) -> list[str]:
     out = [
         f"## {case.name}",
         "",
-        f"Printed (unsigned): impact A ({p['A'].x}, {p['A'].y}, {p['A'].yaw_deg}°), B ({p['B'].x}, "
-        f"{p['B'].y}, {p['B'].yaw_deg}°); rest A ({q['A'].x}, {q['A'].y}, {q['A'].yaw_deg}°), B ({q['B'].x}, "
-        f"{q['B'].y}, {q['B'].yaw_deg}°). Section 4: {case.kind}"
+        f"Printed (unsigned): impact A {printed(p['A'])}, B {printed(p['B'])}; rest A "
+        f"{printed(q['A'])}, B {printed(q['B'])}. Section 4: {case.kind}"
         + (f" {case.oblique_angle_deg:g}°." if case.oblique_angle_deg else "."),
         "",
         f"Tried {len(initials)} readings at impact: {kept} kept, in {len(runs)} classes. Tried "
-        f"{rest_total} (class, rest reading) pairs: {rest_kept} kept by momentum and spin, {refined} refined, "
-        f"{len(result.finished)} finished; {reachable} reach a protocol cost ≤ {REACHABLE:g}.",
+        f"{rest_total} (class, rest reading) pairs: {rest_kept} kept by momentum and spin, "
+        f"{refined} refined, {len(result.finished)} finished; {reachable} reach a protocol cost "
+        f"≤ {REACHABLE:g}.",
         "",
     ]
     out += result.notes
-    out += finished_table(result) + classes_table(result) + initial_table(initials) + rest_matrix(result)
+    out += (
+        finished_table(result)
+        + classes_table(result)
+        + initial_table(initials)
+        + rest_matrix(result)
+    )
     return out
 
 
 def finished_table(result: CaseResult) -> list[str]:
-    out = ["### Finished pairs", "",
-           "| class | A at rest | B at rest | changes | protocol cost | straight cost | |",
-           "|---|---|---|---|---|---|---|"]  # fmt: skip
+    out = [
+        "### Finished pairs",
+        "",
+        "| class | A at rest | B at rest | changes | protocol cost | straight cost | |",
+        "|---|---|---|---|---|---|---|",
+    ]
     chosen = result.chosen
     for run, rest in sorted(result.finished, key=lambda p: p[1].straight):
         mark = "**chosen**" if chosen is not None and chosen.rest is rest else ""
-        out.append(f"| {run.representative.symmetry_class} | {rest.readings['A'].show()} | "
-                   f"{rest.readings['B'].show()} | {rest.changes} | {rest.protocol:.3f} | "
-                   f"{rest.straight:.3f} | {mark} |")  # fmt: skip
+        out.append(
+            f"| {run.representative.symmetry_class} | {rest.readings['A'].show()} | "
+            f"{rest.readings['B'].show()} | {rest.changes} | {rest.protocol:.3f} | "
+            f"{rest.straight:.3f} | {mark} |"
+        )
     return out + [""]
 
 
 def classes_table(result: CaseResult) -> list[str]:
-    out = ["### Classes", "", "| class | members | representative: A, B at impact | a_deg | rows at rest "
-           "(protocol) | impulse turns A / B ccw | best protocol / straight cost | s |",
-           "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    out = [
+        "### Classes",
+        "",
+        "| class | members | representative: A, B at impact | a_deg | rows at rest "
+        "(protocol) | impulse turns A / B ccw | best protocol / straight cost | s |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for run in result.runs:
         rep = run.representative
-        members = ", ".join(f"#{i.number}" for i in result.initials if i.symmetry_class == rep.symmetry_class)
+        members = ", ".join(
+            f"#{i.number}" for i in result.initials if i.symmetry_class == rep.symmetry_class
+        )
         alive = [r for r in run.rests if r.survives]
-        best = (f"{min(r.protocol for r in alive):.2f} / {min(r.straight for r in alive):.2f}" if alive
-                else "none survives")  # fmt: skip
+        best = (
+            f"{min(r.protocol for r in alive):.2f} / {min(r.straight for r in alive):.2f}"
+            if alive
+            else "none survives"
+        )
         sample = run.samples["protocol"]
         lo, hi = sample.space.low[COLUMN["a_deg"]], sample.space.high[COLUMN["a_deg"]]
-        out.append(f"| {rep.symmetry_class} | {members} | #{rep.number}: {rep.readings['A'].show()}, "
-                   f"{rep.readings['B'].show()} | [{lo:g}, {hi:g}] | {sample.rows.shape[0]}/{sample.drawn} | "
-                   f"{sample.spin_up['A']:.0%} / {sample.spin_up['B']:.0%} | {best} | {run.seconds:.0f} |")
+        out.append(
+            f"| {rep.symmetry_class} | {members} | #{rep.number}: {rep.readings['A'].show()}, "
+            f"{rep.readings['B'].show()} | [{lo:g}, {hi:g}] | {sample.rows.shape[0]}/"
+            f"{sample.drawn} | {sample.spin_up['A']:.0%} / {sample.spin_up['B']:.0%} | {best} | "
+            f"{run.seconds:.0f} |"
+        )
     return out + [""]
 
 
 def initial_table(initials: list[Initial]) -> list[str]:
-    out = ["### Readings at impact", "", "| # | A | B | changes | O on A | O on B | approach | "
-           "description | fate |", "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    out = [
+        "### Readings at impact",
+        "",
+        "| # | A | B | changes | O on A | O on B | approach | description | fate |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for i in initials:
         tests = {t.name: t for t in i.tests}
         if i.survives:
             fate = f"kept, class {i.symmetry_class}" + (
-                "" if i.image_of is None else f" ({i.image_of[1]} of #{i.image_of[0]})")
+                "" if i.image_of is None else f" ({i.image_of[1]} of #{i.image_of[0]})"
+            )
         else:
             fate = "pruned: " + ", ".join(t.name for t in i.tests if not t.passed)
-        out.append(f"| {i.number} | {i.readings['A'].show()} | {i.readings['B'].show()} | {i.changes} | "
-                   f"{i.contacts['A'].show()} | {i.contacts['B'].show()} | {tests['approach'].detail} | "
-                   f"{tests['description'].detail} | {fate} |")  # fmt: skip
+        out.append(
+            f"| {i.number} | {i.readings['A'].show()} | {i.readings['B'].show()} | {i.changes} | "
+            f"{i.contacts['A'].show()} | {i.contacts['B'].show()} | {tests['approach'].detail} | "
+            f"{tests['description'].detail} | {fate} |"
+        )
     return out + [""]
 
 
@@ -921,16 +1115,28 @@ def rest_matrix(result: CaseResult) -> list[str]:
     runs = result.runs
     if not runs:
         return []
-    out = ["### Rest readings under each class", "",
-           "Cell: protocol / straight cost, best sample, or refined (`r`) when refined; `✗m` pruned by "
-           "momentum, `✗sA` / `✗sB` by the spin of A / B; **bold**: the chosen pair.", "",
-           "| A at rest | B at rest | " + " | ".join(f"class {r.representative.symmetry_class}" for r in runs) + " |",
-           "|---|---|" + "---|" * len(runs)]  # fmt: skip
+    out = [
+        "### Rest readings under each class",
+        "",
+        "Cell: protocol / straight cost, best sample, or refined (`r`) when refined; `✗m` "
+        "pruned by momentum, `✗sA` / `✗sB` by the spin of A / B; **bold**: the chosen pair.",
+        "",
+        "| A at rest | B at rest | "
+        + " | ".join(f"class {r.representative.symmetry_class}" for r in runs)
+        + " |",
+        "|---|---|" + "---|" * len(runs),
+    ]
     chosen = result.chosen
     for index, first in enumerate(runs[0].rests):
-        cells = [rest_cell(run.rests[index], chosen is not None and chosen.rest is run.rests[index])
-                 for run in runs]  # fmt: skip
-        out.append(f"| {first.readings['A'].show()} | {first.readings['B'].show()} | " + " | ".join(cells) + " |")
+        cells = [
+            rest_cell(run.rests[index], chosen is not None and chosen.rest is run.rests[index])
+            for run in runs
+        ]
+        out.append(
+            f"| {first.readings['A'].show()} | {first.readings['B'].show()} | "
+            + " | ".join(cells)
+            + " |"
+        )
     return out + [""]
 
 
@@ -942,83 +1148,126 @@ def rest_cell(rest: Rest, chosen: bool) -> str:
             if t.name == "momentum":
                 marks.append("m")
             else:
-                marks += [f"s{part[0]}" for part in t.detail.split(", ") if part.endswith("unreached")]
+                marks += [
+                    f"s{part[0]}" for part in t.detail.split(", ") if part.endswith("unreached")
+                ]
         return "✗" + ",".join(marks)
     refined = rest.scores["straight"].refined is not None
     text = f"{'r' if refined else ''}{rest.protocol:.2f} / {rest.straight:.2f}"
     return f"**{text}**" if chosen else text
 
 
-# --- driver ------------------------------------------------------------------------------------------
-def run_case(case: CaseText, args, log) -> CaseResult:
-    scenario = load_scenario(ROOT / case.scenario)
-    initials = initial_hypotheses(case, scenario, np.random.default_rng(args.seed))
+# --- driver --------------------------------------------------------------------------------------
+def in_parallel(function, tasks: list, workers: int) -> list:
+    """``identify.parallel.run_ordered`` without progress or stopping: results in task order."""
+    return run_ordered(
+        function, tasks, workers=workers, should_stop=lambda: False, on_result=lambda i, r: None
+    )
+
+
+def finish(pairs: list[tuple[ClassRun, Rest]], workers: int) -> None:
+    """Refine the pairs hard; workers return copies, so the scores go back on our Rest objects."""
+    for (_, rest), done in zip(pairs, in_parallel(finish_pair, pairs, workers), strict=True):
+        rest.scores, rest.finished = done.scores, True
+
+
+def deepen(scenario: Scenario, pairs: list[tuple[ClassRun, Rest]], args) -> list[Rest]:
+    """The deeper protocol search of the best pairs of a case that nothing reaches."""
+    deep = sorted(pairs, key=lambda p: p[1].protocol)[:DEEP_PAIRS]
+    tasks = [DeepTask(scenario, run, rest, args.seed) for run, rest in deep]
+    for (_, rest), done in zip(deep, in_parallel(deepen_pair, tasks, args.workers), strict=True):
+        rest.scores = done.scores
+    return [rest for _, rest in deep]
+
+
+def screen(
+    case: CaseText, scenario: Scenario, initials: list[Initial], args, log
+) -> list[ClassRun]:
+    """Step 3: group the survivors into classes and screen each (in parallel)."""
     representatives = group_classes(initials, exact_symmetries(scenario))
-    log(f"{case.name}: {len(initials)} readings at impact, {sum(i.survives for i in initials)} kept, "
-        f"{len(representatives)} classes")
-    tasks = [ScreenTask(case, scenario, rep, tuple(i for i in initials if i.image_of is not None
-                                                   and i.image_of[0] == rep.number),
-                        args.samples, args.seed) for rep in representatives]  # fmt: skip
+    log(
+        f"{case.name}: {len(initials)} readings at impact, {sum(i.survives for i in initials)} "
+        f"kept, {len(representatives)} classes"
+    )
+    tasks = [
+        ScreenTask(case, scenario, rep, images(initials, rep), args.samples, args.seed)
+        for rep in representatives
+    ]
 
     def screened(i: int, run: ClassRun) -> None:
         alive = [r for r in run.rests if r.survives] or run.rests
-        log(f"  class {i + 1}: best protocol {min(r.protocol for r in alive):.2f}, straight "
-            f"{min(r.straight for r in alive):.2f} ({run.seconds:.0f} s)")
+        log(
+            f"  class {i + 1}: best protocol {min(r.protocol for r in alive):.2f}, straight "
+            f"{min(r.straight for r in alive):.2f} ({run.seconds:.0f} s)"
+        )
 
-    runs = run_ordered(screen_class, tasks, workers=args.workers, should_stop=lambda: False, on_result=screened)
+    return run_ordered(
+        screen_class, tasks, workers=args.workers, should_stop=lambda: False, on_result=screened
+    )
+
+
+def images(initials: list[Initial], representative: Initial) -> tuple[Initial, ...]:
+    return tuple(
+        i for i in initials if i.image_of is not None and i.image_of[0] == representative.number
+    )
+
+
+def run_case(case: CaseText, args, log) -> CaseResult:
+    """Steps 2-5 for one case."""
+    scenario = load_scenario(ROOT / case.scenario)
+    initials = initial_hypotheses(case, scenario, np.random.default_rng(args.seed))
+    runs = screen(case, scenario, initials, args, log)
     pairs = leading_pairs(runs)
-    # workers return copies: put the finished scores back on the runs' own Rest objects
-    finished = run_ordered(finish_pair, pairs, workers=args.workers, should_stop=lambda: False,
-                           on_result=lambda i, r: None)  # fmt: skip
-    for (run, rest), done in zip(pairs, finished, strict=True):
-        rest.scores, rest.finished = done.scores, True
+    finish(pairs, args.workers)
     deepened: list[Rest] = []
     if pairs and not any(p[1].protocol <= REACHABLE for p in pairs):
         log(f"{case.name}: no pair reaches {REACHABLE:g}; searching the best {DEEP_PAIRS} harder")
-        deep = sorted(pairs, key=lambda p: p[1].protocol)[:DEEP_PAIRS]
-        done_deep = run_ordered(deepen_pair, [DeepTask(scenario, run, rest, args.seed) for run, rest in deep],
-                                workers=args.workers, should_stop=lambda: False, on_result=lambda i, r: None)
-        for (run, rest), done in zip(deep, done_deep, strict=True):
-            rest.scores = done.scores
-            deepened.append(rest)
+        deepened = deepen(scenario, pairs, args)
     picked, reachable = choose(pairs)
-    if picked is not None:
-        challengers = [(picked[0], r) for r in yaw_challengers(*picked)]
-        if challengers:
-            log(f"{case.name}: refining {len(challengers)} less-changed rest yaw readings of the choice")
-            done_challengers = run_ordered(finish_pair, challengers, workers=args.workers,
-                                           should_stop=lambda: False, on_result=lambda i, r: None)  # fmt: skip
-            for (run, rest), done in zip(challengers, done_challengers, strict=True):
-                rest.scores, rest.finished = done.scores, True
-            pairs += challengers
-            picked, reachable = choose(pairs)
-    chosen = None if picked is None else chosen_frame(case, *picked, initials, reachable)
-    notes = chosen_notes(scenario, chosen, initials, deepened) if chosen is not None else [
-        "**No reading survives the tests: this case cannot be reconstructed as printed.**", ""]
-    log(f"{case.name}: " + notes[0].strip())
-    log(f"{case.name}: " + notes[6].strip() if chosen is not None else "")
+    challengers = [] if picked is None else [(picked[0], r) for r in yaw_challengers(*picked)]
+    if challengers:
+        log(f"{case.name}: finishing {len(challengers)} less-changed rest yaw readings")
+        finish(challengers, args.workers)
+        pairs += challengers
+        picked, reachable = choose(pairs)
+    if picked is None:
+        notes = ["**No reading survives the tests: this case cannot be reconstructed as printed.**"]
+        log(f"{case.name}: nothing survives")
+        return CaseResult(case, initials, runs, pairs, None, notes + [""])
+    chosen = chosen_frame(case, *picked, initials, reachable)
+    notes = chosen_notes(scenario, chosen, initials, deepened)
+    for line in (notes[0], notes[6]):  # the choice, the scenario file
+        log(f"{case.name}: {line}")
     return CaseResult(case, initials, runs, pairs, chosen, notes)
 
 
-def chosen_notes(scenario: Scenario, chosen: Chosen, initials: list[Initial], deepened: list[Rest]) -> list[str]:
-    rest = chosen.rest
-    frame = "" if chosen.symmetry is None else (
-        f" (the {chosen.symmetry} image of class representative #{chosen.run.representative.number})")
+def chosen_notes(
+    scenario: Scenario, chosen: Chosen, initials: list[Initial], deepened: list[Rest]
+) -> list[str]:
+    rest, member = chosen.rest, chosen.member
+    frame = ""
+    if chosen.symmetry is not None:
+        number = chosen.run.representative.number
+        frame = f" (the {chosen.symmetry} image of class representative #{number})"
 
     def point(box: str) -> str:
         named = row_to_named(chosen.rows[box])
         return ", ".join(f"{k} {v:.3g}" for k, v in named.items() if k not in ("K_A", "K_B"))
 
-    verdict = "" if chosen.reachable else (
-        f" **No reading reaches a protocol cost of {REACHABLE:g}, even after a deeper search of the "
-        f"{len(deepened)} best pairs ({DEEP_SAMPLES} fresh samples, {DEEP_STARTS} × {DEEP_EVALUATIONS} "
-        f"evaluations; they reach {', '.join(f'{r.protocol:.2f}' for r in deepened)}): the case is not "
-        "reconstructed as read, and this is the least bad reading.**")
+    verdict = ""
+    if not chosen.reachable:
+        reached = ", ".join(f"{r.protocol:.2f}" for r in deepened)
+        verdict = (
+            f" **No reading reaches a protocol cost of {REACHABLE:g}, even after a deeper search "
+            f"of the {len(deepened)} best pairs ({DEEP_SAMPLES} fresh samples, {DEEP_STARTS} × "
+            f"{DEEP_EVALUATIONS} evaluations; they reach {reached}): the case is not "
+            "reconstructed as read, and this is the least bad reading.**"
+        )
     lines = [
-        f"**Chosen**: #{chosen.member.number}{frame}: impact A {chosen.member.readings['A'].show()}, "
-        f"B {chosen.member.readings['B'].show()}; rest A {chosen.rest_readings['A'].show()}, "
-        f"B {chosen.rest_readings['B'].show()}; {rest.changes} changes. Protocol cost {rest.protocol:.3f}, "
-        f"straight-approach cost {rest.straight:.3f}.{verdict}",
+        f"**Chosen**: #{member.number}{frame}: impact A {member.readings['A'].show()}, "
+        f"B {member.readings['B'].show()}; rest A {chosen.rest_readings['A'].show()}, "
+        f"B {chosen.rest_readings['B'].show()}; {rest.changes} changes. Protocol cost "
+        f"{rest.protocol:.3f}, straight-approach cost {rest.straight:.3f}.{verdict}",
         f"Best protocol point (chosen frame): {point('protocol')}.",
         f"Best straight-approach point (chosen frame): {point('straight')}.",
         f"Scenario file: {scenario_check(scenario, chosen)}.",
@@ -1029,7 +1278,9 @@ def chosen_notes(scenario: Scenario, chosen: Chosen, initials: list[Initial], de
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--samples", type=int, default=2048, help="Sobol' rows per class and box (power of 2)")
+    parser.add_argument(
+        "--samples", type=int, default=2048, help="Sobol' rows per class and box (power of 2)"
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--cases", nargs="*", default=[c.name for c in CASES], help='e.g. "JARI 1"')
