@@ -478,6 +478,13 @@ def main() -> None:
         + ", ".join(f"{TITLES[c]} `{shas[c]}`" for c in cases) + ".",
         "",
     ]  # fmt: skip
+    unreconstructed = [c for c in cases if notes[c].upper().startswith("NOT RECONSTRUCTED")]
+    if unreconstructed:
+        head += [f"**Not reconstructed:** {', '.join(TITLES[c] for c in unreconstructed)} "
+                 "(the scenario's `notes:` begin \"NOT RECONSTRUCTED\": no reading of the "
+                 "sign-less appendix reproduces the rest poses). Its reference solution does not "
+                 "fit the rest positions, so its ratios measure changes around a bad fit; they "
+                 "are shown for completeness, not as a test of the paper's claim.", ""]  # fmt: skip
     if provisional or not origin["commit"]:
         head += [f"**Caution:** the scenario files were still provisional when this ran "
                  f"({', '.join(TITLES[c] for c in provisional) or 'uncommitted'}: `notes:` "
