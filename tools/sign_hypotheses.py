@@ -1004,6 +1004,30 @@ def rules(args) -> list[str]:
     return text.splitlines()
 
 
+def summary(results: list[CaseResult]) -> list[str]:
+    """One line per case: the chosen reading, its changes, its costs, the verdict."""
+    out = [
+        "## Summary",
+        "",
+        "| case | chosen reading at impact | at rest | changes | protocol cost | straight cost "
+        "| verdict |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for result in results:
+        chosen = result.chosen
+        if chosen is None:
+            out.append(f"| {result.case.name} | – | – | – | – | – | nothing survives the tests |")
+            continue
+        impact = ", ".join(f"{s} {chosen.member.readings[s].show()}" for s in SIDES)
+        rest = ", ".join(f"{s} {chosen.rest_readings[s].show()}" for s in SIDES)
+        verdict = "reconstructed" if chosen.reachable else "**not reconstructed** (least bad)"
+        out.append(
+            f"| {result.case.name} | {impact} | {rest} | {chosen.rest.changes} | "
+            f"{chosen.rest.protocol:.3f} | {chosen.rest.straight:.3f} | {verdict} |"
+        )
+    return out + [""]
+
+
 def printed(pose: Printed) -> str:
     return f"({pose.x}, {pose.y}, {pose.yaw_deg}°)"
 
@@ -1293,7 +1317,7 @@ def main(argv: list[str] | None = None) -> int:
 
     started = time.perf_counter()
     results = [run_case(case, args, log) for case in CASES if case.name in args.cases]
-    text = rules(args)
+    text = rules(args) + summary(results)
     for result in results:
         text += case_report(result)
     args.out.parent.mkdir(parents=True, exist_ok=True)
