@@ -77,6 +77,32 @@ def evidence_range(record: dict, name: str) -> str:
     return "none" if not r else f"{r['min']:.1f}-{r['max']:.1f}"
 
 
+def findings(protocol: str, record: dict, reference: dict[str, float]) -> list[str]:
+    """Plain statements the numbers support: a speed at its bound, a measured speed outside
+    the searched box, no admissible case at all."""
+    notes = []
+    bounds, params = record.get("bounds") or {}, record.get("parameters") or {}
+    for side in ("A", "B"):
+        name = f"V_{side}"
+        if name not in bounds or name not in params:
+            continue
+        lo, hi = bounds[name]
+        value = params[name]
+        if hi > lo and min(value - lo, hi - value) <= 0.01 * (hi - lo):
+            notes.append(f"  - {protocol}: {name} = {value:.2f} m/s sits at a bound of its box "
+                         f"[{lo:.2f}, {hi:.2f}]: the search wanted to go further.")  # fmt: skip
+        measured = reference.get(name)
+        if measured is not None and not lo <= measured <= hi:
+            notes.append(f"  - {protocol}: the measured {name} = {measured:.2f} m/s lies outside "
+                         f"the searched box [{lo:.2f}, {hi:.2f}], so this protocol cannot find "
+                         "it.")  # fmt: skip
+    if record.get("evidence_set", {}).get("count", 1) == 0:
+        notes.append(f"  - {protocol}: no evaluated case brings both vehicles within the "
+                     "admissible errors (cost <= 1): the reconstruction does not reach the "
+                     "evidence.")  # fmt: skip
+    return notes
+
+
 def momentum_row(path: str) -> dict:
     try:
         estimate = estimate_momentum(load_scenario(path))
@@ -133,6 +159,7 @@ def case_section(case: str, runs: dict[str, dict], momentum: dict) -> list[str]:
                          f"/ {err['A']['yaw_deg']:+.1f} deg, "
                          f"B {math.hypot(err['B']['x'], err['B']['y']):.2f} m "
                          f"/ {err['B']['yaw_deg']:+.1f} deg.")  # fmt: skip
+        lines += findings(protocol, record, ref)
         if run["code"] not in (0,):
             lines.append(f"- {protocol}: the command exited with code {run['code']}: "
                          f"{run['log'].strip().splitlines()[-1] if run['log'].strip() else ''}")
