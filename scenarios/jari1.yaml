@@ -11,9 +11,9 @@ notes: >-
   every reading (+-x, +-y; yaw as printed, -yaw, 180-yaw, yaw+180), prunes
   them by geometry and physics and scores the survivors, without the
   published speeds (docs/sign_hypotheses.md has every hypothesis and its
-  fate). At impact, O lies 0.42 m inside A's front on its centre line and
-  0.47 m inside B's front: a front-to-front oblique impact whose axes cross at
-  45 deg (Section 4.1: 46 deg). Appendix 1 puts x normal to the contact
+  fate). At impact, O lies 0.42 m inside A's front, 0.2 m right of its centre
+  line, and 0.47 m inside B's front: a front-to-front oblique impact whose
+  axes cross at 45 deg (Section 4.1: 46 deg). Appendix 1 puts x normal to the contact
   surface, so the CGs lie on either side of x = 0. Readings that put O on a
   side of A or B also pass the geometry, but none reproduces the rest poses
   with a straight approach (cost >= 4.1 against 2.4). The printed impact yaws
@@ -21,8 +21,9 @@ notes: >-
   B's y (0.07 m) and B's yaw 182 vs 178 make no difference the rest poses can
   see (classes 2, 3, 8, 9 of the report are that same crash, costs within
   the optimiser's scatter), so the printed values stand. At rest both yaws
-  read 180 - theta (117, 118): the same convention for both cars; with the
-  yaws as printed the rest is not reached as well (see the report). FIT:
+  read 180 - theta (117, 118): the same convention for both cars. With
+  either or both rest yaws as printed, the straight approach reaches only
+  3.8 (63, 118), 4.2 (117, 62) or 5.8 (63, 62), against 2.4. FIT:
   best protocol cost (eq. 6) 0.33, straight approach (velocity within 5 deg
   of the axis, no yaw rate) 2.42; the wide protocol box reaches about 0 for
   several readings (11 parameters, 6 rest coordinates), so it only tests
@@ -61,7 +62,7 @@ impact:
   point_m: [0, 0]               # O, origin of the paper's Fig. A1 frame (x normal to the contact surface)
   A:
     x_m: -1.05                  # printed 1.05: A's CG on the -x side, opposite B (Appendix 1)
-    y_m: -0.84                  # printed 0.84: with -0.84 O lies straight ahead of A (8 deg off its axis, 0.42 m inside the front); +0.84 would put O in A's left side
+    y_m: -0.84                  # printed 0.84: with -0.84 O lies straight ahead of A (8 deg off its axis, 0.42 m inside the front); +0.84 would leave O 0.54 m outside A's right side
     yaw_deg: 47                 # as printed: A heads towards O and B
   B:
     x_m: 1.28                   # as printed: on the +x side, O 1.28 m ahead of B (0.47 m inside its front)
@@ -76,7 +77,7 @@ rest:
     x_m: 0.7                    # as printed: B stops 0.6 m from its impact position
     y_m: 0.32                   # as printed
     yaw_deg: 118                # printed 62, read 180-62 like A's: B turns -64 deg, the sense the impulse gives it
-admissible: {position_m: 1.0, yaw_deg: 17}
+admissible: {position_m: 1.0, yaw_deg: 17}   # Appendix 2
 parameters:
   a_deg: [-30, 30]              # paper frame: x normal to the contact surface and A on the -x side give a = 0; +-30 deg covers the bisector of the two front faces (24.5 deg)
   e: [0.1, 0.2]                 # Appendix 2 prints a single 0.15; the paper identified 0.20: a narrow range around it

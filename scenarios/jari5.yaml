@@ -10,8 +10,9 @@ notes: >-
   -yaw, 180-yaw, yaw+180), prunes them by geometry and physics and scores the
   survivors, without the published speeds (docs/sign_hypotheses.md has every
   hypothesis and its fate). The geometry is clear at impact: O lies on A's
-  centre line 1.86 m ahead of its CG (A's front) and 0.12 m inside B's front,
-  0.29 m from its centre line (B's front corner); the axes cross at 65 deg
+  centre line 1.86 m ahead of its CG (A's front) and 0.12-0.14 m inside B's
+  front, 0.29-0.35 m from its centre line (B's front corner); the axes cross
+  at 65 deg
   (Section 4.3, lateral); Appendix 1 puts the CGs on either side of x = 0,
   which fixes A at (-1.713, -0.730) heading 24 deg (or its rotated image).
   B's heading (+y or -y, 89 or 91 deg) and all rest readings are left open by
@@ -29,17 +30,17 @@ notes: >-
   crush data). REFERENCE: only V_A (23.1, Table 3) is measured.
 vehicles:
   A:
-    mass_kg: 977
-    yaw_inertia_kgm2: 1460
-    cg_to_front_axle_m: 0.99
-    wheelbase_m: 2.5
-    track_m: 1.35
+    mass_kg: 977                # Appendix 4
+    yaw_inertia_kgm2: 1460      # Appendix 4
+    cg_to_front_axle_m: 0.99    # Appendix 4
+    wheelbase_m: 2.5            # Appendix 4
+    track_m: 1.35               # Appendix 4
     length_m: 3.92              # ASSUMED (not in the paper): a ~980 kg car on a 2.5 m wheelbase; the box estimate m(L^2+W^2)/12 (paper eq. 7) with 3.92 x 1.60 m gives 1460 kg m2, the printed inertia
     width_m: 1.60               # ASSUMED: see length_m
     front_overhang_m: 0.90      # ASSUMED: the printed impact pose puts O 1.86 m ahead of A's CG on its centre line, 0.87 m ahead of the front axle; 0.90 m is a usual front overhang for such a car (centred, 0.71 m, would leave O 0.16 m in front of the bumper)
-    rolling_resistance: 0.01
-    max_slip_angle_deg: 10
-    steer_deg: [0, 0]
+    rolling_resistance: 0.01    # Appendix 4
+    max_slip_angle_deg: 10      # Appendix 4
+    steer_deg: [0, 0]           # Appendix 4 "dx/sx 0/0"
     blocked_wheels: [FL]        # Appendix 4 "Left front"
   B:
     mass_kg: 976
@@ -60,8 +61,8 @@ impact:
     y_m: -0.730                 # printed 0.730: O then lies 1.86 m straight ahead of A, on its centre line (A's front)
     yaw_deg: 24                 # as printed: A heads into O
   B:
-    x_m: 0.322                  # as printed: O 0.29 m left of B's centre line
-    y_m: -1.586                 # printed 1.586: O 1.59 m ahead of B, 0.12 m inside its front (front-left corner)
+    x_m: 0.322                  # as printed: O 0.35 m left of B's centre line
+    y_m: -1.586                 # printed 1.586: O 1.58 m ahead of B, 0.13 m inside its front (front-left corner)
     yaw_deg: 89                 # printed 269, read 269+180 (axis taken front to rear): B heads +y into O; axes cross at 65 deg
 rest:
   A:
@@ -72,7 +73,7 @@ rest:
     x_m: 22.83                  # as printed
     y_m: 7.35                   # as printed
     yaw_deg: -101               # printed 101, read -101
-admissible: {position_m: 1.0, yaw_deg: 17}
+admissible: {position_m: 1.0, yaw_deg: 17}   # E_t_adm printed (1 m); E_theta_adm as for JARI 1 (the line is cut in Appendix 4)
 parameters:
   a_deg: [-30, 30]              # paper frame: x normal to the contact surface, A on the -x side: a = 0; +-30 covers the normal of A's front (24 deg)
   e: [0.05, 0.1]                # Appendix 4
