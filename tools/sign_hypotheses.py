@@ -11,22 +11,26 @@ from the opposite direction of an axis (MODEL.md).  This script
    and the case description of Section 4 (no speed is used);
 3. groups the survivors into classes of the same physics (the case seen in a
    frame rotated by 180 deg, or mirrored when both cars are left-right
-   symmetric, is the same crash) and screens each class once: a Sobol' sample
-   of the *wide* protocol box (speeds 5-35 m/s, never the published speeds)
-   run to rest, every reading of the rest poses judged by momentum and by the
-   sense of spin, and the best few refined by Nelder-Mead;
-4. refines the leading readings harder, scores them again with a straight
-   approach (a full-scale crash test guides both cars straight: velocity along
-   the axis, no yaw rate), and chooses (see ``choose``);
+   symmetric, is the same crash) and screens each class on two Sobol' boxes:
+   the wide protocol box (speeds 5-35 m/s, never the published speeds) and a
+   straight approach inside it (a full-scale crash test guides both cars
+   straight: velocity along the axis, no yaw rate); every reading of the rest
+   poses is judged by momentum and by the sense of spin, the best few refined;
+4. refines the leading pairs harder (a deeper protocol search when nothing
+   reaches one admissible error) and chooses (see ``choose``): reachable in
+   the protocol box, then the straight-approach cost, then the fewest changes
+   to the printed text;
 5. writes every hypothesis and its fate to ``docs/sign_hypotheses.md`` and
    checks that ``scenarios/jari*.yaml`` hold the chosen reading, by simulating
-   the scenario file itself at the best point found.
+   the scenario file itself at the best points found.
 
 The vehicles, the bounds of e, lambda, f and the yaw rates and the admissible
 errors come from the scenario files; the unsigned printed poses are
-transcribed below.
+transcribed below.  The result is deterministic for a given --samples/--seed
+(and any --workers).
 
 Run:  PYTHONPATH=. python tools/sign_hypotheses.py [--samples 2048] [--workers 2]
+      (about 7 minutes on two busy cores)
 """
 
 from __future__ import annotations
