@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import io
 import json
 import math
@@ -34,7 +35,7 @@ import subprocess
 import time
 from pathlib import Path
 
-from sim.scenario import load_scenario
+from sim.scenario import Scenario, ScenarioError, load_scenario, parse_scenario
 from tools.cli import main as crashrecon
 from tools.output import write_atomic
 
@@ -143,6 +144,17 @@ def fmt(value: float | None, digits: int = 2) -> str:
     return "n/a" if value is None or not math.isfinite(value) else f"{value:.{digits}f}"
 
 
+def cost_fmt(value: float | None) -> str:
+    """A cost with three significant digits (a near-zero cost must not print as 0.000)."""
+    return "n/a" if value is None or not math.isfinite(value) else f"{value:.3g}"
+
+
+def ratio_fmt(value: float | None) -> str:
+    if value is None or not math.isfinite(value):
+        return "n/a"
+    return f"{value:,.0f}" if abs(value) >= 100.0 else f"{value:.2f}"
+
+
 def row_at(study: dict, value: float) -> dict:
     return next(r for r in study["rows"] if r["value"] == value)
 
@@ -150,7 +162,7 @@ def row_at(study: dict, value: float) -> dict:
 def ratio_cell(study: dict, value: float) -> str:
     row = row_at(study, value)
     increase = row["cost"] - study["reference"]["cost"]
-    return f"{fmt(row['ratio'])} ({increase:+.2f})"
+    return f"{ratio_fmt(row['ratio'])} ({increase:+.2f})"
 
 
 def label(value: float, unit: str) -> str:
@@ -162,7 +174,7 @@ def cost_table(results: dict, name: str, paper: dict, values: tuple[int, ...], u
     head = "| variation | " + " | ".join(f"{TITLES[c]} ours | {TITLES[c]} paper" for c in cases)
     lines = [head + " |", "|---|" + "---:|---:|" * len(cases)]
     ref = "| reference (cost) | " + " | ".join(
-        f"1 ({fmt(results[c][name]['reference']['cost'], 3)}) | 1" for c in cases)
+        f"1 ({cost_fmt(results[c][name]['reference']['cost'])}) | 1" for c in cases)
     lines.append(ref + " |")
     for value in values:
         cells = [f"{ratio_cell(results[c][name], value)} | {fmt(paper[c][value], 1)}"
@@ -188,8 +200,16 @@ def reidentify_cells(study: dict, value: float) -> tuple[dict, dict]:
     return row["parameters"], row["change_pct"]
 
 
-def scenario_commit() -> dict:
-    """Which version of the scenario files the run used (git), and whether it is provisional."""
+def _same_values(a: Scenario, b: Scenario) -> bool:
+    """Equal loaded scenarios, whatever the comments, path and hash of their files."""
+    skip = {"path", "sha256", "document", "warnings"}
+    return all(getattr(a, f.name) == getattr(b, f.name) for f in dataclasses.fields(a)
+               if f.name not in skip)  # fmt: skip
+
+
+def scenario_commit(cases: list[str]) -> dict:
+    """Which version of the scenario files the run used (git), and whether the working tree
+    differs from it in what the loader reads or in comments only."""
 
     def git(*args: str) -> str:
         try:
@@ -200,7 +220,17 @@ def scenario_commit() -> dict:
 
     commit = git("log", "-1", "--format=%h %ad %s", "--date=short", "--", "scenarios/")
     dirty = git("status", "--porcelain", "--", "scenarios/")
-    return {"commit": commit or None, "dirty": bool(dirty), "status": dirty}
+    changed = []
+    for case in cases:
+        committed = git("show", f"HEAD:scenarios/{case}.yaml")
+        try:
+            same = _same_values(load_scenario(f"scenarios/{case}.yaml"),
+                                parse_scenario(committed))  # fmt: skip
+        except ScenarioError:
+            same = False
+        if not same:
+            changed.append(case)
+    return {"commit": commit or None, "dirty": bool(dirty), "status": dirty, "changed": changed}
 
 
 # ---- the document -----------------------------------------------------------------------------
@@ -221,7 +251,7 @@ def reference_section(results: dict, cases: list[str]) -> list[str]:
             at_bounds.append(f"{TITLES[c]}: {', '.join(edge)}")
         err = {s: f"{math.hypot(e[s]['x'], e[s]['y']):.2f} / {e[s]['yaw_deg']:+.1f}" for s in "AB"}
         lines.append(f"| {TITLES[c]} | {STUDIED[c]} | {fmt(p['V_A'])} | {fmt(p['omega_A'], 3)} | "
-                     f"{fmt(p['V_B'])} | {fmt(p['omega_B'], 3)} | {fmt(r['cost'], 3)} | "
+                     f"{fmt(p['V_B'])} | {fmt(p['omega_B'], 3)} | {cost_fmt(r['cost'])} | "
                      f"{err['A']} | {err['B']} | {PAPER_IDENTIFIED[c]} |")  # fmt: skip
     lines += ["", "e_A, e_B: rest-position error of R (eq. 5), distance / yaw. A cost of eq. "
               "(6) above 1 is outside the admissible errors (the evidence set test)."]  # fmt: skip
@@ -264,9 +294,9 @@ def table6_section(results: dict) -> list[str]:
                 cells.append(f"{fmt(paper[name][0])} ({paper[name][1]:+.1f})")
         lines.append("| " + " | ".join(cells) + " |")
     lines.append("| cost (eq. 6) | " + " | ".join([
-        fmt(j4["reference"]["cost"], 3), "n/a",
-        fmt(row_at(x, 100)["cost"], 3), "n/a", fmt(row_at(y, -100)["cost"], 3), "n/a",
-        fmt(row_at(y, 100)["cost"], 3)]) + " |")  # fmt: skip
+        cost_fmt(j4["reference"]["cost"]), "n/a",
+        cost_fmt(row_at(x, 100)["cost"]), "n/a", cost_fmt(row_at(y, -100)["cost"]), "n/a",
+        cost_fmt(row_at(y, 100)["cost"])]) + " |")  # fmt: skip
     return lines + [""]
 
 
@@ -287,8 +317,8 @@ def table8_section(results: dict) -> list[str]:
         lines.append(f"| {name} | {fmt(ref[name])} | {fmt(PAPER_REFERENCE[name])} | "
                      f"{fmt(params[name])} ({change[name]:+.1f}) | {fmt(PAPER_TABLE8[name][0])} "
                      f"({PAPER_TABLE8[name][1]:+.1f}) |")  # fmt: skip
-    lines.append(f"| cost (eq. 6) | {fmt(j4['reference']['cost'], 3)} | n/a | "
-                 f"{fmt(row_at(study, 10)['cost'], 3)} | n/a |")  # fmt: skip
+    lines.append(f"| cost (eq. 6) | {cost_fmt(j4['reference']['cost'])} | n/a | "
+                 f"{cost_fmt(row_at(study, 10)['cost'])} | n/a |")  # fmt: skip
     return lines + [""]
 
 
@@ -330,64 +360,137 @@ def implied_section(results: dict, cases: list[str]) -> list[str]:
             implied = implied_reference(results, name, paper, c)
             cells.append(f"{statistics.median(implied):.3f} ({min(implied):.3f}-"
                          f"{max(implied):.3f})" if implied else "n/a")  # fmt: skip
-        lines.append(f"| {TITLES[c]} | {fmt(results[c]['reference']['cost'], 3)} | "
+        lines.append(f"| {TITLES[c]} | {cost_fmt(results[c]['reference']['cost'])} | "
                      + " | ".join(cells) + " |")  # fmt: skip
     return lines + [""]
 
 
+STUDIES = (("cg_x", "Table 4", "mm"), ("cg_y", "Table 5", "mm"), ("yaw_inertia", "Table 7", "%"))
+
+
+def mattering_section(results: dict, cases: list[str]) -> list[str]:
+    """The paper's claim without any normalisation: which variations take the reference
+    conditions out of the admissible errors (cost of eq. 6 above 1)."""
+    lines = [
+        "## Which variations matter (no normalisation)", "",
+        "The paper's claim is that 50 mm or 10 % already matter. Without a ratio: the "
+        "smallest variation of each table, per sign, whose cost (eq. 6) with the reference "
+        "conditions exceeds 1, i.e. leaves the admissible errors (E_t_adm = 1 m, "
+        "E_th_adm = 17 deg, summed over both vehicles as in eq. 6). \"none\": no variation of "
+        "the table does; \"already\": the reference itself is above 1.", "",
+        "| case | Table 4 (x) + / - | Table 5 (y) + / - | Table 7 (inertia) + / - |",
+        "|---|---|---|---|",
+    ]  # fmt: skip
+    for c in cases:
+        cells = []
+        for name, _, unit in STUDIES:
+            study = results[c][name]
+            if study["reference"]["cost"] > 1.0:
+                cells.append("already")
+                continue
+            signs = []
+            for sign in (1, -1):
+                over = sorted(abs(r["value"]) for r in study["rows"]
+                              if r["value"] * sign > 0 and r["cost"] > 1.0)  # fmt: skip
+                signs.append(f"{'+' if sign > 0 else '-'}{over[0]:g} {unit}" if over else "none")
+            cells.append(" / ".join(signs))
+        lines.append(f"| {TITLES[c]} | " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
 def discussion(results: dict, cases: list[str]) -> list[str]:
-    """Facts computed from the results, then the reasons that do not depend on them."""
+    """Facts computed from the results, then the reasons behind the differences."""
 
     def spread(name: str, paper: dict, c: str) -> tuple[float, float, float, float]:
         study = results[c][name]
         ours = [r["ratio"] for r in study["rows"] if r["value"] != 0]
         return min(ours), max(ours), min(paper[c].values()), max(paper[c].values())
 
+    def increases(c: str) -> list[float]:
+        return [r["cost"] - results[c][name]["reference"]["cost"] for name, _, _ in STUDIES
+                for r in results[c][name]["rows"] if r["value"] != 0]  # fmt: skip
+
     lines = ["## Where and why we differ from the paper", ""]
-    facts = []
     for c in cases:
         lo, hi, plo, phi = spread("yaw_inertia", PAPER_TABLE7, c)
         x_lo, x_hi, px_lo, px_hi = spread("cg_x", PAPER_TABLE4, c)
-        facts.append(f"- {TITLES[c]}: reference cost {fmt(results[c]['reference']['cost'], 3)}; "
-                     f"our Table 7 ratios span {fmt(lo)}-{fmt(hi)} (paper {plo:g}-{phi:g}), "
-                     f"Table 4 {fmt(x_lo)}-{fmt(x_hi)} (paper {px_lo:g}-{px_hi:g}).")  # fmt: skip
-    lines += facts + [""]
-    median = {c: statistics.median(r["ratio"] for name in ("cg_x", "cg_y", "yaw_inertia")
+        lines.append(f"- {TITLES[c]}: reference cost {cost_fmt(results[c]['reference']['cost'])}; "
+                     f"our Table 7 ratios span {ratio_fmt(lo)}-{ratio_fmt(hi)} (paper "
+                     f"{plo:g}-{phi:g}), Table 4 {ratio_fmt(x_lo)}-{ratio_fmt(x_hi)} (paper "
+                     f"{px_lo:g}-{px_hi:g}).")  # fmt: skip
+    median = {c: statistics.median(r["ratio"] for name, _, _ in STUDIES
                                    for r in results[c][name]["rows"] if r["value"] != 0)
               for c in cases}  # fmt: skip
-    order = sorted(cases, key=lambda c: -median[c])
+    rise = {c: statistics.median(increases(c)) for c in cases}
+    by_ratio = sorted(cases, key=lambda c: -median[c])
+    by_rise = sorted(cases, key=lambda c: -rise[c])
     lines.append("- Sensitivity order by the median ratio of Tables 4, 5, 7: "
-                 + " > ".join(f"{TITLES[c]} ({median[c]:.2f})" for c in order)
-                 + " (paper: JARI 1 > JARI 4 > JARI 5).")  # fmt: skip
-    lower = [f"{TITLES[c]} {r['label']} ({name})" for c in cases
-             for name in ("cg_x", "cg_y", "yaw_inertia") for r in results[c][name]["rows"]
-             if r["ratio"] < 1.0]  # fmt: skip
+                 + " > ".join(f"{TITLES[c]} ({ratio_fmt(median[c])})" for c in by_ratio)
+                 + "; by the median cost increase: "
+                 + " > ".join(f"{TITLES[c]} ({rise[c]:+.2f})" for c in by_rise)
+                 + " (paper, by ratio: JARI 1 > JARI 4 > JARI 5).")  # fmt: skip
+    lower = [f"{TITLES[c]} {r['label']} ({name})" for c in cases for name, _, _ in STUDIES
+             for r in results[c][name]["rows"] if r["ratio"] < 1.0]  # fmt: skip
     if lower:
-        lines.append("- Variations that *lower* our cost (the reference is not a minimum of the "
-                     "cost in that direction, e.g. because it does not fit the rest positions): "
-                     + ", ".join(lower) + ". The paper's ratios are all above 1.")  # fmt: skip
-    lines.append("")
+        lines.append("- Variations that *lower* our cost (the reference is not a minimum in "
+                     "that direction): " + ", ".join(lower) + ". The paper's ratios are all "
+                     "above 1.")  # fmt: skip
+    tiny = [c for c in cases if results[c]["reference"]["cost"] < 0.01]
+    if tiny:
+        lines.append("- Reference costs below 0.01 (" + ", ".join(
+            f"{TITLES[c]} {cost_fmt(results[c]['reference']['cost'])}" for c in tiny)
+            + "): the rest positions are matched almost exactly, so every ratio is a cost "
+            "increase divided by almost nothing; these ratios (hundreds to tens of thousands) "
+            "are not comparable with the paper's and the cost increases in brackets are the "
+            "numbers to read.")  # fmt: skip
     if "jari4" in results:
         j4 = results["jari4"]
+        ref = j4["reference"]
+        ranges = ref.get("evidence_set", {}).get("ranges", {})
+        runs = [("+100 mm x", j4["cg_x-reidentify"], 100), ("-100 mm y", j4["cg_y-reidentify"],
+                -100), ("+100 mm y", j4["cg_y-reidentify"], 100),
+                ("+10 % inertia", j4["yaw_inertia-reidentify"], 10)]  # fmt: skip
+        flips, outside = [], []
+        for text, study, value in runs:
+            params = reidentify_cells(study, value)[0]
+            for n in REPORTED:
+                if n.startswith("omega") and params[n] * ref["parameters"][n] < 0:
+                    flips.append(f"{n} at {text}")
+                r = ranges.get(n)
+                if r and not r["min"] <= params[n] <= r["max"]:
+                    outside.append(f"{n} at {text} ({params[n]:.2f})")
+        span = ", ".join(f"{n} {ranges[n]['min']:.2f}-{ranges[n]['max']:.2f}" for n in REPORTED
+                         if ranges.get(n))  # fmt: skip
         change = reidentify_cells(j4["yaw_inertia-reidentify"], 10)[1]
-        flips = [n for n in ("omega_A", "omega_B") if
-                 reidentify_cells(j4["yaw_inertia-reidentify"], 10)[0][n]
-                 * j4["reference"]["parameters"][n] < 0]  # fmt: skip
-        lines += [f"- JARI 4, +10 % yaw inertia of A, identified again: V_A "
-                  f"{change['V_A']:+.1f} %, V_B {change['V_B']:+.1f} % (paper -16.9 %, -6.6 %); "
-                  f"yaw rates that change sign: {', '.join(flips) or 'none'} (paper: omega_B).",
-                  ""]  # fmt: skip
+        lines.append(f"- JARI 4 identified again (Tables 6, 8): yaw rates that change sign: "
+                     f"{', '.join(flips) or 'none'} (paper: omega_B in all three columns); "
+                     f"+10 % inertia moves V_A {change['V_A']:+.1f} % and V_B "
+                     f"{change['V_B']:+.1f} % (paper -16.9 %, -6.6 %). The reference "
+                     f"identification's own evidence set ({ref['evidence_set']['count']} cases "
+                     f"with cost <= 1) already spans {span}; re-identified values outside that "
+                     f"span: {', '.join(outside) or 'none'}.")  # fmt: skip
+    lines.append("")
+    needed = []
+    for c in cases:
+        implied = implied_reference(results, "yaw_inertia", PAPER_TABLE7, c)
+        ours = results[c]["reference"]["cost"]
+        if implied and ours > 0.0:
+            factor = statistics.median(implied) / ours
+            shown = f"{factor:,.0f}" if factor >= 100.0 else f"{factor:.2g}"
+            needed.append(f"{TITLES[c]} {shown} times ours")
     lines += [
         "Why the numbers differ:",
         "",
         "1. **Normalisation.** Every ratio divides by the reference cost. The paper's best "
-        "costs are not printed; its ratios of 10-190 for JARI 1 mean its reference cost was "
-        "far smaller than ours, or its cost increases far larger (the table above: the "
-        "reference cost that our cost increases would need). A small reference cost turns a "
-        "modest absolute change into a large ratio, so the ratios of two reconstructions "
-        "compare only as far as their reference costs agree. The cost increase (in brackets) "
-        "is the better-comparable number, and the ordering across cases (JARI 1 most "
-        "sensitive, JARI 5 least, in the paper) is the claim to check.",
+        "costs are not printed. With our cost increases, the paper's Table 7 ratios would "
+        "need reference costs of " + (", ".join(needed) or "n/a") + " (the table of implied "
+        "reference costs above). Much of the difference in the ratios is therefore the "
+        "difference of the reference fits, orders of magnitude either way; whether a mass "
+        "property acts alike in both models cannot be told from the ratios alone. A "
+        "small reference cost turns a modest absolute change into a large ratio, so the "
+        "ratios of two reconstructions compare only as far as their reference costs agree; "
+        "the cost increase (in brackets) and the table of variations that leave the "
+        "admissible errors are the comparable numbers.",
         "2. **The reference solution.** Ours comes from our identification of our scenario "
         "files; a different best point (another local minimum, other impact parameters) "
         "reacts differently to the same change. The paper's Table 6 reference for JARI 4 "
@@ -458,7 +561,7 @@ def main() -> None:
         print(f"{case}: done ({time.perf_counter() - started:.0f} s)", flush=True)
     wall = time.perf_counter() - started
 
-    origin = scenario_commit()
+    origin = scenario_commit(cases)
     notes = {c: " ".join(str(load_scenario(f"scenarios/{c}.yaml").document.get("notes", ""))
                          .split())[:160] for c in cases}  # fmt: skip
     shas = {c: results[c]["reference"].get("scenario_sha256", "")[:12] for c in cases}
@@ -474,7 +577,10 @@ def main() -> None:
         "",
         "Scenario files used: " + (f"last commit touching `scenarios/`: `{origin['commit']}`"
                                    if origin["commit"] else "**not committed** (working tree)")
-        + ("; the working tree differs from it" if origin["dirty"] else "") + "; sha256 "
+        + (("; the working tree differs from it in " + (
+            "the values of " + ", ".join(TITLES[c] for c in origin["changed"])
+            if origin["changed"] else "comments only (the loaded scenarios are equal)"))
+           if origin["dirty"] else "") + "; sha256 of the files read "
         + ", ".join(f"{TITLES[c]} `{shas[c]}`" for c in cases) + ".",
         "",
     ]  # fmt: skip
@@ -501,6 +607,7 @@ def main() -> None:
         "## Table 7: yaw moment of inertia changed", "",
         *cost_table(results, "yaw_inertia", PAPER_TABLE7, TABLE7_VALUES, "%", cases), "",
         *implied_section(results, cases),
+        *mattering_section(results, cases),
     ]  # fmt: skip
     if "jari4" in results:
         body += table6_section(results) + table8_section(results)
