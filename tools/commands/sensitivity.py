@@ -34,6 +34,7 @@ from identify.driver import IdentifyOptions, identify
 from identify.sample import check_sample_count
 from identify.sensitivity import (
     REPORTED,
+    CostRow,
     CostStudy,
     ReidentifyRow,
     ReidentifyStudy,
@@ -342,7 +343,9 @@ def markdown_text(study: CostStudy | ReidentifyStudy, scenario: Scenario, source
 def write_pictures(study: CostStudy | ReidentifyStudy, scenario: Scenario, out: Path) -> None:
     unit = study.unit
     what = "re-identified" if isinstance(study, ReidentifyStudy) else "reference conditions"
-    cases = [(row.label, row.case.traces, row.case.rest) for row in study.rows]
+    # by value, so that the colour map runs from the most negative to the most positive
+    rows: list[CostRow | ReidentifyRow] = sorted(study.rows, key=lambda row: row.value)
+    cases = [(row.label, row.case.traces, row.case.rest) for row in rows]
     fig = plot.variation_figure(scenario, cases, title=f"{scenario.name}: {PARAM_TEXT[study.param]}"
                                 f" of vehicle {study.vehicle} ({what})")  # fmt: skip
     save_figure(fig, out / "rest_positions.png", dpi=110)
