@@ -103,6 +103,27 @@ def findings(protocol: str, record: dict, reference: dict[str, float]) -> list[s
     return notes
 
 
+def summary_row(case: str, runs: dict[str, dict], momentum: dict) -> str:
+    measured = load_scenario(f"scenarios/{case}.yaml").reference.get("V_A")
+    pub = PUBLISHED.get(case, {})
+
+    def speed(value: float | None, side: str) -> str:
+        if value is None:
+            return "n/a"
+        error = percent(value, measured) if side == "A" else ""
+        return f"{value:.2f}" + (f" ({error})" if error and error != "n/a" else "")
+
+    def identified(protocol: str, side: str) -> str:
+        return speed((runs[protocol]["result"].get("parameters") or {}).get(f"V_{side}"), side)
+
+    def estimated(side: str) -> str:
+        return "refused" if "error" in momentum else speed(momentum[side].nominal, side)
+
+    return (f"| {case} | {fmt(measured)} | {estimated('A')} | {identified('paper', 'A')} | "
+            f"{identified('wide', 'A')} | {fmt(pub.get('V_A'))} | {estimated('B')} | "
+            f"{identified('paper', 'B')} | {identified('wide', 'B')} | {fmt(pub.get('V_B'))} |")
+
+
 def momentum_row(path: str) -> dict:
     try:
         estimate = estimate_momentum(load_scenario(path))
@@ -116,6 +137,12 @@ def case_section(case: str, runs: dict[str, dict], momentum: dict) -> list[str]:
     ref = scenario.reference
     pub = PUBLISHED.get(case, {})
     lines = [f"## {scenario.name} (`scenarios/{case}.yaml`)", ""]
+    notes = str(scenario.document.get("notes", ""))
+    if notes.upper().lstrip().startswith("NOT RECONSTRUCTED"):
+        lines += ["**Not reconstructed.** The scenario's notes say no reading of the printed "
+                  "(sign-less) data reproduces the rest positions (docs/sign_hypotheses.md); "
+                  "the numbers below belong to the least bad reading and are not a "
+                  "reconstruction.", ""]  # fmt: skip
     lines.append(f"Measured (scenario `reference`): V_A = {fmt(ref.get('V_A'))} m/s, "
                  f"V_B = {fmt(ref.get('V_B'))} m/s.")  # fmt: skip
     if "error" in momentum:
@@ -176,9 +203,14 @@ def main() -> None:
     args = parser.parse_args()
     out = Path(args.out)
     sections: list[str] = []
+    summary = ["| case | measured V_A | momentum V_A | paper protocol V_A | wide V_A | published "
+               "V_A | momentum V_B | paper protocol V_B | wide V_B | published V_B |",
+               "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for case in args.cases.split(","):
         runs = {protocol: run_case(case, protocol, out, args.seed) for protocol in PROTOCOLS}
-        sections += case_section(case, runs, momentum_row(f"scenarios/{case}.yaml"))
+        momentum = momentum_row(f"scenarios/{case}.yaml")
+        sections += case_section(case, runs, momentum)
+        summary.append(summary_row(case, runs, momentum))
         print(f"{case}: done")
     head = [
         "# Validation on the JARI crash tests",
@@ -200,6 +232,8 @@ def main() -> None:
         "identified value's error means the rest positions alone do not pin that speed down.",
         "",
     ]
+    head += ["Summary (m/s; the percentage is the error against the measured speed, the paper "
+             "gives no measured V_B):", "", *summary, ""]  # fmt: skip
     write_atomic(Path(args.doc), ("\n".join(head + sections) + "\n").encode())
     print(f"wrote {args.doc}")
 
