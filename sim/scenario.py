@@ -156,7 +156,7 @@ class Scenario:
     sha256: str  # of the file's bytes
     document: dict = field(repr=False)  # the parsed file, for result records
     warnings: tuple[Problem, ...] = ()
-    bounds_mode: str = "scenario"  # "auto": identify's speed/direction/yaw-rate bounds from momentum
+    bounds_mode: str = "scenario"  # "auto": identify bounds speeds etc. by momentum
 
     def has_crush_data(self) -> bool:
         return all(self.crush[s] is not None for s in SIDES)

@@ -16,7 +16,7 @@ from sim.engine_pymunk import run_out
 from sim.impact import BodyState
 from sim.settings import RunoutSettings
 from sim.tyres import TyreSetup, wheel_force
-from sim.vehicle import G, WHEELS
+from sim.vehicle import WHEELS, G
 
 
 def run_one(vehicle, start: BodyState, settings: RunoutSettings | None = None):

@@ -124,7 +124,8 @@ def variation_figure(scenario: Scenario, cases: list[tuple[str, dict, dict]], *,
     cmap = matplotlib.colormaps["viridis"]
     colour = {label: cmap(k / max(len(others) - 1, 1) * 0.9) for k, (label, _, _) in
               enumerate(others)}  # fmt: skip
-    colour[reference] = "0.45"
+    if reference is not None:
+        colour[reference] = "0.45"
     for side in SIDES:
         vehicle = scenario.vehicles[side]
         start = scenario.at_impact[side]
