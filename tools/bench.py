@@ -33,7 +33,8 @@ from tools.bench_identify import bench_identification
 def runout_cases(path: str, count: int):
     """Post-impact states of vehicle A for ``count`` consistent Sobol' samples."""
     scenario = load_scenario(path)
-    rows = sobol_samples(ParameterSpace.from_bounds(scenario.bounds), 4 * count, seed=1)
+    drawn = 1 << (4 * count - 1).bit_length()  # a power of two with room for the filter
+    rows = sobol_samples(ParameterSpace.from_bounds(scenario.bounds), drawn, seed=1)
     pre = pre_impact(scenario, rows)
     impact = apply_impact(scenario, rows, pre)
     keep = np.flatnonzero(is_consistent(scenario, rows, impact))[:count]
