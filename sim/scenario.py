@@ -27,8 +27,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-import re
-import reprlib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -37,6 +35,7 @@ import yaml
 
 from sim.conditions import PARAMETER_NAMES
 from sim.massprops import CRUSHED_ENDS, crashed_mass_properties
+from sim.scenario_reader import Problem, Reader, ScenarioError
 from sim.settings import RunoutSettings
 from sim.vehicle import WHEELS, MassProperties, Vehicle
 
@@ -76,56 +75,6 @@ _MAX_STEPS = 10_000_000  # run-out time steps (max_time_s / dt_s) a case may tak
 _NOT_ROAD_VEHICLE = "no road vehicle has such a value (a unit slip?)"
 
 
-@dataclass(frozen=True)
-class Problem:
-    """One thing wrong with a scenario file."""
-
-    path: str  # the file
-    key: str  # dotted key path, e.g. "vehicles.A.mass_kg"
-    value: Any  # the offending value (or a "<marker>" such as "<missing>")
-    message: str  # what is wrong
-
-    def __str__(self) -> str:
-        """One line, whatever the file holds: control and format characters are escaped."""
-        return (f"{_printable(self.path)}: {_printable(self.key)} = {_shown(self.value)}: "
-                f"{_printable(self.message)}")  # fmt: skip
-
-
-def _printable(text: str) -> str:
-    if text.isprintable():
-        return text
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)  # \r, \x00, \u202e
-
-
-_REPR = reprlib.Repr()
-_REPR.maxlevel = 3
-_REPR.maxstring = 60
-_REPR.maxother = 60
-_REPR.maxlist = _REPR.maxdict = _REPR.maxtuple = _REPR.maxset = 6
-
-
-def _shown(value: Any) -> str:
-    """A short, bounded rendering of any parsed value (aliases make huge graphs cheap)."""
-    if isinstance(value, str) and value.startswith("<") and value.endswith(">"):
-        return value  # a marker, not a value of the file
-    try:
-        shown = _REPR.repr(value)
-    except Exception:  # e.g. an int too long to print; the type still helps
-        shown = f"<{type(value).__name__}>"
-    return shown if len(shown) <= 80 else shown[:77] + "..."
-
-
-class ScenarioError(ValueError):
-    """A scenario file that cannot be used; ``problems`` lists every finding.
-
-    ``warnings`` holds the soft findings made before the loader gave up, so that
-    ``crashrecon check`` can list those as well.
-    """
-
-    def __init__(self, problems: list[Problem], warnings: list[Problem] | None = None) -> None:
-        self.problems = list(problems)
-        self.warnings = list(warnings or ())
-        super().__init__("\n".join(str(p) for p in self.problems))
 
 
 @dataclass(frozen=True)
@@ -166,175 +115,6 @@ class Scenario:
         return {name: 0.5 * (lo + hi) for name, (lo, hi) in self.bounds.items()}
 
 
-def _interval(low: float | None, high: float | None) -> str:
-    if low is None:
-        return f"must be at most {high}"
-    if high is None:
-        return f"must be at least {low}"
-    return f"must lie in [{low}, {high}]"
-
-
-class _Reader:
-    """Typed access to the parsed YAML that records problems instead of raising."""
-
-    def __init__(self, path: str) -> None:
-        self.path = path
-        self.problems: list[Problem] = []
-        self.warnings: list[Problem] = []
-
-    def fail(self, key: str, value: Any, message: str) -> None:
-        self.problems.append(Problem(self.path, key, value, message))
-
-    def warn(self, key: str, value: Any, message: str) -> None:
-        self.warnings.append(Problem(self.path, key, value, message))
-
-    def mapping(self, node: Any, key: str, *, optional: bool = False) -> dict | None:
-        if node is None and optional:
-            return None
-        if not isinstance(node, dict):
-            self.fail(key, "<missing>" if node is None else node, "expected a mapping")
-            return None
-        return node
-
-    def section(self, parent: dict | None, name: str, key: str, *,
-                optional: bool = False) -> dict | None:  # fmt: skip
-        """The mapping ``parent[name]``; a missing one is reported once, as missing."""
-        if parent is None:
-            return None
-        if name not in parent:
-            if not optional:
-                self.fail(key, "<missing>", "required key is missing")
-            return None
-        return self.mapping(parent[name], key, optional=optional)
-
-    def known_keys(self, node: dict | None, key: str, known: set[str] | tuple[str, ...],
-                   what: str = "key") -> None:  # fmt: skip
-        """An unknown key is an error: a typo must not silently drop a value."""
-        if node is None:
-            return
-        for k in node:
-            if k not in known:
-                self.fail(f"{key}.{k}" if key else str(k), node[k],
-                          f"unknown {what} (expected one of "
-                          f"{', '.join(sorted(map(str, known)))})")  # fmt: skip
-
-    def child(self, node: dict | None, name: str, key: str, *, optional: bool = False) -> Any:
-        if node is None:
-            return None
-        if name not in node:
-            if not optional:
-                self.fail(key, "<missing>", "required key is missing")
-            return None
-        return node[name]
-
-    def number(
-        self,
-        node: dict | None,
-        name: str,
-        key: str,
-        *,
-        optional: bool = False,
-        default: float | None = None,
-        positive: bool = False,
-        nonnegative: bool = False,
-        low: float | None = None,
-        high: float | None = None,
-        why: str = "",
-    ) -> float | None:
-        if node is not None and name not in node and optional:
-            return default
-        value = self.child(node, name, key)
-        if value is None:
-            if node is not None and name in node:
-                self.fail(key, value, "expected a number, got nothing")
-            return None
-        return self.check_number(
-            value, key, positive=positive, nonnegative=nonnegative, low=low, high=high, why=why
-        )
-
-    def check_number(
-        self,
-        value: Any,
-        key: str,
-        *,
-        positive: bool = False,
-        nonnegative: bool = False,
-        low: float | None = None,
-        high: float | None = None,
-        why: str = "",
-    ) -> float | None:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            self.fail(key, value, _not_a_number(value))
-            return None
-        try:
-            number = float(value)
-        except OverflowError:  # an int beyond the float range
-            self.fail(key, value, "must be a finite number (too large)")
-            return None
-        if not math.isfinite(number):
-            self.fail(key, value, "must be a finite number")
-            return None
-        if positive and number <= 0.0:
-            self.fail(key, value, "must be positive")
-            return None
-        if nonnegative and number < 0.0:
-            self.fail(key, value, "must not be negative")
-            return None
-        if low is not None and number < low or high is not None and number > high:
-            self.fail(key, value, _interval(low, high) + (f": {why}" if why else ""))
-            return None
-        return number
-
-    def pair(self, node: dict | None, name: str, key: str, *, optional: bool = False,
-             default: tuple[float, float] | None = None,
-             limit: float | None = None) -> tuple[float, float] | None:  # fmt: skip
-        if node is not None and name not in node and optional:
-            return default
-        value = self.child(node, name, key)
-        if value is None:
-            if node is not None and name in node:
-                self.fail(key, value, "expected a list of two numbers, got nothing")
-            return None
-        if not isinstance(value, list) or len(value) != 2:
-            self.fail(key, value, "expected a list of two numbers")
-            return None
-        low = None if limit is None else -limit
-        a = self.check_number(value[0], f"{key}[0]", low=low, high=limit)
-        b = self.check_number(value[1], f"{key}[1]", low=low, high=limit)
-        return None if a is None or b is None else (a, b)
-
-    def text(self, node: dict | None, name: str, key: str, *, default: str) -> str:
-        if node is None or name not in node:
-            return default
-        value = node[name]
-        if not isinstance(value, str):
-            self.fail(key, value, f"expected text, got {_type_name(value)}")
-            return default
-        return value
-
-
-def _type_name(value: Any) -> str:
-    if value is None:
-        return "nothing"
-    return {"str": "text", "dict": "a mapping", "list": "a list"}.get(
-        type(value).__name__, type(value).__name__
-    )
-
-
-_EXPONENT = re.compile(r"^\s*([-+]?)(\d*)(?:\.(\d*))?[eE]([-+]?)(\d+)\s*$")
-
-
-def _not_a_number(value: Any) -> str:
-    message = f"expected a number, got {_type_name(value)}"
-    match = _EXPONENT.match(value) if isinstance(value, str) else None
-    if match is None or not (match[2] or match[3]):
-        return message
-    # YAML 1.1 (PyYAML) reads a number with an exponent only with a decimal point and a
-    # signed exponent: 1e3 and 1.2e3 are text, 1.0e+3 and 1.2e+3 numbers
-    sign, whole, fraction, exp_sign, exponent = match.groups()
-    fixed = f"{sign}{whole or '0'}.{fraction or '0'}e{exp_sign or '+'}{exponent}"
-    return message + f" (YAML reads {value.strip()} as text: write {fixed})"
-
 
 # ---- the file ---------------------------------------------------------------------------------
 
@@ -361,7 +141,7 @@ def load_scenario(path: str | Path) -> Scenario:
 
 def parse_scenario(text: str, *, source: str = "<string>", sha256: str | None = None) -> Scenario:
     """Validate scenario YAML text (``source`` names it in messages)."""
-    reader = _Reader(source)
+    reader = Reader(source)
     document, readable = _parse_yaml(reader, text)
     if not readable:
         raise ScenarioError(reader.problems)
@@ -382,7 +162,7 @@ def parse_scenario(text: str, *, source: str = "<string>", sha256: str | None = 
     return scenario
 
 
-def _parse_yaml(r: _Reader, text: str) -> tuple[Any, bool]:
+def _parse_yaml(r: Reader, text: str) -> tuple[Any, bool]:
     """One YAML document as Python data, and whether it could be read at all.
 
     A parse failure is a problem that ends the reading; a duplicate key is a
@@ -414,7 +194,7 @@ def _parse_yaml(r: _Reader, text: str) -> tuple[Any, bool]:
 _MERGE_TAG = "tag:yaml.org,2002:merge"
 
 
-def _duplicate_keys(r: _Reader, root: yaml.Node) -> None:
+def _duplicate_keys(r: Reader, root: yaml.Node) -> None:
     """Each key given twice in one mapping (YAML would keep the last one silently).
 
     Walks the node graph once per node, so aliases cost nothing and loops end.
@@ -454,7 +234,7 @@ _ROOT_KEYS = {"name", "description", "source", "vehicles", "impact", "rest", "ad
 BOUNDS_MODES = ("scenario", "auto")
 
 
-def _build(r: _Reader, root: dict, sha256: str) -> Scenario | None:
+def _build(r: Reader, root: dict, sha256: str) -> Scenario | None:
     r.known_keys(root, "", _ROOT_KEYS)
     name = r.text(root, "name", "name", default=Path(r.path).stem)
     r.text(root, "description", "description", default="")
@@ -535,14 +315,14 @@ _VEHICLE_KEYS = {"mass_kg", "yaw_inertia_kgm2", "cg_to_front_axle_m", "cg_offset
                  "notes"}  # fmt: skip
 
 
-def _limited(r: _Reader, node: dict, name: str, key: str) -> float | None:
+def _limited(r: Reader, node: dict, name: str, key: str) -> float | None:
     """A positive vehicle quantity inside the road-vehicle limits of ``_VEHICLE_LIMITS``."""
     low, high = _VEHICLE_LIMITS[name]
     return r.number(node, name, f"{key}.{name}", positive=True, low=low, high=high,
                     why=_NOT_ROAD_VEHICLE)  # fmt: skip
 
 
-def _vehicle(r: _Reader, node: dict | None,
+def _vehicle(r: Reader, node: dict | None,
              key: str) -> tuple[Vehicle | None, Vehicle | None, float | None]:  # fmt: skip
     """The vehicle (None if it has problems), its shape alone (for the contact check), crush_m."""
     if node is None:
@@ -626,7 +406,7 @@ _POST_KEYS = ("mass_kg", "yaw_inertia_kgm2", "cg_offset_m", "from_crush", "notes
 _FROM_CRUSH_KEYS = ("crush_m", "crushed_end", "deformed_mass_kg", "deformed_shift_m", "notes")
 
 
-def _post_impact(r: _Reader, node: dict, key: str, pre: MassProperties | None,
+def _post_impact(r: Reader, node: dict, key: str, pre: MassProperties | None,
                  geometry: Vehicle | None,
                  crush: float | None) -> MassProperties | None:  # fmt: skip
     """The crashed vehicle of the run-out: as given, built from crush data, or the intact one."""
@@ -665,7 +445,7 @@ def _post_impact(r: _Reader, node: dict, key: str, pre: MassProperties | None,
     return post
 
 
-def _from_crush(r: _Reader, value: Any, key: str, pre: MassProperties | None,
+def _from_crush(r: Reader, value: Any, key: str, pre: MassProperties | None,
                 geometry: Vehicle | None,
                 vehicle_crush: float | None) -> MassProperties | None:  # fmt: skip
     """Crashed mass properties from crush data (paper Section 5.1, ``sim.massprops``)."""
@@ -722,7 +502,7 @@ def _from_crush(r: _Reader, value: Any, key: str, pre: MassProperties | None,
         return None
 
 
-def _check_cg(r: _Reader, key: str, vehicle: Vehicle, props: MassProperties) -> None:
+def _check_cg(r: Reader, key: str, vehicle: Vehicle, props: MassProperties) -> None:
     """The actual CG must stay between the axles and inside the track (positive wheel loads)."""
     x = vehicle.cg_to_front_axle - props.cg_offset[0]
     if not 0.0 < x < vehicle.wheelbase:
@@ -731,7 +511,7 @@ def _check_cg(r: _Reader, key: str, vehicle: Vehicle, props: MassProperties) -> 
         r.fail(key, list(props.cg_offset), "moves the CG outside the track")
 
 
-def _check_inertia(r: _Reader, key: str, vehicle: Vehicle, props: MassProperties, *,
+def _check_inertia(r: Reader, key: str, vehicle: Vehicle, props: MassProperties, *,
                    warn: bool) -> None:  # fmt: skip
     """A radius of gyration that fits in the outline; a warning far from the box estimate.
 
@@ -754,7 +534,7 @@ def _check_inertia(r: _Reader, key: str, vehicle: Vehicle, props: MassProperties
                f"{box:.0f} kg m2 (paper eq. 7); check the value and its units")  # fmt: skip
 
 
-def _wheels(r: _Reader, value: Any, key: str) -> frozenset[str] | None:
+def _wheels(r: Reader, value: Any, key: str) -> frozenset[str] | None:
     if value is None:
         return frozenset()
     if not isinstance(value, list):
@@ -773,7 +553,7 @@ def _wheels(r: _Reader, value: Any, key: str) -> frozenset[str] | None:
     return None if bad else frozenset(names)
 
 
-def _check_contact(r: _Reader, side: str, vehicle: Vehicle, pose: Pose,
+def _check_contact(r: Reader, side: str, vehicle: Vehicle, pose: Pose,
                    point: tuple[float, float]) -> None:  # fmt: skip
     """Warn when O lies outside the vehicle's outline at impact (beyond EDGE_TOLERANCE)."""
     c, s = math.cos(pose.yaw), math.sin(pose.yaw)
@@ -790,7 +570,7 @@ def _check_contact(r: _Reader, side: str, vehicle: Vehicle, pose: Pose,
                "impulse acts at a point the vehicle does not reach")  # fmt: skip
 
 
-def _pose(r: _Reader, parent: dict | None, side: str, key: str) -> Pose | None:
+def _pose(r: Reader, parent: dict | None, side: str, key: str) -> Pose | None:
     node = r.section(parent, side, key)
     if node is None:
         return None
@@ -825,7 +605,7 @@ _PARAMETER_RANGES: dict[str, tuple[float | None, float | None]] = {
 _POSITIVE_PARAMETERS = ("f_A", "f_B")  # a tyre on a road always has some friction
 
 
-def _bounds(r: _Reader, node: dict | None,
+def _bounds(r: Reader, node: dict | None,
             has_crush: bool) -> dict[str, tuple[float, float]] | None:  # fmt: skip
     if node is None:
         return None
@@ -865,7 +645,7 @@ def _bounds(r: _Reader, node: dict | None,
     return result if len(result) == len(PARAMETER_NAMES) else None
 
 
-def _reference(r: _Reader, node: dict | None,
+def _reference(r: Reader, node: dict | None,
                bounds: dict[str, tuple[float, float]] | None) -> dict[str, float]:  # fmt: skip
     """Measured values for validation; a parameter's value outside its bounds is a warning."""
     if node is None:
@@ -900,7 +680,7 @@ _SETTING_KEYS = {
 _SETTING_LIMITS = {"dt_s": 0.05, "max_time_s": 600.0}  # [s] upper limits
 
 
-def _settings(r: _Reader, node: dict | None) -> RunoutSettings | None:
+def _settings(r: Reader, node: dict | None) -> RunoutSettings | None:
     if node is None:
         return RunoutSettings()
     values: dict[str, Any] = {}
