@@ -114,7 +114,8 @@ def _sync_folder(folder: Path) -> None:
 
 
 def write_json(path: Path, record: dict) -> None:
-    text = json.dumps(_clean(record), indent=2, allow_nan=False) + "\n"
+    # default=str: a YAML value JSON has no type for (a date in a note) stays readable
+    text = json.dumps(_clean(record), indent=2, allow_nan=False, default=str) + "\n"
     write_atomic(path, text.encode())
 
 

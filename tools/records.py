@@ -71,4 +71,6 @@ def case_record(scenario: Scenario, case: CaseRecord) -> dict:
             "yaw_deg": math.degrees(scenario.admissible_yaw),
         },
         "settings": scenario.settings.to_dict(),
+        # the whole input, so the record re-runs without the original file
+        "scenario_document": scenario.document,
     }
