@@ -16,6 +16,17 @@ class UsageError(Exception):
     """A bad option value or file given on the command line (exit code 2)."""
 
 
+def finite_number(text: str, context: str) -> float:
+    """A finite number from the command line, else a ``UsageError`` naming ``context``."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise UsageError(f"{context}: {text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise UsageError(f"{context}: {text!r} is not a finite number")
+    return value
+
+
 def crashrecon_version() -> str:
     try:
         return metadata.version("crashrecon")

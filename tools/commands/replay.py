@@ -11,7 +11,14 @@ from sim.case import simulate_case
 from sim.conditions import PARAMETER_NAMES
 from sim.scenario import load_scenario
 from tools import plot
-from tools.output import UsageError, provenance, read_json, save_figure, write_json
+from tools.output import (
+    UsageError,
+    finite_number,
+    provenance,
+    read_json,
+    save_figure,
+    write_json,
+)
 from tools.records import case_record
 
 NAME = "replay"
@@ -41,13 +48,7 @@ def parse_assignments(assignments: list[str]) -> dict[str, float]:
         if name not in PARAMETER_NAMES:
             raise UsageError(f"--set {text!r}: unknown parameter {name!r} (expected one of "
                              f"{', '.join(PARAMETER_NAMES)})")  # fmt: skip
-        try:
-            value = float(raw)
-        except ValueError:
-            raise UsageError(f"--set {text!r}: {raw!r} is not a number") from None
-        if not math.isfinite(value):
-            raise UsageError(f"--set {text!r}: the value must be finite")
-        values[name] = value
+        values[name] = finite_number(raw, f"--set {text!r}")
     return values
 
 

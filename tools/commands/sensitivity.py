@@ -47,7 +47,15 @@ from sim.conditions import PARAMETER_NAMES
 from sim.scenario import SIDES, Scenario, load_scenario
 from sim.variation import PARAMETERS, PHASES, format_variation, vary_mass_property
 from tools import plot
-from tools.output import UsageError, provenance, read_json, save_figure, write_atomic, write_json
+from tools.output import (
+    UsageError,
+    finite_number,
+    provenance,
+    read_json,
+    save_figure,
+    write_atomic,
+    write_json,
+)
 
 NAME = "sensitivity"
 HELP = ("Change the CG location or yaw inertia of one vehicle and show how the reconstruction "
@@ -114,16 +122,7 @@ def parse_values(text: str) -> list[float]:
     items = [item.strip() for item in text.split(",")]
     if not text.strip() or any(item == "" for item in items):
         raise UsageError(f"--values {text!r}: expected comma-separated numbers, e.g. -50,10,50")
-    values = []
-    for item in items:
-        try:
-            value = float(item)
-        except ValueError:
-            raise UsageError(f"--values {text!r}: {item!r} is not a number") from None
-        if not math.isfinite(value):
-            raise UsageError(f"--values {text!r}: {item!r} is not a finite number")
-        values.append(value)
-    return values
+    return [finite_number(item, f"--values {text!r}") for item in items]
 
 
 def check_arguments(args: argparse.Namespace) -> list[float]:
