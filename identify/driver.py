@@ -22,7 +22,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from identify.evidence import EvidenceSet
-from identify.parallel import count_evaluation, run_ordered
+from identify.parallel import count_evaluation, run_ordered, stop_requested
 from identify.pareto import nearest_to_utopia, pareto_front
 from identify.refine import RefineResult, penalised_costs, refine
 from identify.sample import sobol_samples
@@ -184,7 +184,7 @@ def choose_starts(
 def _refine_task(task: tuple) -> RefineResult:
     scenario, space, row, cost, max_evaluations, engine = task
     return refine(scenario, space, row, cost, max_evaluations=max_evaluations, engine=engine,
-                  on_evaluation=count_evaluation)  # fmt: skip
+                  should_stop=stop_requested, on_evaluation=count_evaluation)  # fmt: skip
 
 
 def run_refinement(
@@ -234,7 +234,8 @@ def run_refinement(
     def arrived(j: int, result: RefineResult) -> None:
         k = todo[j]
         results[k] = result
-        checkpoint.save(f"start-{k:02d}", _result_to_saved(result, int(start_indices[k])))
+        if not result.stopped:  # a start cut short is redone on --resume
+            checkpoint.save(f"start-{k:02d}", _result_to_saved(result, int(start_indices[k])))
 
     run_ordered(
         _refine_task,
