@@ -106,8 +106,7 @@ def _sampling_task(task: tuple) -> dict[str, np.ndarray]:
     errors = np.full((rows.shape[0], 6), np.nan)
     if batch.errors is not None:
         errors[batch.consistent] = batch.errors.as_matrix()
-    for _ in range(int(batch.consistent.sum())):
-        count_evaluation()
+    count_evaluation(int(batch.consistent.sum()))
     return {"consistent": batch.consistent, "costs": penalised_costs(scenario, batch),
             "errors": errors}  # fmt: skip
 

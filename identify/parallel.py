@@ -37,11 +37,11 @@ def stop_requested() -> bool:
     return _stop_event is not None and _stop_event.is_set()
 
 
-def count_evaluation() -> None:
+def count_evaluation(count: int = 1) -> None:
     """Called by tasks for progress reporting; a no-op outside a pool."""
     if _counter is not None:
         with _counter.get_lock():
-            _counter.value += 1
+            _counter.value += count
 
 
 def run_ordered(

@@ -51,6 +51,10 @@ class BatchSetups:
     def __len__(self) -> int:
         return len(self.mass)
 
+    def take(self, idx: np.ndarray) -> BatchSetups:
+        """The setups of the vehicles ``idx``, in that order."""
+        return BatchSetups(**{name: getattr(self, name)[idx] for name in self.__dataclass_fields__})
+
 
 @dataclass(frozen=True)
 class BatchStarts:
@@ -124,22 +128,22 @@ def run_out_batch(
     raise ValueError(f"unknown batch kernel {kernel!r}: expected 'auto', 'numba' or 'numpy'")
 
 
-def body_force_arrays(s: BatchSetups, idx: np.ndarray, yaw, vx, vy, omega, v_eps):
-    """Vectorised ``sim.tyres.body_force`` for the vehicles ``idx``: same sums, same order."""
+def body_force_arrays(s: BatchSetups, yaw, vx, vy, omega, v_eps):
+    """Vectorised ``sim.tyres.body_force`` for every vehicle of ``s``: same sums, same order."""
     c, sn = np.cos(yaw), np.sin(yaw)
     vbx = c * vx + sn * vy
     vby = c * vy - sn * vx
-    rx, ry = s.wheel_x[idx], s.wheel_y[idx]
+    rx, ry = s.wheel_x, s.wheel_y
     wfx, wfy = wheel_force(
         vbx[:, None] - omega[:, None] * ry,
         vby[:, None] + omega[:, None] * rx,
-        s.cos_steer[idx],
-        s.sin_steer[idx],
-        s.load[idx],
-        s.mu[idx][:, None],
-        s.rolling[idx][:, None],
-        s.alpha_max[idx][:, None],
-        s.blocked[idx],
+        s.cos_steer,
+        s.sin_steer,
+        s.load,
+        s.mu[:, None],
+        s.rolling[:, None],
+        s.alpha_max[:, None],
+        s.blocked,
         v_eps,
     )
     fx = fy = mz = 0.0
@@ -156,11 +160,13 @@ def _run_out_numpy(setups: BatchSetups, starts: BatchStarts, settings: RunoutSet
     vx, vy, omega = (np.array(a, dtype=float) for a in (starts.vx, starts.vy, starts.omega))
     time = np.full(n, settings.max_time)
     at_rest = np.zeros(n, dtype=bool)
-    inv_mass = 1.0 / setups.mass
-    inv_inertia = 1.0 / setups.yaw_inertia
     dt = settings.dt
 
+    # the moving vehicles' setups, re-taken only when finished ones are dropped, so the
+    # step loop does no fancy indexing
     active = np.arange(n)
+    moving = setups
+    inv_mass, inv_inertia = 1.0 / moving.mass, 1.0 / moving.yaw_inertia
     ax, ay, ayaw = x.copy(), y.copy(), yaw.copy()
     avx, avy, aom = vx.copy(), vy.copy(), omega.copy()
     arest = np.zeros(n, dtype=bool)
@@ -168,12 +174,10 @@ def _run_out_numpy(setups: BatchSetups, starts: BatchStarts, settings: RunoutSet
         ax = ax + avx * dt
         ay = ay + avy * dt
         ayaw = ayaw + aom * dt
-        fx, fy, mz = body_force_arrays(
-            setups, active, ayaw, avx, avy, aom, settings.regularisation_speed
-        )
-        avx = avx + (fx * inv_mass[active]) * dt
-        avy = avy + (fy * inv_mass[active]) * dt
-        aom = aom + (mz * inv_inertia[active]) * dt
+        fx, fy, mz = body_force_arrays(moving, ayaw, avx, avy, aom, settings.regularisation_speed)
+        avx = avx + (fx * inv_mass) * dt
+        avy = avy + (fy * inv_mass) * dt
+        aom = aom + (mz * inv_inertia) * dt
         stopped = (np.sqrt(avx * avx + avy * avy) < settings.rest_speed) & (
             np.abs(aom) < settings.rest_yaw_rate
         )
@@ -196,4 +200,6 @@ def _run_out_numpy(setups: BatchSetups, starts: BatchStarts, settings: RunoutSet
             arest = arest[keep]
             if active.size == 0:
                 break
+            moving = setups.take(active)
+            inv_mass, inv_inertia = 1.0 / moving.mass, 1.0 / moving.yaw_inertia
     return BatchRest(x=x, y=y, yaw=yaw, time=time, at_rest=at_rest)
