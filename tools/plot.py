@@ -21,13 +21,14 @@ INTERMEDIATE_OUTLINES = 4
 
 
 def outline_world(vehicle: Vehicle, x: float, y: float, yaw: float, grow: float = 0.0):
-    """Corners [m] of the vehicle rectangle at pose (x, y, yaw) of its reference point."""
+    """Corners [m] of the vehicle rectangle at pose (x, y, yaw) of its reference point,
+    grown outwards by ``grow`` [m] on every side (the tolerance rectangles)."""
     c, s = math.cos(yaw), math.sin(yaw)
+    # Vehicle.outline() runs front-left, rear-left, rear-right, front-right
+    outward = ((1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0))
     corners = []
-    for bx, by in vehicle.outline():
-        bx += math.copysign(grow, bx - (vehicle.cg_to_front_axle + vehicle.overhang_front
-                                        - 0.5 * vehicle.length))  # fmt: skip
-        by += math.copysign(grow, by)
+    for (bx, by), (sx, sy) in zip(vehicle.outline(), outward, strict=True):
+        bx, by = bx + sx * grow, by + sy * grow
         corners.append((x + c * bx - s * by, y + s * bx + c * by))
     return corners
 
