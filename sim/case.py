@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -148,7 +148,7 @@ def post_impact(scenario: Scenario, pre: PreImpact, impact: ImpactArrays) -> Pos
 
 def runout_vehicle(scenario: Scenario, side: str, friction: float) -> Vehicle:
     """The post-impact vehicle of ``side`` with this case's tyre-road friction."""
-    return replace(scenario.vehicles[side], friction=float(friction))
+    return scenario.vehicles[side].with_friction(float(friction))
 
 
 @dataclass(frozen=True)
