@@ -7,7 +7,7 @@ source: >-
   reconstruction", Appendix 2 and Table 3 (data from the JARI report, ref. [10]).
   The text copy lost every minus sign; the signs below are inferred (see notes).
 notes: >-
-  SIGNS. The text copy lost every minus sign; tools/sign_hypotheses.py tries
+  SIGNS. The text copy lost every minus sign; tools/studies/sign_hypotheses.py tries
   every reading (+-x, +-y; yaw as printed, -yaw, 180-yaw, yaw+180), prunes
   them by geometry and physics and scores the survivors, without the
   published speeds (docs/sign_hypotheses.md has every hypothesis and its

@@ -5,7 +5,7 @@ description: >-
 source: >-
   Gobbi, Mastinu & Previati, Appendix 3 and Table 3 (data from the JARI report, ref. [10]).
 notes: >-
-  SIGNS. The text copy lost every minus sign; tools/sign_hypotheses.py tries
+  SIGNS. The text copy lost every minus sign; tools/studies/sign_hypotheses.py tries
   every reading (+-x, +-y; yaw as printed, -yaw, 180-yaw, yaw+180), prunes
   them by geometry and physics and scores the survivors, without the
   published speeds (docs/sign_hypotheses.md has every hypothesis and its

@@ -6,7 +6,7 @@ source: >-
   Gobbi, Mastinu & Previati, Appendix 4 and Table 3 (data from the JARI report, ref. [10]).
 notes: >-
   NOT RECONSTRUCTED. The text copy lost every minus sign;
-  tools/sign_hypotheses.py tries every reading (+-x, +-y; yaw as printed,
+  tools/studies/sign_hypotheses.py tries every reading (+-x, +-y; yaw as printed,
   -yaw, 180-yaw, yaw+180), prunes them by geometry and physics and scores the
   survivors, without the published speeds (docs/sign_hypotheses.md has every
   hypothesis and its fate). The geometry is clear at impact: O lies on A's

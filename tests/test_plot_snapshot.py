@@ -1,4 +1,4 @@
-"""PNG snapshot of ``tools.plot.case_figure`` (matplotlib Agg) for a fixed twin.yaml case.
+"""PNG snapshot of ``tools.render.plots.case_figure`` (matplotlib Agg) for a fixed twin.yaml case.
 
 The case (traces and computed rest of both vehicles) is stored in
 tests/data/twin_case.json, so a change of the physics does not move the
@@ -44,7 +44,7 @@ from matplotlib.testing.compare import compare_images  # noqa: E402
 from matplotlib.text import Text  # noqa: E402
 
 from sim.scenario import Pose  # noqa: E402
-from tools import plot  # noqa: E402
+from tools.render import plots as plot  # noqa: E402
 
 HERE = Path(__file__).parent
 CASE = HERE / "data" / "twin_case.json"

@@ -14,11 +14,11 @@ from identify.sample import check_sample_count
 from sim.case import row_to_named, simulate_case, simulate_cases
 from sim.conditions import PARAMETER_NAMES
 from sim.scenario import Scenario, load_scenario
-from tools import plot
 from tools.checkpoint import FileCheckpoint
 from tools.output import UsageError, provenance, save_figure, write_json
 from tools.progress import ProgressBar
 from tools.records import case_record
+from tools.render import plots as plot
 
 NAME = "identify"
 HELP = ("Identify pre-impact speeds, directions, yaw rates and impact parameters from rest "

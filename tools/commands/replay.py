@@ -10,7 +10,6 @@ from pathlib import Path
 from sim.case import simulate_case
 from sim.conditions import PARAMETER_NAMES
 from sim.scenario import load_scenario
-from tools import plot
 from tools.output import (
     UsageError,
     finite_number,
@@ -20,6 +19,7 @@ from tools.output import (
     write_json,
 )
 from tools.records import case_record
+from tools.render import plots as plot
 
 NAME = "replay"
 HELP = "Simulate one case (impulse, run-out to rest) and write replay.json and replay.png."

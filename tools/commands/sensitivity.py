@@ -46,7 +46,6 @@ from sim.case import row_to_named
 from sim.conditions import PARAMETER_NAMES
 from sim.scenario import SIDES, Scenario, load_scenario
 from sim.variation import PARAMETERS, PHASES, format_variation, vary_mass_property
-from tools import plot
 from tools.output import (
     UsageError,
     finite_number,
@@ -56,6 +55,7 @@ from tools.output import (
     write_atomic,
     write_json,
 )
+from tools.render import plots as plot
 
 NAME = "sensitivity"
 HELP = ("Change the CG location or yaw inertia of one vehicle and show how the reconstruction "

@@ -1,6 +1,6 @@
 """Speed of the run-out engines and of the identification: prints ``name: value`` lines.
 
-    python tools/bench.py [--scenario scenarios/jari1.yaml] [--quick]
+    python tools/studies/bench.py [--scenario scenarios/jari1.yaml] [--quick]
 
 Measures, in one run on this machine: pymunk and batch milliseconds per vehicle
 run-out (the same JARI-like post-impact states for both) and their ratio; the
@@ -27,7 +27,7 @@ from sim.case import apply_impact, is_consistent, post_impact, pre_impact, runou
 from sim.impact import BodyState
 from sim.scenario import load_scenario
 from sim.tyres import TyreSetup
-from tools.bench_identify import bench_identification
+from tools.studies.bench_identify import bench_identification
 
 
 def runout_cases(path: str, count: int):

@@ -1,6 +1,6 @@
 """Benchmark of the default identification: prints ``name: value`` lines.
 
-    python tools/bench_identify.py [SCENARIO] [--samples N] [--workers W] [--engine E]
+    python tools/studies/bench_identify.py [SCENARIO] [--samples N] [--workers W] [--engine E]
 
 Defaults: scenarios/jari1.yaml, 4096 samples, 10 starts, all cores, batch engine.
 """

@@ -1,6 +1,6 @@
 """Validation on the JARI crash tests: writes docs/validation.md.
 
-    python tools/validate.py [--cases jari1,jari4,jari5] [--out DIR] [--doc FILE]
+    python tools/studies/validate.py [--cases jari1,jari4,jari5] [--out DIR] [--doc FILE]
 
 Each case is identified twice, with the very ``crashrecon identify`` command a
 user would type (printed in the document, so every number can be reproduced):
@@ -215,7 +215,7 @@ def main() -> None:
     head = [
         "# Validation on the JARI crash tests",
         "",
-        "Produced by `python tools/validate.py`; every number below comes from the "
+        "Produced by `python tools/studies/validate.py`; every number below comes from the "
         "`crashrecon identify` command printed with it (defaults: 4096 Sobol' samples, "
         "10 Nelder-Mead starts, batch engine, winner re-simulated with pymunk).",
         "",
