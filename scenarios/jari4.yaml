@@ -89,5 +89,19 @@ parameters:
   dir_B_deg: [0.5, 60.5]
   omega_A: [-1.5, 1.5]          # rad/s
   omega_B: [-1.5, 1.5]
+priors:                         # shared/POSTERIOR.md; what is known before looking at the rest poses
+  notes: >-
+    A staged crash test: both cars are driven (or towed) straight at a steady speed into the
+    impact, so their yaw rates are near zero and their velocities point along their headings.
+    Nothing here uses the measured speeds. Unlisted parameters are uniform on their bounds:
+    the speeds (the question asked), the impact parameters (the appendix ranges) and the
+    friction (f in the Appendix 3 ranges: the appendix gives a range, not a value).
+  omega_A: {normal: [0, 0.1]}   # [rad/s] driven straight: no yaw rate; 0.1 rad/s (6 deg/s) covers a steering correction in the last metres
+  omega_B: {normal: [0, 0.1]}
+  dir_A_deg: {normal: [90.5, 3]}  # [deg] velocity along the heading at impact (90.5): the sideslip of a car driven straight is under 1 deg; 3 deg also covers reading the yaw off the test record
+  dir_B_deg: {normal: [30.5, 3]}  # [deg] likewise, heading 30.5
+uncertainty:                    # sd of the rest-pose errors of the likelihood
+  position_sd_m: 0.5            # half the admissible 1 m: the paper's admissible errors are its allowance for measurement and for what the model leaves out (load transfer, crush, terrain); within them is about within 2 sd
+  yaw_sd_deg: 8.5               # half the admissible 17 deg, the same reasoning
 reference:
   V_A: 13.8                     # Table 3, measured (B: not given, see notes)

@@ -35,6 +35,7 @@ import yaml
 
 from sim.conditions import PARAMETER_NAMES
 from sim.massprops import CRUSHED_ENDS, crashed_mass_properties
+from sim.scenario_priors import PriorSpec, Uncertainty, read_priors, read_uncertainty
 from sim.scenario_reader import Problem, Reader, ScenarioError
 from sim.settings import RunoutSettings
 from sim.vehicle import WHEELS, MassProperties, Vehicle
@@ -106,6 +107,8 @@ class Scenario:
     document: dict = field(repr=False)  # the parsed file, for result records
     warnings: tuple[Problem, ...] = ()
     bounds_mode: str = "scenario"  # "auto": identify bounds speeds etc. by momentum
+    priors: dict[str, PriorSpec] = field(default_factory=dict)  # name -> prior (uniform default)
+    uncertainty: Uncertainty | None = None  # rest-pose error model of the posterior
 
     def has_crush_data(self) -> bool:
         return all(self.crush[s] is not None for s in SIDES)
@@ -230,7 +233,8 @@ def _duplicate_keys(r: Reader, root: yaml.Node) -> None:
 # ---- the document -----------------------------------------------------------------------------
 
 _ROOT_KEYS = {"name", "description", "source", "vehicles", "impact", "rest", "admissible",
-              "parameters", "reference", "settings", "identification", "notes"}  # fmt: skip
+              "parameters", "reference", "settings", "identification", "priors",
+              "uncertainty", "notes"}  # fmt: skip
 BOUNDS_MODES = ("scenario", "auto")
 
 
@@ -271,6 +275,9 @@ def _build(r: Reader, root: dict, sha256: str) -> Scenario | None:
     bounds = _bounds(r, r.section(root, "parameters", "parameters"), has_crush)
     reference = _reference(r, r.section(root, "reference", "reference", optional=True), bounds)
     settings = _settings(r, r.section(root, "settings", "settings", optional=True))
+    priors = read_priors(r, r.section(root, "priors", "priors", optional=True), bounds)
+    uncertainty = read_uncertainty(r, r.section(root, "uncertainty", "uncertainty",
+                                                optional=True), adm_pos, adm_yaw)  # fmt: skip
     ident = r.section(root, "identification", "identification", optional=True)
     r.known_keys(ident, "identification", {"bounds", "notes"})
     bounds_mode = r.text(ident, "bounds", "identification.bounds", default="scenario")
@@ -284,7 +291,8 @@ def _build(r: Reader, root: dict, sha256: str) -> Scenario | None:
                 _check_contact(r, side, shapes[side], pose, point)
 
     if (r.problems or len(vehicles) < 2 or point is None or adm_pos is None or adm_yaw is None
-            or bounds is None or settings is None or any(p is None for p in at_impact.values())
+            or bounds is None or settings is None or uncertainty is None
+            or any(p is None for p in at_impact.values())
             or any(p is None for p in rest.values())):  # fmt: skip
         return None
     return Scenario(
@@ -304,6 +312,8 @@ def _build(r: Reader, root: dict, sha256: str) -> Scenario | None:
         document=root,
         warnings=tuple(r.warnings),
         bounds_mode=bounds_mode,
+        priors=priors,
+        uncertainty=uncertainty,
     )
 
 

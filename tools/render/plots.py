@@ -123,8 +123,8 @@ def variation_figure(scenario: Scenario, cases: list[tuple[str, dict, dict]], *,
     tol = scenario.admissible_position
     others = [c for c in cases if c[0] != reference]
     cmap = matplotlib.colormaps["viridis"]
-    colour = {label: cmap(k / max(len(others) - 1, 1) * 0.9) for k, (label, _, _) in
-              enumerate(others)}  # fmt: skip
+    colour: dict[str, object] = {label: cmap(k / max(len(others) - 1, 1) * 0.9)
+                                 for k, (label, _, _) in enumerate(others)}  # fmt: skip
     if reference is not None:
         colour[reference] = "0.45"
     for side in SIDES:

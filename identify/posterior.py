@@ -1,0 +1,598 @@
+"""The answer as a distribution: the posterior of the unknowns given the rest poses.
+
+shared/POSTERIOR.md states the model; here it is in small named pieces:
+
+* ``RestLikelihood``: independent normal errors of the rest poses (sd from the
+  scenario's ``uncertainty``), zero likelihood for a case the physics rejects
+  (no approach at O, energy created, a vehicle that never stops).  One call
+  evaluates a whole ensemble through the batch engine.
+* ``BoxTransform``: the sampler moves in an unbounded space, each free
+  parameter mapped onto its bounds by a logistic function, with the log
+  Jacobian added; boundaries are then infinitely far away and a posterior
+  piled up against a bound costs no rejected proposals.
+* ``initial_walkers``: a scrambled Sobol' pass over the prior, and walkers
+  drawn without replacement from it with tempered likelihood weights: spread
+  over the whole admissible region, never started from one point.
+* ``sample_posterior``: emcee's ensemble sampler with differential-evolution
+  moves (80 % DE, 20 % DE snooker: ter Braak & Vrugt 2008; these mix across
+  separate modes, which the default stretch move does poorly here), in blocks
+  of steps until every free parameter reaches the target ESS with R-hat <=
+  1.01, or the step budget runs out.  The first half of the chain is warm-up
+  and discarded (Gelman et al., BDA3 section 11.4).
+* ``summarise``: medians, central intervals, exceedance probabilities, the
+  fit check and a check for separate clusters, from the kept draws.
+
+Randomness comes from the seed alone (the Sobol' scramble, the walker choice,
+emcee's generator), and every row's likelihood is a pure function of the row,
+so the same seed gives the same draws whatever the number of workers.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import emcee
+import numpy as np
+from scipy.cluster.vq import kmeans2
+from scipy.stats import qmc
+
+from identify.diagnostics import ess_bulk, mcse_median, rhat_rank
+from identify.driver import Checkpoint, NoCheckpoint
+from identify.evidence import ADMISSIBLE_COST
+from identify.priors import JointPrior
+from identify.space import ParameterSpace
+from sim.case import cost, simulate_cases
+from sim.conditions import PARAMETER_NAMES, PARAMETER_UNITS
+from sim.scenario import Scenario
+from sim.scenario_priors import Uncertainty
+
+SAMPLER = "emcee"
+R_HAT_MAX = 1.01  # [-] convergence rule of POSTERIOR.md (Vehtari et al. 2021)
+ESS_MIN = 400  # [-] per free parameter, before calling a posterior converged
+INTERVALS = (0.50, 0.90, 0.95)
+ERROR_COLUMNS = ("e_x_A", "e_y_A", "e_yaw_A_deg", "e_x_B", "e_y_B", "e_yaw_B_deg")
+BLOB_WIDTH = len(ERROR_COLUMNS) + 2  # the 6 errors, log-likelihood, cost (eq. 6)
+QUANTILE_EDGE = 1e-9  # Sobol' quantiles kept this far inside (0, 1): finite logits
+# two clusters whose centres lie this many pooled sd apart along the line joining them
+# are separate modes (Ashman, Bird & Zepf 1994: D > 2 for a clean separation)
+CLUSTER_SEPARATION = 2.0
+MIN_CLUSTER_SHARE = 0.05  # [-] a "cluster" of fewer draws is an outlier, not a mode
+
+
+@dataclass(frozen=True)
+class PosteriorOptions:
+    draws: int = 4000  # kept draws (draws.csv), thinned from the post-warm-up chain
+    walkers: int = 64
+    seed: int = 0
+    workers: int = 1
+    target_ess: float = 1000.0  # [-] bulk ESS every free parameter must reach
+    max_steps: int = 12000  # budget of ensemble steps
+    block: int = 200  # steps between convergence checks (and checkpoints)
+    sobol_points: int = 4096  # the initial pass over the prior (a power of two)
+
+
+# ---- the model --------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """The likelihood of N rows and what it was made of."""
+
+    log_likelihood: np.ndarray  # (N,), -inf where the physics rejects the case
+    errors: np.ndarray  # (N, 6) eq. (5) errors, NaN where not simulated
+    cost: np.ndarray  # (N,) eq. (6), inf where not simulated
+
+
+@dataclass(frozen=True)
+class RestLikelihood:
+    """log L = -1/2 sum over vehicles [(dx^2 + dy^2) / s_p^2 + dyaw^2 / s_yaw^2] (POSTERIOR.md)."""
+
+    scenario: Scenario
+    uncertainty: Uncertainty
+
+    def evaluate(self, rows: np.ndarray) -> Evaluation:
+        rows = np.atleast_2d(rows)
+        n = rows.shape[0]
+        log_l, errors, costs = np.full(n, -np.inf), np.full((n, 6), np.nan), np.full(n, np.inf)
+        if n == 0:
+            return Evaluation(log_l, errors, costs)
+        batch = simulate_cases(self.scenario, rows)
+        if batch.errors is None or batch.rest is None:
+            return Evaluation(log_l, errors, costs)
+        kept = np.flatnonzero(batch.consistent)
+        e = batch.errors.as_matrix()
+        s_p, s_yaw = self.uncertainty.position_sd, math.degrees(self.uncertainty.yaw_sd)
+        value = -0.5 * ((e[:, 0] ** 2 + e[:, 1] ** 2 + e[:, 3] ** 2 + e[:, 4] ** 2) / s_p**2
+                        + (e[:, 2] ** 2 + e[:, 5] ** 2) / s_yaw**2)  # fmt: skip
+        stopped = batch.rest.at_rest["A"] & batch.rest.at_rest["B"]
+        log_l[kept] = np.where(stopped, value, -np.inf)
+        errors[kept] = e
+        costs[kept] = cost(self.scenario, batch.errors)
+        return Evaluation(log_l, errors, costs)
+
+
+@dataclass(frozen=True)
+class BoxTransform:
+    """theta = low + (high - low) * sigmoid(u) for each free parameter; fixed ones stay."""
+
+    space: ParameterSpace
+
+    def rows(self, u: np.ndarray) -> np.ndarray:
+        u = np.atleast_2d(u)
+        free = self.space.free
+        rows = np.tile(self.space.low, (u.shape[0], 1))
+        rows[:, free] = self.space.low[free] + self._span * _sigmoid(u)
+        return rows
+
+    def unbounded(self, rows: np.ndarray) -> np.ndarray:
+        free = self.space.free
+        share = (np.atleast_2d(rows)[:, free] - self.space.low[free]) / self._span
+        return np.log(share) - np.log1p(-share)
+
+    def log_jacobian(self, u: np.ndarray) -> np.ndarray:
+        """log |d theta / d u|, summed over the free parameters."""
+        u = np.atleast_2d(u)
+        # log sigmoid(u) + log(1 - sigmoid(u)), written to stay finite for large |u|
+        return np.sum(np.log(self._span) - np.logaddexp(0.0, u) - np.logaddexp(0.0, -u), axis=1)
+
+    @property
+    def _span(self) -> np.ndarray:
+        free = self.space.free
+        return self.space.high[free] - self.space.low[free]
+
+
+def _sigmoid(u: np.ndarray) -> np.ndarray:
+    return np.exp(-np.logaddexp(0.0, -u))
+
+
+@dataclass
+class LogPosterior:
+    """emcee's vectorised log-probability on the unbounded space; blobs carry the fit."""
+
+    likelihood: RestLikelihood
+    prior: JointPrior
+    transform: BoxTransform
+    evaluations: int = 0
+    on_evaluation: Callable[[int], None] = lambda count: None
+
+    def __call__(self, u: np.ndarray) -> list[tuple[float, np.ndarray]]:
+        rows = self.transform.rows(u)
+        log_p = self.prior.log_pdf(rows) + self.transform.log_jacobian(u)
+        finite = np.flatnonzero(np.isfinite(log_p))
+        blobs = np.full((rows.shape[0], BLOB_WIDTH), np.nan)
+        blobs[:, 6], blobs[:, 7] = -np.inf, np.inf
+        out = np.full(rows.shape[0], -np.inf)
+        if finite.size:
+            fit = self.likelihood.evaluate(rows[finite])
+            out[finite] = log_p[finite] + fit.log_likelihood
+            blobs[finite, :6] = fit.errors
+            blobs[finite, 6] = fit.log_likelihood
+            blobs[finite, 7] = fit.cost
+        self.evaluations += int(finite.size)
+        self.on_evaluation(int(finite.size))
+        return [(float(out[i]), blobs[i]) for i in range(rows.shape[0])]
+
+
+# ---- the start --------------------------------------------------------------------------------
+
+
+class PosteriorError(ValueError):
+    """The posterior cannot be sampled (no physically consistent case to start from)."""
+
+
+@dataclass(frozen=True)
+class InitialWalkers:
+    u: np.ndarray  # (W, d) unbounded coordinates
+    sobol_evaluations: int
+    temperature: float  # of the weights the walkers were drawn with
+    admissible_in_pass: int  # Sobol' points with cost <= 1
+
+
+def initial_walkers(likelihood: RestLikelihood, prior: JointPrior, transform: BoxTransform,
+                    options: PosteriorOptions,
+                    seed_rows: np.ndarray | None = None) -> InitialWalkers:  # fmt: skip
+    """Walkers spread over the region the evidence allows, drawn from a Sobol' pass.
+
+    The pass follows the prior (inverse-CDF of scrambled Sobol' points), so the
+    likelihood alone weights its points.  Weights exp(log L / T) with T chosen
+    so that their effective number is twice the walkers: wide enough to cover
+    every region that fits, narrow enough to start near the posterior.
+    ``seed_rows`` (a previous identification's answers) join the pass.
+    """
+    space = prior.space
+    rng = np.random.default_rng([options.seed, 1])
+    sobol = qmc.Sobol(space.dimension, scramble=True, rng=np.random.default_rng([options.seed, 0]))
+    quantiles = np.clip(sobol.random_base2(int(math.log2(options.sobol_points))),
+                        QUANTILE_EDGE, 1.0 - QUANTILE_EDGE)  # fmt: skip
+    rows = prior.rows_from_quantiles(quantiles)
+    if seed_rows is not None and len(seed_rows):
+        inside = np.all((seed_rows > space.low) & (seed_rows < space.high) | (space.low
+                        == space.high), axis=1)  # fmt: skip
+        rows = np.vstack([rows, seed_rows[inside]])
+    fit = likelihood.evaluate(rows)
+    log_l = fit.log_likelihood
+    usable = np.flatnonzero(np.isfinite(log_l))
+    if usable.size < options.walkers:
+        raise PosteriorError(
+            f"only {usable.size} of {rows.shape[0]} points of the prior are physically "
+            f"consistent; {options.walkers} walkers need as many: widen the bounds or check the "
+            "scenario (approach at O, rest reachable)"
+        )
+    temperature = _temperature(log_l[usable], 2 * options.walkers)
+    weights = np.exp((log_l[usable] - log_l[usable].max()) / temperature)
+    chosen = rng.choice(usable, options.walkers, replace=False, p=weights / weights.sum())
+    chosen.sort()  # the order of the walkers follows the pass, not the draw
+    return InitialWalkers(u=transform.unbounded(rows[chosen]), sobol_evaluations=rows.shape[0],
+                          temperature=temperature,
+                          admissible_in_pass=int(np.sum(fit.cost <= ADMISSIBLE_COST)))  # fmt: skip
+
+
+def _temperature(log_l: np.ndarray, wanted: float) -> float:
+    """The smallest T (>= 1, by factors of 1.25) whose weights exp(log L / T) have Kish
+    effective size >= ``wanted``."""
+    temperature = 1.0
+    while True:
+        w = np.exp((log_l - log_l.max()) / temperature)
+        if w.sum() ** 2 / np.sum(w * w) >= min(wanted, log_l.size) or temperature > 1e12:
+            return temperature
+        temperature *= 1.25
+
+
+# ---- the sampler ------------------------------------------------------------------------------
+
+
+@dataclass
+class Chain:
+    """The whole chain so far: (steps, walkers, d) positions, log-probabilities and blobs."""
+
+    u: np.ndarray
+    log_prob: np.ndarray
+    blobs: np.ndarray
+    accepted: np.ndarray  # (walkers,) accepted proposals
+
+    @property
+    def steps(self) -> int:
+        return int(self.u.shape[0])
+
+    def extend(self, sampler: emcee.EnsembleSampler) -> None:
+        self.u = np.concatenate([self.u, sampler.get_chain()])
+        self.log_prob = np.concatenate([self.log_prob, sampler.get_log_prob()])
+        self.blobs = np.concatenate([self.blobs, sampler.get_blobs()])
+        self.accepted = self.accepted + sampler.backend.accepted
+
+    def to_saved(self, state: emcee.State) -> dict[str, np.ndarray]:
+        name, keys, pos, has_gauss, gauss = state.random_state
+        return {"u": self.u, "log_prob": self.log_prob, "blobs": self.blobs,
+                "accepted": self.accepted, "state_coords": state.coords,
+                "state_log_prob": state.log_prob, "state_blobs": state.blobs,
+                "rng_name": np.array(name), "rng_keys": keys, "rng_pos": np.array(pos),
+                "rng_has_gauss": np.array(has_gauss), "rng_gauss": np.array(gauss)}  # fmt: skip
+
+    @classmethod
+    def from_saved(cls, saved: Mapping[str, np.ndarray]) -> tuple[Chain, emcee.State]:
+        random_state = (str(saved["rng_name"]), saved["rng_keys"], int(saved["rng_pos"]),
+                        int(saved["rng_has_gauss"]), float(saved["rng_gauss"]))  # fmt: skip
+        state = emcee.State(saved["state_coords"], log_prob=saved["state_log_prob"],
+                            blobs=saved["state_blobs"], random_state=random_state)  # fmt: skip
+        chain = cls(u=saved["u"], log_prob=saved["log_prob"], blobs=saved["blobs"],
+                    accepted=saved["accepted"])  # fmt: skip
+        return chain, state
+
+
+@dataclass(frozen=True)
+class Convergence:
+    burn_in: int
+    ess: dict[str, float]  # bulk ESS per free parameter (post warm-up)
+    r_hat: dict[str, float]
+    mc_se_median: dict[str, float]
+
+    @property
+    def ess_min(self) -> float:
+        return min(self.ess.values())
+
+    @property
+    def r_hat_max(self) -> float:
+        return max(self.r_hat.values())
+
+    @property
+    def converged(self) -> bool:
+        """POSTERIOR.md: R-hat <= 1.01 and ESS >= 400 for every free parameter."""
+        return self.r_hat_max <= R_HAT_MAX and self.ess_min >= ESS_MIN
+
+
+def check_convergence(chain: Chain, transform: BoxTransform) -> Convergence:
+    """Diagnostics of every free parameter over the second half of the chain.
+
+    Computed on the parameters themselves (not the unbounded coordinates): the
+    rank-based diagnostics do not change under a monotone map, except the
+    median's Monte Carlo error, which must be in the parameter's units.
+    """
+    burn_in = chain.steps // 2
+    kept = chain.u[burn_in:]
+    rows = transform.rows(kept.reshape(-1, kept.shape[2])).reshape(kept.shape[0], kept.shape[1],
+                                                                   -1)  # fmt: skip
+    ess, r_hat, mcse = {}, {}, {}
+    for i in transform.space.free:
+        name = PARAMETER_NAMES[i]
+        walkers_as_chains = rows[:, :, i].T  # (walkers, steps)
+        ess[name] = ess_bulk(walkers_as_chains)
+        r_hat[name] = rhat_rank(walkers_as_chains)
+        mcse[name] = mcse_median(walkers_as_chains)
+    return Convergence(burn_in, ess, r_hat, mcse)
+
+
+@dataclass
+class Posterior:
+    """What ``sample_posterior`` found; ``summarise`` turns it into posterior.json's content."""
+
+    options: PosteriorOptions
+    space: ParameterSpace
+    prior: JointPrior
+    uncertainty: Uncertainty
+    chain: Chain
+    convergence: Convergence | None
+    start: InitialWalkers
+    evaluations: int
+    wall_s: float
+    partial: bool
+    draws: np.ndarray = field(default_factory=lambda: np.zeros((0, 13)))  # kept rows (N, 13)
+    draw_blobs: np.ndarray = field(default_factory=lambda: np.zeros((0, BLOB_WIDTH)))
+    thin: int = 1
+
+
+def _new_sampler(log_posterior: LogPosterior, options: PosteriorOptions,
+                 dimension: int) -> emcee.EnsembleSampler:  # fmt: skip
+    moves = [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)]
+    return emcee.EnsembleSampler(options.walkers, dimension, log_posterior, moves=moves,
+                                 vectorize=True)  # fmt: skip
+
+
+def sample_posterior(
+    scenario: Scenario,
+    options: PosteriorOptions = PosteriorOptions(),
+    *,
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+    seed_rows: np.ndarray | None = None,
+    should_stop: Callable[[], bool] = lambda: False,
+    progress: Callable[[str, int, int], None] = lambda stage, done, total: None,
+    checkpoint: Checkpoint | None = None,
+) -> Posterior:
+    """Sample p(theta | rest) of ``scenario`` until converged or out of steps."""
+    started = time.perf_counter()
+    checkpoint = checkpoint or NoCheckpoint()
+    space = ParameterSpace.from_bounds(bounds or scenario.bounds)
+    if space.dimension < 1:
+        raise PosteriorError("every parameter is fixed: there is nothing to sample")
+    if options.walkers < 2 * space.dimension:
+        raise PosteriorError(f"{options.walkers} walkers for {space.dimension} free "
+                             f"parameters: an ensemble sampler needs at least "
+                             f"{2 * space.dimension}")  # fmt: skip
+    if scenario.uncertainty is None:
+        raise PosteriorError("the scenario has no error model (uncertainty)")
+    prior = JointPrior.from_specs(space, scenario.priors)
+    likelihood = RestLikelihood(scenario, scenario.uncertainty)
+    transform = BoxTransform(space)
+    log_posterior = LogPosterior(likelihood, prior, transform)
+    sampler = _new_sampler(log_posterior, options, space.dimension)
+
+    progress("start", 0, options.sobol_points)
+    start = initial_walkers(likelihood, prior, transform, options, seed_rows)
+    saved = checkpoint.load("posterior-chain")
+    if saved is not None:
+        chain, state = Chain.from_saved(saved)
+    else:
+        dimension = space.dimension
+        chain = Chain(u=np.zeros((0, options.walkers, dimension)),
+                      log_prob=np.zeros((0, options.walkers)),
+                      blobs=np.zeros((0, options.walkers, BLOB_WIDTH)),
+                      accepted=np.zeros(options.walkers))  # fmt: skip
+        sampler._random.seed(options.seed)  # emcee's own generator: the seed alone decides
+        state = emcee.State(start.u, random_state=sampler.random_state)
+    progress("start", options.sobol_points, options.sobol_points)
+
+    convergence = check_convergence(chain, transform) if chain.steps >= 8 else None
+    partial = False
+    while chain.steps < options.max_steps and not _done(convergence, options):
+        if should_stop():
+            partial = True
+            break
+        steps = min(options.block, options.max_steps - chain.steps)
+        state = sampler.run_mcmc(state, steps, progress=False)
+        chain.extend(sampler)
+        sampler.reset()
+        checkpoint.save("posterior-chain", chain.to_saved(state))
+        convergence = check_convergence(chain, transform)
+        progress("sampling", chain.steps, options.max_steps)
+
+    posterior = Posterior(options=options, space=space, prior=prior,
+                          uncertainty=scenario.uncertainty, chain=chain, convergence=convergence,
+                          start=start,
+                          evaluations=start.sobol_evaluations + log_posterior.evaluations,
+                          wall_s=0.0, partial=partial)  # fmt: skip
+    keep_draws(posterior, transform)
+    posterior.wall_s = time.perf_counter() - started
+    return posterior
+
+
+def _done(convergence: Convergence | None, options: PosteriorOptions) -> bool:
+    return (convergence is not None and convergence.converged
+            and convergence.ess_min >= options.target_ess)  # fmt: skip
+
+
+def keep_draws(posterior: Posterior, transform: BoxTransform) -> None:
+    """The post-warm-up chain, flattened step by step and thinned to about ``draws`` rows."""
+    chain = posterior.chain
+    burn_in = chain.steps // 2
+    u = chain.u[burn_in:].reshape(-1, chain.u.shape[2])
+    blobs = chain.blobs[burn_in:].reshape(-1, BLOB_WIDTH)
+    thin = max(1, u.shape[0] // max(posterior.options.draws, 1))
+    posterior.thin = thin
+    posterior.draws = transform.rows(u[::thin][: posterior.options.draws])
+    posterior.draw_blobs = blobs[::thin][: posterior.options.draws]
+
+
+# ---- the summary ------------------------------------------------------------------------------
+
+
+def summarise(posterior: Posterior, exceed: Mapping[str, float] | None = None) -> dict[str, Any]:
+    """posterior.json's answer: parameters, exceedance, fit, clusters and diagnostics."""
+    draws, conv = posterior.draws, posterior.convergence
+    parameters: dict[str, dict] = {}
+    for i, name in enumerate(PARAMETER_NAMES):
+        if i not in posterior.space.free:
+            parameters[name] = {"value": float(posterior.space.low[i]),
+                                "unit": PARAMETER_UNITS[name]}  # fmt: skip
+            continue
+        x = draws[:, i]
+        entry: dict[str, Any] = {"unit": PARAMETER_UNITS[name], "median": float(np.median(x)),
+                                 "mean": float(np.mean(x)), "sd": float(np.std(x, ddof=1))}
+        for level in INTERVALS:
+            low, high = np.quantile(x, [(1 - level) / 2, (1 + level) / 2])
+            entry[f"interval_{round(level * 100)}"] = [float(low), float(high)]
+        entry["ess"] = conv.ess[name] if conv else None
+        entry["r_hat"] = conv.r_hat[name] if conv else None
+        entry["mc_se_median"] = conv.mc_se_median[name] if conv else None
+        parameters[name] = entry
+    return {
+        "parameters": parameters,
+        "exceedance": exceedance(posterior, exceed or {}),
+        "fit": fit_check(posterior),
+        "clusters": find_clusters(posterior),
+        "diagnostics": diagnostics(posterior),
+    }
+
+
+def exceedance(posterior: Posterior, exceed: Mapping[str, float]) -> dict[str, float]:
+    """P(name > value) for each question, from the kept draws."""
+    column = {name: i for i, name in enumerate(PARAMETER_NAMES)}
+    return {f"{name}>{value:g}": float(np.mean(posterior.draws[:, column[name]] > value))
+            for name, value in exceed.items()}  # fmt: skip
+
+
+def fit_check(posterior: Posterior) -> dict[str, Any]:
+    """Posterior predictive rest errors and the plain verdict (POSTERIOR.md, "Fit check")."""
+    blobs = posterior.draw_blobs
+    costs = blobs[:, 7]
+    admissible = float(np.mean(costs <= ADMISSIBLE_COST)) if costs.size else 0.0
+    misfit = not bool(np.any(costs <= ADMISSIBLE_COST))
+    best = float(np.min(costs)) if costs.size else float("inf")
+    if misfit:
+        message = (f"no posterior draw puts both vehicles within the admissible errors (best "
+                   f"cost {best:.3g} > 1): the data, the reading of the data or the model is "
+                   "wrong; the intervals describe a model that does not fit")  # fmt: skip
+    elif admissible < 0.5:
+        message = (f"{100 * admissible:.0f} % of the draws reproduce both rest poses within the "
+                   "admissible errors: the model fits, but only in part of the posterior")
+    else:
+        message = (f"{100 * admissible:.0f} % of the draws reproduce both rest poses within the "
+                   "admissible errors: the model fits the evidence")
+    quantiles = {column: [float(v) for v in np.quantile(blobs[:, k], [0.05, 0.5, 0.95])]
+                 for k, column in enumerate(ERROR_COLUMNS)} if costs.size else {}  # fmt: skip
+    return {"best_cost": best, "median_cost": float(np.median(costs)) if costs.size else None,
+            "fraction_admissible": admissible, "misfit": misfit, "message": message,
+            "rest_error_quantiles_5_50_95": quantiles}  # fmt: skip
+
+
+def find_clusters(posterior: Posterior) -> dict[str, Any]:
+    """Whether the draws fall into two separate groups (two ways to explain the crash).
+
+    k-means (k = 2, seeded) on the standardised free parameters gives the line
+    joining the two candidate groups; on the draws projected onto it, a
+    two-component normal mixture is fitted by EM and Ashman's D of its
+    components measures the separation.  (D of the raw k-means halves would
+    be about 2.7 even for one normal cloud: a hard split always looks apart.)
+    """
+    free = posterior.space.free
+    x = posterior.draws[:, free]
+    if x.shape[0] < 50:
+        return {"separate": False, "message": "too few draws to look for clusters"}
+    sd = x.std(axis=0)
+    z = (x - x.mean(axis=0)) / np.where(sd > 0, sd, 1.0)
+    centres, labels = kmeans2(z, 2, seed=np.random.default_rng([posterior.options.seed, 2]),
+                              minit="++")  # fmt: skip
+    axis = centres[1] - centres[0]
+    if not np.any(axis):
+        return {"separate": False, "separation": 0.0, "message": "the draws form one group"}
+    along = z @ (axis / np.linalg.norm(axis))
+    share, means, sds, member = _two_normal_mixture(along, labels == 1)
+    separation = abs(means[1] - means[0]) / math.sqrt((sds[0] ** 2 + sds[1] ** 2) / 2)
+    separate = bool(separation > CLUSTER_SEPARATION and min(share, 1 - share) >= MIN_CLUSTER_SHARE)
+    column = {name: i for i, name in enumerate(PARAMETER_NAMES)}
+    groups = [{"share": float(np.mean(member == k)),
+               "median_V_A": float(np.median(posterior.draws[member == k, column["V_A"]])),
+               "median_V_B": float(np.median(posterior.draws[member == k, column["V_B"]]))}
+              for k in (0, 1) if np.any(member == k)]  # fmt: skip
+    if separate:
+        message = ("the draws fall into two separate clusters: " + "; ".join(
+            f"{100 * g['share']:.0f} % around V_A {g['median_V_A']:.1f}, V_B "
+            f"{g['median_V_B']:.1f} m/s" for g in groups) + ": the rest poses can be explained "
+            "two ways")  # fmt: skip
+    else:
+        message = "the draws form one group (no separate clusters)"
+    return {"separate": separate, "separation": float(separation), "groups": groups,
+            "message": message}  # fmt: skip
+
+
+def _two_normal_mixture(x: np.ndarray, start: np.ndarray,
+                        iterations: int = 200) -> tuple[float, list, list, np.ndarray]:  # fmt: skip
+    """EM for a two-component normal mixture of 1-D ``x``, started from the split ``start``.
+
+    Returns the weight of component 1, both means and sds, and each point's component.
+    """
+    r = start.astype(float)
+    for _ in range(iterations):
+        w = np.clip(np.mean(r), 1e-6, 1 - 1e-6)
+        m = [np.sum((1 - r) * x) / np.sum(1 - r), np.sum(r * x) / np.sum(r)]
+        s = [math.sqrt(max(np.sum((1 - r) * (x - m[0]) ** 2) / np.sum(1 - r), 1e-12)),
+             math.sqrt(max(np.sum(r * (x - m[1]) ** 2) / np.sum(r), 1e-12))]  # fmt: skip
+        log0 = np.log(1 - w) - np.log(s[0]) - 0.5 * ((x - m[0]) / s[0]) ** 2
+        log1 = np.log(w) - np.log(s[1]) - 0.5 * ((x - m[1]) / s[1]) ** 2
+        r = np.exp(log1 - np.logaddexp(log0, log1))
+        if np.sum(r) < 1.0 or np.sum(1 - r) < 1.0:  # one component took every point
+            break
+    return float(np.mean(r)), m, s, (r > 0.5).astype(int)
+
+
+def diagnostics(posterior: Posterior) -> dict[str, Any]:
+    chain, conv = posterior.chain, posterior.convergence
+    steps = chain.steps
+    autocorr = {}
+    if steps >= 16:
+        # quiet=True still logs "the chain is shorter than 50 tau"; the ESS and R-hat
+        # above are the verdict, this is only reported
+        autocorr_log = logging.getLogger("emcee.autocorr")
+        level = autocorr_log.level
+        autocorr_log.setLevel(logging.ERROR)
+        try:
+            tau = emcee.autocorr.integrated_time(chain.u[steps // 2 :], quiet=True)
+        finally:
+            autocorr_log.setLevel(level)
+        autocorr = {PARAMETER_NAMES[i]: float(t) for i, t in zip(posterior.space.free, tau,
+                                                                  strict=True)}  # fmt: skip
+    acceptance = chain.accepted / max(steps, 1)
+    return {
+        "sampler": f"emcee {emcee.__version__} EnsembleSampler, moves 0.8 DEMove + 0.2 "
+                   "DESnookerMove, vectorised",  # fmt: skip
+        "walkers": posterior.options.walkers,
+        "steps": steps,
+        "burn_in": steps // 2,
+        "thin": posterior.thin,
+        "kept_draws": int(posterior.draws.shape[0]),
+        "evaluations": posterior.evaluations,
+        "start_evaluations": posterior.start.sobol_evaluations,
+        "start_temperature": posterior.start.temperature,
+        "acceptance": float(np.mean(acceptance)) if steps else None,
+        "autocorr_time": autocorr,
+        "ess_min": conv.ess_min if conv else None,
+        "r_hat_max": conv.r_hat_max if conv else None,
+        "target_ess": posterior.options.target_ess,
+        "converged": bool(conv.converged) if conv else False,
+        "rule": f"converged when every free parameter has rank-normalised split R-hat <= "
+                f"{R_HAT_MAX} and bulk ESS >= {ESS_MIN} (walkers as chains, second half of the "
+                "chain); sampling continues to the target ESS or the step budget",
+    }

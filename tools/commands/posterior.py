@@ -1,0 +1,235 @@
+"""crashrecon posterior: the answer as a distribution (posterior.json, draws.csv, pictures)."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import math
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from sim.conditions import PARAMETER_NAMES, PARAMETER_UNITS
+from sim.scenario import Scenario, load_scenario
+from tools.checkpoint import FileCheckpoint
+from tools.commands.identify import StopFlag, choose_bounds
+from tools.output import (
+    UsageError,
+    finite_number,
+    provenance,
+    read_json,
+    save_figure,
+    write_atomic,
+    write_json,
+)
+from tools.progress import ProgressBar
+
+NAME = "posterior"
+HELP = ("Sample the posterior distribution of the pre-impact conditions given the rest poses: "
+        "medians, 90 % intervals, probabilities, diagnostics and a fit check.")
+DEFAULTS = {"draws": 4000, "walkers": 64, "max_steps": 12000, "target_ess": 1000.0}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", help="scenario YAML file (priors: and uncertainty: are read)")
+    parser.add_argument("--draws", type=int, default=DEFAULTS["draws"],
+                        help="kept draws written to draws.csv (default 4000)")  # fmt: skip
+    parser.add_argument("--walkers", type=int, default=DEFAULTS["walkers"],
+                        help="ensemble walkers (default 64, at least twice the free "
+                        "parameters)")  # fmt: skip
+    parser.add_argument("--seed", type=int, default=0, help="seed of every random choice")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                        help="threads of the run-out kernel (default: all cores); the draws do "
+                        "not depend on it")  # fmt: skip
+    parser.add_argument("--from", dest="from_result", metavar="RESULT.json",
+                        help="add an identification's answers (crashrecon identify) to the "
+                        "starting pass")  # fmt: skip
+    parser.add_argument("--exceed", action="append", default=[], metavar="NAME=VALUE",
+                        help="report P(NAME > VALUE), e.g. V_A=13.89 (50 km/h); repeatable")
+    parser.add_argument("--max-steps", type=int, default=DEFAULTS["max_steps"],
+                        help="budget of ensemble steps (default 12000)")  # fmt: skip
+    parser.add_argument("--target-ess", type=float, default=DEFAULTS["target_ess"],
+                        help="bulk ESS every free parameter must reach (default 1000)")
+    parser.add_argument("--bounds", choices=("scenario", "auto"), default=None,
+                        help="the prior's support: the scenario's bounds (default) or 'auto' "
+                        "(momentum-centred, as crashrecon identify --bounds auto)")  # fmt: skip
+    parser.add_argument("--out", default=None, metavar="DIR",
+                        help="output folder (default out/<scenario name>)")  # fmt: skip
+    parser.add_argument("--resume", action="store_true",
+                        help="continue an interrupted run from the checkpoint in DIR")
+    parser.add_argument("--restart", action="store_true",
+                        help="discard the checkpoint of an interrupted run in DIR")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def check_options(args: argparse.Namespace) -> None:
+    if args.draws < 1:
+        raise UsageError(f"--draws {args.draws}: must be at least 1")
+    if args.walkers < 4 or args.walkers % 2:
+        raise UsageError(f"--walkers {args.walkers}: must be an even number >= 4")
+    if args.seed < 0:
+        raise UsageError(f"--seed {args.seed}: must not be negative")
+    if args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: must be at least 1")
+    if args.max_steps < 8:
+        raise UsageError(f"--max-steps {args.max_steps}: must be at least 8")
+    if not (math.isfinite(args.target_ess) and args.target_ess > 0):
+        raise UsageError(f"--target-ess {args.target_ess}: must be a positive number")
+    if args.resume and args.restart:
+        raise UsageError("--resume and --restart exclude each other")
+
+
+def parse_exceed(texts: list[str], scenario: Scenario) -> dict[str, float]:
+    questions: dict[str, float] = {}
+    for text in texts:
+        name, sep, raw = text.partition("=")
+        name = name.strip()
+        if not sep:
+            raise UsageError(f"--exceed {text!r}: expected NAME=VALUE, e.g. V_A=13.89")
+        if name not in PARAMETER_NAMES:
+            raise UsageError(f"--exceed {text!r}: unknown parameter {name!r} (expected one of "
+                             f"{', '.join(PARAMETER_NAMES)})")  # fmt: skip
+        questions[name] = finite_number(raw, f"--exceed {text!r}")
+    return questions
+
+
+def seed_rows_from(path: str, scenario: Scenario) -> np.ndarray:
+    """The answer and every refined start of an identification's result.json, as rows."""
+    from tools.commands.replay import parameters_from_result
+
+    data = read_json(path)
+    rows = [parameters_from_result(path, scenario.sha256)]
+    for start in data.get("starts") or []:
+        params = start.get("parameters") if isinstance(start, dict) else None
+        if isinstance(params, dict) and all(isinstance(params.get(n), int | float)
+                                            and math.isfinite(params[n]) for n in PARAMETER_NAMES):
+            rows.append({n: float(params[n]) for n in PARAMETER_NAMES})
+    return np.array([[r[n] for n in PARAMETER_NAMES] for r in rows])
+
+
+def run(args: argparse.Namespace) -> int:
+    from identify.posterior import PosteriorError, PosteriorOptions, sample_posterior, summarise
+
+    check_options(args)
+    scenario = load_scenario(args.scenario)
+    for warning in scenario.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    questions = parse_exceed(args.exceed, scenario)
+    bounds, bounds_source = choose_bounds(scenario, args.bounds or "scenario")
+    seed_rows = seed_rows_from(args.from_result, scenario) if args.from_result else None
+    out = Path(args.out) if args.out else Path("out") / Path(args.scenario).stem
+    options = PosteriorOptions(draws=args.draws, walkers=args.walkers, seed=args.seed,
+                               workers=args.workers, target_ess=args.target_ess,
+                               max_steps=args.max_steps)  # fmt: skip
+    manifest = {"command": "posterior", "scenario_sha256": scenario.sha256,
+                "bounds": {k: list(v) for k, v in bounds.items()}, "walkers": options.walkers,
+                "seed": options.seed, "block": options.block,
+                "sobol_points": options.sobol_points,
+                "seed_rows": None if seed_rows is None else seed_rows.tolist(),
+                "settings": scenario.settings.to_dict()}  # fmt: skip
+    checkpoint = FileCheckpoint(out, manifest, resume=args.resume, restart=args.restart)
+    stop = StopFlag()
+    stop.install()
+    bar = ProgressBar(enabled=False if args.quiet else None)
+    try:
+        posterior = sample_posterior(scenario, options, bounds=bounds, seed_rows=seed_rows,
+                                     should_stop=stop, progress=bar,
+                                     checkpoint=checkpoint)  # fmt: skip
+    except PosteriorError as exc:
+        raise UsageError(f"{args.scenario}: {exc}") from None
+    finally:
+        bar.close()
+    summary = summarise(posterior, questions)
+    record = {
+        "kind": "posterior",
+        "scenario_name": scenario.name,
+        "partial": posterior.partial,
+        "interrupted_by": stop.signal_name or None,
+        **summary,
+        "priors": posterior.prior.to_dict(),
+        "uncertainty": posterior.uncertainty.to_dict(),
+        "bounds": {k: list(v) for k, v in bounds.items()},
+        "bounds_source": bounds_source,
+        "options": {"draws": options.draws, "walkers": options.walkers, "seed": options.seed,
+                    "workers": options.workers, "target_ess": options.target_ess,
+                    "max_steps": options.max_steps, "block": options.block,
+                    "sobol_points": options.sobol_points,
+                    "from_result": args.from_result},  # fmt: skip
+        "settings": scenario.settings.to_dict(),
+        "wall_s": posterior.wall_s,
+        **provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
+                     seed=args.seed),  # fmt: skip
+        "scenario_document": scenario.document,
+    }
+    write_outputs(out, scenario, posterior, record)
+    if not posterior.partial and record["diagnostics"]["converged"]:
+        checkpoint.discard()  # an unconverged chain stays, so --resume --max-steps can extend it
+    print(terminal_summary(scenario, record, out))
+    return 130 if stop() else 0
+
+
+def draws_csv(posterior) -> bytes:
+    from identify.posterior import ERROR_COLUMNS
+
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow([*PARAMETER_NAMES, *ERROR_COLUMNS, "log_likelihood", "cost"])
+    for row, blob in zip(posterior.draws, posterior.draw_blobs, strict=True):
+        writer.writerow([repr(float(v)) for v in (*row, *blob)])
+    return buffer.getvalue().encode()
+
+
+def write_outputs(out: Path, scenario: Scenario, posterior, record: dict) -> None:
+    from tools.render import plots
+    from tools.render.posterior_plots import corner_figure, rest_cloud_figure
+
+    partial = " (partial)" if posterior.partial else ""
+    write_atomic(out / "draws.csv", draws_csv(posterior))
+    if posterior.draws.shape[0] >= 2 * posterior.space.dimension:
+        fig = corner_figure(posterior.draws, posterior.space.free_names,
+                            title=f"{scenario.name}: posterior{partial}")  # fmt: skip
+        save_figure(fig, out / "posterior.png", dpi=72)
+        plots.close(fig)
+        fig = rest_cloud_figure(scenario, posterior.draw_blobs[:, :6], seed=posterior.options.seed,
+                                title=f"{scenario.name}: rest poses of posterior draws{partial}")
+        save_figure(fig, out / "rest_cloud.png", dpi=110)
+        plots.close(fig)
+    write_json(out / "posterior.json", record)
+
+
+def terminal_summary(scenario: Scenario, record: dict, out: Path) -> str:
+    lines = [f"{scenario.name}: posterior" + (" [partial]" if record["partial"] else "")]
+    lines.append(f"{'parameter':<11}{'median':>10}{'90 % interval':>22}  {'unit':<6}"
+                 f"{'ESS':>7}{'R-hat':>8}")  # fmt: skip
+    for name in PARAMETER_NAMES:
+        p = record["parameters"][name]
+        unit = PARAMETER_UNITS[name]
+        if "value" in p:
+            lines.append(f"{name:<11}{p['value']:>10.4g}{'(fixed)':>22}  {unit:<6}")
+            continue
+        low, high = p["interval_90"]
+        ess = f"{p['ess']:.0f}" if p["ess"] is not None else "-"
+        r_hat = f"{p['r_hat']:.3f}" if p["r_hat"] is not None else "-"
+        lines.append(f"{name:<11}{p['median']:>10.4g}{f'{low:.4g} - {high:.4g}':>22}  "
+                     f"{unit:<6}{ess:>7}{r_hat:>8}")  # fmt: skip
+    for question, probability in record["exceedance"].items():
+        lines.append(f"P({question}) = {probability:.3f}")
+    lines.append(f"fit: {record['fit']['message']}")
+    lines.append(f"clusters: {record['clusters']['message']}")
+    d = record["diagnostics"]
+    if d["converged"]:
+        lines.append(f"converged: R-hat max {d['r_hat_max']:.4f}, ESS min {d['ess_min']:.0f} "
+                     f"({d['steps']} steps x {d['walkers']} walkers, {d['evaluations']} "
+                     f"simulated cases, {record['wall_s']:.1f} s)")  # fmt: skip
+    else:
+        r_hat = "-" if d["r_hat_max"] is None else f"{d['r_hat_max']:.3f}"
+        ess = "-" if d["ess_min"] is None else f"{d['ess_min']:.0f}"
+        lines.append(f"NOT CONVERGED (R-hat max {r_hat}, ESS min {ess} after {d['steps']} "
+                     f"steps): do not quote these intervals; extend the chain with --resume "
+                     f"--max-steps {2 * max(d['steps'], 1)}"
+                     + (" (the run was stopped)" if record["partial"] else ""))  # fmt: skip
+    lines.append(f"wrote {out}/posterior.json, draws.csv, posterior.png and rest_cloud.png")
+    return "\n".join(lines)
