@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from identify.sample import check_sample_count
 from sim.conditions import PARAMETER_NAMES, PARAMETER_UNITS
 from sim.scenario import Scenario, load_scenario
 from tools.checkpoint import FileCheckpoint
@@ -53,6 +54,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="budget of ensemble steps (default 12000)")  # fmt: skip
     parser.add_argument("--target-ess", type=float, default=DEFAULTS["target_ess"],
                         help="bulk ESS every free parameter must reach (default 1000)")
+    parser.add_argument("--start-points", type=int, default=4096,
+                        help="Sobol' points of the starting pass over the prior, a power of two "
+                        "(default 4096)")  # fmt: skip
     parser.add_argument("--bounds", choices=("scenario", "auto"), default=None,
                         help="the prior's support: the scenario's bounds (default) or 'auto' "
                         "(momentum-centred, as crashrecon identify --bounds auto)")  # fmt: skip
@@ -78,6 +82,10 @@ def check_options(args: argparse.Namespace) -> None:
         raise UsageError(f"--max-steps {args.max_steps}: must be at least 8")
     if not (math.isfinite(args.target_ess) and args.target_ess > 0):
         raise UsageError(f"--target-ess {args.target_ess}: must be a positive number")
+    try:
+        check_sample_count(args.start_points)
+    except ValueError as exc:
+        raise UsageError(f"--start-points {args.start_points}: {exc}") from None
     if args.resume and args.restart:
         raise UsageError("--resume and --restart exclude each other")
 
@@ -123,7 +131,8 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("out") / Path(args.scenario).stem
     options = PosteriorOptions(draws=args.draws, walkers=args.walkers, seed=args.seed,
                                workers=args.workers, target_ess=args.target_ess,
-                               max_steps=args.max_steps)  # fmt: skip
+                               max_steps=args.max_steps,
+                               sobol_points=args.start_points)  # fmt: skip
     manifest = {"command": "posterior", "scenario_sha256": scenario.sha256,
                 "bounds": {k: list(v) for k, v in bounds.items()}, "walkers": options.walkers,
                 "seed": options.seed, "block": options.block,

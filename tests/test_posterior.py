@@ -1,0 +1,287 @@
+"""The posterior: priors and error model in scenarios, the model's pieces, a twin whose 90 %
+intervals hold the truth, the same draws whatever the workers, and the command's files."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from identify.posterior import (
+    BoxTransform,
+    PosteriorOptions,
+    RestLikelihood,
+    _two_normal_mixture,
+    sample_posterior,
+    summarise,
+)
+from identify.priors import TruncatedNormal, Uniform
+from identify.space import ParameterSpace
+from sim.case import named_to_row, simulate_case
+from sim.conditions import PARAMETER_NAMES
+from sim.scenario import Pose, ScenarioError, load_scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+TWIN = ROOT / "tests" / "data" / "twin.yaml"
+
+# a T-bone-like case of twin.yaml driven straight (directions on the headings, no yaw rate)
+TRUTH = {
+    "a_deg": 4.0, "e": 0.2, "lambda": 0.4, "K_A": 0.0, "K_B": 0.0, "f_A": 0.8, "f_B": 0.8,
+    "V_A": 12.0, "V_B": 7.0, "dir_A_deg": 0.0, "dir_B_deg": -90.0, "omega_A": 0.0,
+    "omega_B": 0.0,
+}  # fmt: skip
+NOISE = {"A": (0.3, -0.2, 5.0), "B": (-0.25, 0.3, -4.0)}  # [m, m, deg] "measurement" errors
+
+
+def noisy_twin():
+    """twin.yaml with rest poses made by the forward model from TRUTH, then shifted by NOISE."""
+    base = load_scenario(TWIN)
+    case = simulate_case(base, TRUTH, engine="pymunk")
+    rest = {s: Pose(case.rest[s]["x"] + NOISE[s][0], case.rest[s]["y"] + NOISE[s][1],
+                    math.radians(case.rest[s]["yaw_deg"] + NOISE[s][2])) for s in "AB"}  # fmt: skip
+    return dataclasses.replace(base, measured_rest=rest)
+
+
+# ---- the scenario keys ------------------------------------------------------------------------
+
+
+def test_priors_and_uncertainty_are_read(twin_document, write_variant):
+    twin_document["priors"] = {"omega_A": {"normal": [0, 0.1]}, "V_A": "uniform",
+                               "notes": "why"}  # fmt: skip
+    twin_document["uncertainty"] = {"position_sd_m": 0.3, "yaw_sd_deg": 4}
+    scenario = load_scenario(write_variant(twin_document))
+    assert scenario.priors["omega_A"].kind == "normal"
+    assert (scenario.priors["omega_A"].mean, scenario.priors["omega_A"].sd) == (0.0, 0.1)
+    assert scenario.priors["V_A"].kind == "uniform" and scenario.priors["e"].kind == "uniform"
+    assert scenario.uncertainty.position_sd == 0.3
+    assert scenario.uncertainty.yaw_sd == pytest.approx(math.radians(4))
+
+
+def test_uncertainty_defaults_to_half_the_admissible_errors(twin):
+    assert twin.uncertainty.position_sd == pytest.approx(0.5 * twin.admissible_position)
+    assert twin.uncertainty.yaw_sd == pytest.approx(0.5 * twin.admissible_yaw)
+    assert twin.uncertainty.source.startswith("default")
+
+
+@pytest.mark.parametrize("priors, uncertainty, key, message", [
+    ({"speed": "uniform"}, None, "priors.speed", "unknown parameter"),
+    ({"V_A": {"normal": [10, 0]}}, None, "priors.V_A.normal[1]", "must be positive"),
+    ({"V_A": {"normal": [10, float("nan")]}}, None, "priors.V_A.normal[1]", "finite"),
+    ({"V_A": {"normal": [10]}}, None, "priors.V_A.normal", "expected [mean, sd]"),
+    ({"V_A": {"normal": [100, 1]}}, None, "priors.V_A", "almost none of its mass"),
+    ({"V_A": "gaussian"}, None, "priors.V_A", "expected uniform or"),
+    ({"V_A": {"cauchy": [1, 2]}}, None, "priors.V_A.cauchy", "unknown prior kind"),
+    (None, {"position_sd_m": -1}, "uncertainty.position_sd_m", "must be positive"),
+    (None, {"yaw_sd_deg": "x"}, "uncertainty.yaw_sd_deg", "expected a number"),
+    (None, {"position": 1}, "uncertainty.position", "unknown key"),
+])  # fmt: skip
+def test_bad_priors_and_uncertainty_name_key_and_value(twin_document, write_variant, priors,
+                                                        uncertainty, key, message):  # fmt: skip
+    if priors is not None:
+        twin_document["priors"] = priors
+    if uncertainty is not None:
+        twin_document["uncertainty"] = uncertainty
+    path = write_variant(twin_document)
+    with pytest.raises(ScenarioError) as caught:
+        load_scenario(path)
+    assert any(p.key == key and message in p.message for p in caught.value.problems), [
+        str(p) for p in caught.value.problems]  # fmt: skip
+    done = subprocess.run([sys.executable, "-m", "tools.cli", "check", str(path)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert done.returncode == 2 and key in done.stdout and str(path) in done.stdout
+    assert "Traceback" not in done.stdout + done.stderr
+
+
+def test_a_prior_on_a_fixed_parameter_is_a_warning(twin_document, write_variant):
+    twin_document["priors"] = {"K_A": {"normal": [0, 1]}}
+    scenario = load_scenario(write_variant(twin_document))
+    assert any(w.key == "priors.K_A" and "ignored" in w.message for w in scenario.warnings)
+
+
+def test_the_jari_priors_are_read():
+    for case in ("jari1", "jari4", "jari5"):
+        scenario = load_scenario(ROOT / "scenarios" / f"{case}.yaml")
+        assert scenario.priors["omega_A"].kind == scenario.priors["omega_B"].kind == "normal"
+        assert scenario.priors["V_A"].kind == scenario.priors["V_B"].kind == "uniform"
+        heading = math.degrees(scenario.at_impact["A"].yaw)
+        assert scenario.priors["dir_A_deg"].mean == pytest.approx(heading)
+
+
+# ---- the model's pieces -----------------------------------------------------------------------
+
+
+def test_truncated_normal_and_uniform_densities_integrate_to_one():
+    for prior in (TruncatedNormal(0.0, 0.1, -1.5, 1.5), TruncatedNormal(47.0, 3.0, 45.0, 77.0),
+                  Uniform(5.0, 35.0)):  # fmt: skip
+        x = np.linspace(prior.low, prior.high, 200001)
+        assert np.trapezoid(np.exp(prior.log_pdf(x)), x) == pytest.approx(1.0, abs=1e-6)
+        assert prior.ppf(np.array([0.0, 1.0])) == pytest.approx([prior.low, prior.high])
+
+
+def test_box_transform_round_trip_and_jacobian(twin):
+    space = ParameterSpace.from_bounds(twin.bounds)
+    transform = BoxTransform(space)
+    rng = np.random.default_rng(0)
+    u = rng.normal(size=(50, space.dimension)) * 3
+    rows = transform.rows(u)
+    assert np.all(rows >= space.low) and np.all(rows <= space.high)
+    assert transform.unbounded(rows) == pytest.approx(u, rel=1e-9, abs=1e-9)
+    # the Jacobian against finite differences, one coordinate at a time
+    h = 1e-6
+    log_j = transform.log_jacobian(u[:1])[0]
+    slopes = [(transform.rows(u[:1] + np.eye(space.dimension)[k] * h)
+               - transform.rows(u[:1] - np.eye(space.dimension)[k] * h))[0, space.free[k]] / (2 * h)
+              for k in range(space.dimension)]  # fmt: skip
+    assert log_j == pytest.approx(np.sum(np.log(slopes)), rel=1e-6)
+
+
+def test_likelihood_is_zero_for_an_impossible_case_and_peaks_at_the_truth():
+    scenario = noisy_twin()
+    noiseless = dataclasses.replace(scenario, measured_rest={
+        s: Pose(p.x - NOISE[s][0], p.y - NOISE[s][1], p.yaw - math.radians(NOISE[s][2]))
+        for s, p in scenario.measured_rest.items()})  # fmt: skip
+    like = RestLikelihood(noiseless, noiseless.uncertainty)
+    truth = named_to_row(TRUTH)
+    separating = named_to_row({**TRUTH, "V_A": 0.0, "dir_B_deg": 90.0})  # B drives away from A
+    fit = like.evaluate(np.stack([truth, separating]))
+    assert fit.log_likelihood[0] == pytest.approx(0.0, abs=1e-12)  # the truth hits the rest poses
+    assert fit.log_likelihood[1] == -np.inf and np.isnan(fit.errors[1]).all()
+    # with the noise: exactly the chi-square of NOISE under the error model
+    like = RestLikelihood(scenario, scenario.uncertainty)
+    s_p, s_yaw = scenario.uncertainty.position_sd, math.degrees(scenario.uncertainty.yaw_sd)
+    expected = -0.5 * sum(n[0] ** 2 / s_p**2 + n[1] ** 2 / s_p**2 + n[2] ** 2 / s_yaw**2
+                          for n in NOISE.values())  # fmt: skip
+    assert like.evaluate(truth[None, :]).log_likelihood[0] == pytest.approx(expected, rel=1e-6)
+
+
+def test_two_normal_mixture_tells_one_cloud_from_two():
+    rng = np.random.default_rng(0)
+    two = np.r_[rng.normal(-2, 1, 2000), rng.normal(2, 1, 2000)]
+    for x, separate in ((rng.normal(size=4000), False), (rng.gamma(2.0, size=4000), False),
+                        (two, True)):  # fmt: skip
+        _, m, s, _ = _two_normal_mixture(x, x > np.median(x))
+        d = abs(m[1] - m[0]) / math.sqrt((s[0] ** 2 + s[1] ** 2) / 2)
+        assert (d > 2.0) == separate
+
+
+# ---- sampling ---------------------------------------------------------------------------------
+
+SMALL = PosteriorOptions(draws=1000, walkers=32, seed=0, max_steps=400, sobol_points=1024,
+                         target_ess=1e9)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def twin_posterior():
+    scenario = noisy_twin()
+    return scenario, sample_posterior(scenario, SMALL)
+
+
+def test_the_twins_90_percent_intervals_hold_the_true_speeds(twin_posterior):
+    """Uniform priors on twin.yaml's bounds, rest poses 0.3-0.4 m and 4-5 deg off: a CI-sized
+    budget (400 steps of 32 walkers) already brackets the true speeds."""
+    scenario, posterior = twin_posterior
+    summary = summarise(posterior, {"V_A": 13.89})
+    for name in ("V_A", "V_B"):
+        low, high = summary["parameters"][name]["interval_90"]
+        assert low < TRUTH[name] < high, (name, low, high)
+    assert not summary["fit"]["misfit"] and summary["fit"]["best_cost"] < 1.0
+    assert 0.0 <= summary["exceedance"]["V_A>13.89"] <= 1.0
+    draws = posterior.draws
+    assert np.all(draws >= ParameterSpace.from_bounds(scenario.bounds).low)
+    assert draws.shape == (SMALL.draws, len(PARAMETER_NAMES))
+
+
+def test_same_seed_same_draws_whatever_the_workers():
+    scenario = noisy_twin()
+    tiny = dataclasses.replace(SMALL, max_steps=20, sobol_points=256, draws=200)
+    one = sample_posterior(scenario, dataclasses.replace(tiny, workers=1))
+    two = sample_posterior(scenario, dataclasses.replace(tiny, workers=2))
+    assert np.array_equal(one.draws, two.draws)
+    other = sample_posterior(scenario, dataclasses.replace(tiny, seed=1))
+    assert not np.array_equal(one.draws, other.draws)
+
+
+# ---- the command ------------------------------------------------------------------------------
+
+
+def cli(*argv: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "tools.cli", *argv], cwd=ROOT,
+                          capture_output=True, text=True, timeout=timeout)  # fmt: skip
+
+
+def write_twin(path: Path) -> Path:
+    scenario = noisy_twin()
+    document = yaml.safe_load(TWIN.read_text())
+    document["rest"] = {s: {"x_m": p.x, "y_m": p.y, "yaw_deg": math.degrees(p.yaw)}
+                        for s, p in scenario.measured_rest.items()}  # fmt: skip
+    path.write_text(yaml.safe_dump(document))
+    return path
+
+
+def test_posterior_command_writes_every_file_and_key(tmp_path):
+    scenario_path = write_twin(tmp_path / "twin.yaml")
+    out = tmp_path / "out"
+    done = cli("posterior", str(scenario_path), "--out", str(out), "--walkers", "24",
+               "--max-steps", "24", "--draws", "300", "--start-points", "256", "--exceed",
+               "V_A=10", "--quiet")  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "NOT CONVERGED" in done.stdout  # 24 steps cannot converge, and it says so
+    record = json.loads((out / "posterior.json").read_text())
+    for key in ("parameters", "exceedance", "fit", "diagnostics", "priors", "uncertainty",
+                "wall_s", "version", "versions", "seed", "command_line", "scenario_sha256",
+                "scenario_document", "clusters"):  # fmt: skip
+        assert key in record, key
+    v_a = record["parameters"]["V_A"]
+    for key in ("median", "mean", "sd", "interval_50", "interval_90", "interval_95", "ess",
+                "r_hat", "mc_se_median"):  # fmt: skip
+        assert key in v_a, key
+    assert v_a["interval_95"][0] <= v_a["interval_90"][0] <= v_a["interval_50"][0] <= v_a["median"]
+    assert record["parameters"]["K_A"] == {"value": 0.0, "unit": "N/m"}
+    assert set(record["exceedance"]) == {"V_A>10"}
+    for key in ("best_cost", "median_cost", "fraction_admissible", "misfit", "message"):
+        assert key in record["fit"], key
+    for key in ("sampler", "walkers", "steps", "burn_in", "thin", "evaluations", "acceptance",
+                "autocorr_time", "ess_min", "r_hat_max", "converged"):  # fmt: skip
+        assert key in record["diagnostics"], key
+    assert record["diagnostics"]["converged"] is False
+    with (out / "draws.csv").open() as handle:
+        rows = list(csv.reader(handle))
+    assert len(rows[0]) == 13 + 6 + 2 and rows[0][-2:] == ["log_likelihood", "cost"]
+    assert len(rows) - 1 == record["diagnostics"]["kept_draws"] <= 300
+    assert (out / "posterior.png").stat().st_size > 10_000
+    assert (out / "rest_cloud.png").stat().st_size > 10_000
+
+
+def test_resume_extends_an_unconverged_chain_to_the_uninterrupted_draws(tmp_path):
+    scenario_path = write_twin(tmp_path / "twin.yaml")
+    common = ("--walkers", "24", "--draws", "200", "--start-points", "256", "--quiet")
+    straight, pieces = tmp_path / "straight", tmp_path / "pieces"
+    assert cli("posterior", str(scenario_path), "--out", str(straight), "--max-steps", "32",
+               *common).returncode == 0  # fmt: skip
+    assert cli("posterior", str(scenario_path), "--out", str(pieces), "--max-steps", "16",
+               *common).returncode == 0  # fmt: skip
+    assert cli("posterior", str(scenario_path), "--out", str(pieces), "--max-steps", "32",
+               "--resume", *common).returncode == 0  # fmt: skip
+    assert (straight / "draws.csv").read_bytes() == (pieces / "draws.csv").read_bytes()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (("--exceed", "V_A"), "expected NAME=VALUE"),
+    (("--exceed", "speed=3"), "unknown parameter"),
+    (("--exceed", "V_A=nan"), "not a finite number"),
+    (("--walkers", "7"), "even number"),
+    (("--start-points", "100"), "power of two"),
+    (("--target-ess", "-1"), "positive"),
+])  # fmt: skip
+def test_bad_options_exit_2_with_a_message(tmp_path, argv, message):
+    done = cli("posterior", str(TWIN), "--out", str(tmp_path / "out"), *argv, timeout=60)
+    assert done.returncode == 2 and message in done.stderr, done.stderr
+    assert "Traceback" not in done.stderr and not (tmp_path / "out" / "posterior.json").exists()
