@@ -1,0 +1,137 @@
+"""emcee against dynesty on the same posterior: which sampler the project uses, measured.
+
+    python tools/studies/sampler_comparison.py [--case scenarios/jari1.yaml] [--nlive 250]
+
+Both sample p(theta | rest) of identify.posterior (the same priors, likelihood
+and batch engine).  emcee is run as ``crashrecon posterior`` runs it; dynesty
+as a static nested sampler (random-walk proposals, multi-ellipsoid bounds),
+whose equal-weight resample gives the medians and intervals and whose Kish
+effective sample size of the importance weights stands in for its ESS.
+Prints ``name: value`` lines per sampler: evaluations, wall time, ESS of V_A
+and V_B, their medians and 90 % intervals, and dynesty's log-evidence.
+
+dynesty proposes and evaluates one point at a time (its random walks are
+sequential), so each of its evaluations pays the batch engine's per-call
+overhead; the evaluations count is the fair comparison, the wall time the
+practical one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from identify.posterior import PosteriorOptions, RestLikelihood, sample_posterior, summarise
+from identify.priors import JointPrior
+from identify.space import ParameterSpace
+from sim.case import simulate_case
+from sim.conditions import PARAMETER_NAMES
+from sim.scenario import load_scenario
+
+SPEEDS = ("V_A", "V_B")
+# the twin: tests/data/twin.yaml driven straight, its rest poses shifted as by measurement error
+TWIN = "tests/data/twin.yaml"
+TWIN_TRUTH = {"a_deg": 4.0, "e": 0.2, "lambda": 0.4, "K_A": 0.0, "K_B": 0.0, "f_A": 0.8,
+              "f_B": 0.8, "V_A": 12.0, "V_B": 7.0, "dir_A_deg": 0.0, "dir_B_deg": -90.0,
+              "omega_A": 0.0, "omega_B": 0.0}  # fmt: skip
+TWIN_NOISE = {"A": (0.3, -0.2, 5.0), "B": (-0.25, 0.3, -4.0)}  # [m, m, deg]
+
+
+def write_twin(folder: Path) -> str:
+    """The twin as a scenario file (true V_A 12.0, V_B 7.0 m/s), for both samplers."""
+    base = load_scenario(TWIN)
+    case = simulate_case(base, TWIN_TRUTH, engine="pymunk")
+    document = yaml.safe_load(Path(TWIN).read_text())
+    document["rest"] = {s: {"x_m": case.rest[s]["x"] + TWIN_NOISE[s][0],
+                            "y_m": case.rest[s]["y"] + TWIN_NOISE[s][1],
+                            "yaw_deg": case.rest[s]["yaw_deg"] + TWIN_NOISE[s][2]}
+                        for s in "AB"}  # fmt: skip
+    path = folder / "twin_noisy.yaml"
+    path.write_text(yaml.safe_dump(document))
+    return str(path)
+
+
+def run_emcee(path: str, seed: int) -> dict[str, float]:
+    scenario = load_scenario(path)
+    started = time.perf_counter()
+    posterior = sample_posterior(scenario, PosteriorOptions(seed=seed))
+    wall = time.perf_counter() - started
+    summary = summarise(posterior)
+    figures = {"evaluations": posterior.evaluations, "wall_s": wall,
+               "converged": float(summary["diagnostics"]["converged"])}  # fmt: skip
+    for name in SPEEDS:
+        p = summary["parameters"][name]
+        figures.update({f"{name}_median": p["median"], f"{name}_low90": p["interval_90"][0],
+                        f"{name}_high90": p["interval_90"][1], f"{name}_ess": p["ess"]})
+    return figures
+
+
+def run_dynesty(path: str, seed: int, nlive: int) -> dict[str, float]:
+    import dynesty
+
+    scenario = load_scenario(path)
+    space = ParameterSpace.from_bounds(scenario.bounds)
+    prior = JointPrior.from_specs(space, scenario.priors)
+    likelihood = RestLikelihood(scenario, scenario.uncertainty)
+    calls = [0]
+
+    def log_likelihood(theta: np.ndarray) -> float:
+        calls[0] += 1
+        row = np.tile(space.low, (1, 1))
+        row[0, space.free] = theta
+        value = float(likelihood.evaluate(row).log_likelihood[0])
+        return value if np.isfinite(value) else -1e300  # dynesty wants finite values
+
+    def prior_transform(unit: np.ndarray) -> np.ndarray:
+        return prior.rows_from_quantiles(unit[None, :])[0, space.free]
+
+    started = time.perf_counter()
+    sampler = dynesty.NestedSampler(log_likelihood, prior_transform, space.dimension,
+                                    nlive=nlive, bound="multi", sample="rwalk",
+                                    rstate=np.random.default_rng(seed))  # fmt: skip
+    sampler.run_nested(dlogz=0.5, print_progress=False)
+    wall = time.perf_counter() - started
+    results = sampler.results
+    weights = np.exp(results.logwt - results.logz[-1])
+    weights /= weights.sum()
+    kish = 1.0 / np.sum(weights**2)
+    draws = results.samples_equal(rstate=np.random.default_rng(seed))
+    figures = {"evaluations": calls[0], "wall_s": wall, "log_evidence": float(results.logz[-1]),
+               "log_evidence_error": float(results.logzerr[-1])}  # fmt: skip
+    free_names = [PARAMETER_NAMES[i] for i in space.free]
+    for name in SPEEDS:
+        x = draws[:, free_names.index(name)]
+        low, median, high = np.quantile(x, [0.05, 0.5, 0.95])
+        figures.update({f"{name}_median": median, f"{name}_low90": low, f"{name}_high90": high,
+                        f"{name}_ess": kish})  # fmt: skip
+    return figures
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--case", action="append", default=None,
+                        help="scenario file (repeatable; default JARI 1)")  # fmt: skip
+    parser.add_argument("--nlive", type=int, default=250, help="dynesty live points")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--twin", action="store_true", help="also the noisy twin of twin.yaml")
+    parser.add_argument("--skip-emcee", action="store_true")
+    args = parser.parse_args()
+    cases = args.case or ["scenarios/jari1.yaml"]
+    if args.twin:
+        cases.append(write_twin(Path(tempfile.mkdtemp())))
+    for path in cases:
+        runs = {"dynesty": lambda p=path: run_dynesty(p, args.seed, args.nlive)}
+        if not args.skip_emcee:
+            runs = {"emcee": lambda p=path: run_emcee(p, args.seed), **runs}
+        for sampler, run in runs.items():
+            for name, value in run().items():
+                print(f"{path} {sampler} {name}: {value:.6g}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
