@@ -10,8 +10,10 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
+from scipy.special import ndtr
 from scipy.stats import truncnorm
 
 from identify.space import ParameterSpace
@@ -42,13 +44,22 @@ class TruncatedNormal:
     low: float
     high: float
 
-    @property
+    @cached_property
     def _dist(self):
         a, b = (self.low - self.mean) / self.sd, (self.high - self.mean) / self.sd
         return truncnorm(a, b, loc=self.mean, scale=self.sd)
 
+    @cached_property
+    def _log_norm(self) -> float:
+        """log of sd * sqrt(2 pi) * (mass inside the bounds): the truncated density's divisor."""
+        return float(np.log(self.sd) + 0.5 * np.log(2 * np.pi) + np.log(
+            ndtr((self.high - self.mean) / self.sd) - ndtr((self.low - self.mean) / self.sd)))
+
     def log_pdf(self, x: np.ndarray) -> np.ndarray:
-        return self._dist.logpdf(x)
+        # written out rather than truncnorm.logpdf: the sampler calls it for every proposal
+        z = (np.asarray(x) - self.mean) / self.sd
+        inside = (x >= self.low) & (x <= self.high)
+        return np.where(inside, -0.5 * z * z - self._log_norm, -np.inf)
 
     def ppf(self, q: np.ndarray) -> np.ndarray:
         return self._dist.ppf(q)

@@ -285,3 +285,13 @@ def test_bad_options_exit_2_with_a_message(tmp_path, argv, message):
     done = cli("posterior", str(TWIN), "--out", str(tmp_path / "out"), *argv, timeout=60)
     assert done.returncode == 2 and message in done.stderr, done.stderr
     assert "Traceback" not in done.stderr and not (tmp_path / "out" / "posterior.json").exists()
+
+
+def test_truncated_normal_log_pdf_equals_scipys():
+    from scipy.stats import truncnorm
+
+    prior = TruncatedNormal(47.0, 3.0, 17.0, 77.0)
+    x = np.linspace(17.0, 77.0, 501)
+    reference = truncnorm((17 - 47) / 3, (77 - 47) / 3, loc=47, scale=3).logpdf(x)
+    assert prior.log_pdf(x) == pytest.approx(reference, abs=1e-12)
+    assert prior.log_pdf(np.array([16.9, 77.1])).tolist() == [-np.inf, -np.inf]
