@@ -22,6 +22,7 @@ from sim import engine_pymunk
 from sim.batch import BatchSetups, BatchStarts, run_out_batch
 from sim.conditions import PARAMETER_NAMES
 from sim.impact import BodyState, ImpactArrays, collide, crush_energy
+from sim.impact_quantities import impact_quantities, quantities_record
 from sim.scenario import SIDES, Scenario
 from sim.settings import RunoutSettings
 from sim.tyres import TyreSetup
@@ -361,6 +362,8 @@ def simulate_case(
             }
             for s in SIDES
         },
+        # delta-V, PDOF, EES, common velocity at O (sim.impact_quantities)
+        "quantities": quantities_record(impact_quantities(scenario, params, pre, impact)),
     }
     rest_record = {
         s: {
@@ -369,6 +372,7 @@ def simulate_case(
             "yaw_deg": math.degrees(float(rest.yaw[s][0])),
             "at_rest": bool(rest.at_rest[s][0]),
             "time": float(rest.time[s][0]),
+            "speed_at_cap": None if rest.at_rest[s][0] else _final_speed(details[s]),
         }
         for s in SIDES
     }
@@ -396,3 +400,16 @@ def simulate_case(
         cost=case_cost,
         traces=traces,
     )
+
+
+def _final_speed(results: list) -> float | None:
+    """[m/s] mean CG speed over the last 10 ms or more of the trace of a vehicle stopped by the
+    time cap (pymunk engine; the batch engine keeps no trace: None)."""
+    trace = results[0].trace if results else ()
+    if not trace:
+        return None
+    t1, x1, y1, _ = trace[-1]
+    for t0, x0, y0, _ in reversed(trace[:-1]):
+        if t1 - t0 >= 0.01:  # [s] round-off in the step times cannot dominate the interval
+            return math.hypot(x1 - x0, y1 - y0) / (t1 - t0)
+    return None

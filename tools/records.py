@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 
+from identify.findings import Finding, unique_findings
 from sim.case import CaseRecord
 from sim.scenario import SIDES, Scenario
 from sim.vehicle import WHEELS, Vehicle
@@ -74,3 +76,8 @@ def case_record(scenario: Scenario, case: CaseRecord) -> dict:
         # the whole input, so the record re-runs without the original file
         "scenario_document": scenario.document,
     }
+
+
+def warnings_record(findings: Iterable[Finding]) -> list[dict]:
+    """The ``warnings`` list of a JSON output: ``{code, message, value}``, each once."""
+    return [f.to_dict() for f in unique_findings(findings)]

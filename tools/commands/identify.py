@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from identify.driver import Identification, IdentifyOptions, identify
+from identify.findings import Finding, findings_for, scenario_findings
 from identify.sample import check_sample_count
 from sim.case import row_to_named, simulate_case, simulate_cases
 from sim.conditions import PARAMETER_NAMES
@@ -17,8 +18,9 @@ from sim.scenario import Scenario, load_scenario
 from tools.checkpoint import FileCheckpoint
 from tools.output import UsageError, provenance, save_figure, write_json
 from tools.progress import ProgressBar
-from tools.records import case_record
+from tools.records import case_record, warnings_record
 from tools.render import plots as plot
+from tools.terminal import impact_table, print_findings
 
 NAME = "identify"
 HELP = ("Identify pre-impact speeds, directions, yaw rates and impact parameters from rest "
@@ -143,12 +145,13 @@ def run(args: argparse.Namespace) -> int:
         record: dict = {"partial": True, "parameters": None, "message": "stopped before any case "
                   "was evaluated"} if stop() else {"partial": False, "parameters": None,
                   "message": "no physically consistent sample: widen the bounds"}  # fmt: skip
+        record["warnings"] = warnings_record(scenario_findings(scenario))
         record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
                                  seed=args.seed))  # fmt: skip
         write_json(out / "result.json", record)
         print(f"{record['message']}; wrote {out}/result.json", file=sys.stderr)
         return 1
-    record, panels = confirm_and_record(scenario, found, bounds, bounds_source)
+    record, panels, findings = confirm_and_record(scenario, found, bounds, bounds_source)
     record["interrupted_by"] = stop.signal_name or None
     record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
                              seed=args.seed))  # fmt: skip
@@ -161,10 +164,12 @@ def run(args: argparse.Namespace) -> int:
         checkpoint.discard()
     p = record["parameters"]
     ev = record["evidence_set"]
+    print(impact_table(record["impact"]["quantities"]))
     print(f"{scenario.name}: cost {record['cost']:.4g}, V_A {p['V_A']:.2f} m/s, V_B {p['V_B']:.2f} "
           f"m/s; {ev['count']} admissible cases (cost <= 1)"
           + (" [partial]" if found.partial else "") + f"; wrote {out}/result.json and "
           f"{out}/reconstruction.png")  # fmt: skip
+    print_findings(findings)
     return 130 if stop() else 0
 
 
@@ -174,8 +179,9 @@ def _range(ev: dict, name: str) -> str:
 
 
 def confirm_and_record(scenario: Scenario, found: Identification, bounds: dict,
-                       bounds_source: dict) -> tuple[dict, list]:  # fmt: skip
-    """Re-simulate the winners with pymunk (the reference) and build result.json."""
+                       bounds_source: dict) -> tuple[dict, list, list[Finding]]:  # fmt: skip
+    """Re-simulate the winners with pymunk (the reference) and build result.json; the
+    findings about the answer (identify.findings) are in it under ``warnings`` too."""
     best = row_to_named(found.best_row)
     confirmed = simulate_case(scenario, best, engine="pymunk")
     batch = simulate_cases(scenario, found.best_row, engine="batch")
@@ -227,6 +233,8 @@ def confirm_and_record(scenario: Scenario, found: Identification, bounds: dict,
         ],
         "evidence_set": found.evidence.to_dict(),
     })
+    findings = findings_for(scenario, best, bounds, confirmed)
+    record["warnings"] = warnings_record([*scenario_findings(scenario), *findings])
     panels = [
         (sampling_case.traces, sampling_case.rest,
          f"best after sampling (step 4): cost {sampling_case.cost:.3g}\n"
@@ -235,7 +243,7 @@ def confirm_and_record(scenario: Scenario, found: Identification, bounds: dict,
          f"best after refinement (step 5): cost {confirmed.cost:.3g}\n"
          f"V_A {best['V_A']:.2f} m/s, V_B {best['V_B']:.2f} m/s"),
     ]  # fmt: skip
-    return record, panels
+    return record, panels, findings
 
 
 

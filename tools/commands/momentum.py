@@ -7,9 +7,11 @@ import json
 import math
 import sys
 
+from identify.findings import Finding, scenario_findings
 from identify.momentum import MAX_CONDITION, MomentumError, MomentumEstimate, estimate_momentum
 from sim.scenario import SIDES, load_scenario
 from tools.output import UsageError, provenance
+from tools.records import warnings_record
 
 NAME = "momentum"
 HELP = (
@@ -109,6 +111,9 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         record = {**estimate.to_dict(),
                   **provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256)}
+        # the same {code, message, value} list as every other JSON output
+        record["warnings"] = warnings_record(
+            [*scenario_findings(scenario), *(Finding("momentum", n) for n in estimate.warnings)])
         print(json.dumps(record, indent=2, allow_nan=False))  # every value is finite
     else:
         print(table(estimate))

@@ -7,6 +7,7 @@ import math
 import sys
 from pathlib import Path
 
+from identify.findings import findings_for, outside_bounds, scenario_findings
 from sim.case import simulate_case
 from sim.conditions import PARAMETER_NAMES
 from sim.scenario import load_scenario
@@ -18,8 +19,9 @@ from tools.output import (
     save_figure,
     write_json,
 )
-from tools.records import case_record
+from tools.records import case_record, warnings_record
 from tools.render import plots as plot
+from tools.terminal import impact_table, print_findings
 
 NAME = "replay"
 HELP = "Simulate one case (impulse, run-out to rest) and write replay.json and replay.png."
@@ -80,19 +82,16 @@ def run(args: argparse.Namespace) -> int:
     if args.from_result:
         parameters.update(parameters_from_result(args.from_result, scenario.sha256))
     parameters.update(parse_assignments(args.assignments))
-    for name, value in parameters.items():
-        lo, hi = scenario.bounds[name]
-        if not lo <= value <= hi and name not in ("K_A", "K_B"):
-            print(f"warning: {name} = {value} lies outside the scenario bounds [{lo}, {hi}]",
-                  file=sys.stderr)  # fmt: skip
+    given = outside_bounds(parameters, scenario.bounds)
+    print_findings(given)
 
     case = simulate_case(scenario, parameters, engine=args.engine)
+    # no bound check: a replay's values are the user's choice, not a search's answer
+    found = findings_for(scenario, parameters, None, case)
     record = case_record(scenario, case)
     record["engine"] = args.engine
+    record["warnings"] = warnings_record([*scenario_findings(scenario), *given, *found])
     record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256))
-    if not case.consistent:
-        print("warning: this case is not physically consistent (approach speed <= 0 or energy "
-              "created); it is simulated anyway", file=sys.stderr)  # fmt: skip
 
     out = Path(args.out)
     fig = plot.case_figure(
@@ -104,7 +103,9 @@ def run(args: argparse.Namespace) -> int:
     save_figure(fig, out / "replay.png", dpi=110)
     plot.close(fig)
     write_json(out / "replay.json", record)
+    print(impact_table(case.impact["quantities"]))
     print(f"cost {case.cost:.4g}; rest A ({case.rest['A']['x']:.2f}, {case.rest['A']['y']:.2f}) m, "
           f"B ({case.rest['B']['x']:.2f}, {case.rest['B']['y']:.2f}) m; wrote {out}/replay.json "
           f"and {out}/replay.png")  # fmt: skip
+    print_findings(found)
     return 0

@@ -31,6 +31,7 @@ import sys
 from pathlib import Path
 
 from identify.driver import IdentifyOptions, identify
+from identify.findings import findings_for, scenario_findings
 from identify.sample import check_sample_count
 from identify.sensitivity import (
     REPORTED,
@@ -55,7 +56,9 @@ from tools.output import (
     write_atomic,
     write_json,
 )
+from tools.records import warnings_record
 from tools.render import plots as plot
+from tools.terminal import print_findings
 
 NAME = "sensitivity"
 HELP = ("Change the CG location or yaw inertia of one vehicle and show how the reconstruction "
@@ -218,7 +221,8 @@ def identify_reference(scenario: Scenario, args: argparse.Namespace, bounds: dic
     if not math.isfinite(found.best_cost):
         raise UsageError("the reference identification found no physically consistent sample: "
                          "widen the bounds, or give a reference with --from")  # fmt: skip
-    record, panels = confirm_and_record(scenario, found, bounds, bounds_source)
+    # its findings are printed with the study's, which are about the same reference
+    record, panels, _ = confirm_and_record(scenario, found, bounds, bounds_source)
     record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
                              seed=options.seed))  # fmt: skip
     fig = plot.case_figure(scenario, panels, suptitle=f"{scenario.name}: reference reconstruction")
@@ -431,6 +435,9 @@ def _run(args: argparse.Namespace) -> int:
     record["scenario_name"] = scenario.name
     record["reference_source"] = args.from_result or str(out / "reference" / "result.json")
     record["interrupted_by"] = stop.signal_name or None
+    # the findings about the reference solution (identify.findings), e.g. near a bound
+    findings = findings_for(scenario, study.reference.parameters, bounds, study.reference.case)
+    record["warnings"] = warnings_record([*scenario_findings(scenario), *findings])
     record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
                              seed=options.seed if args.reidentify or not args.from_result
                              else None))  # fmt: skip
@@ -442,5 +449,6 @@ def _run(args: argparse.Namespace) -> int:
     print(f"{scenario.name}: {args.param} of {args.vehicle}, reference cost "
           f"{study.reference.cost:.4g}; cost / reference: {ratios}; wrote {out}/sensitivity.csv, "
           "sensitivity.md, sensitivity.json, rest_positions.png, cost.png")  # fmt: skip
+    print_findings(findings)
     return 130 if stop() else 0
 
