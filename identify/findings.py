@@ -153,13 +153,13 @@ def _not_at_rest(scenario: Scenario, case: CaseRecord) -> list[Finding]:
             hint = "check its friction and blocked wheels"
         else:
             # free rolling straight ahead, only rolling resistance slows it: f_r g
-            hint = (f"it has no blocked wheel, so rolling resistance {vehicle.rolling_resistance:g}"
-                    f" alone slows it, by about {vehicle.rolling_resistance * G:.2f} m/s^2: "
-                    "check the wheels' state (blocked_wheels)")  # fmt: skip
+            hint = (f"check blocked_wheels: with none blocked, rolling straight, only its "
+                    f"rolling resistance {vehicle.rolling_resistance:g} slows it, by about "
+                    f"{vehicle.rolling_resistance * G:.2f} m/s^2")  # fmt: skip
         found.append(Finding(
             "not_at_rest",
             f"vehicle {side} is still moving{then} at the time cap of {rest['time']:g} s, so its "
-            f"computed rest position is not a rest position; raise settings.max_time or {hint}",
+            f"computed rest position is not a rest position; raise settings.max_time, or {hint}",
             speed,
         ))  # fmt: skip
     return found
