@@ -22,7 +22,7 @@ from sim import engine_pymunk
 from sim.batch import BatchSetups, BatchStarts, run_out_batch
 from sim.conditions import PARAMETER_NAMES
 from sim.impact import BodyState, ImpactArrays, collide, crush_energy
-from sim.impact_quantities import impact_quantities, quantities_record
+from sim.impact_quantities import ImpactQuantities, impact_quantities, quantities_record
 from sim.scenario import SIDES, Scenario
 from sim.settings import RunoutSettings
 from sim.tyres import TyreSetup
@@ -111,6 +111,14 @@ def is_consistent(scenario: Scenario, params: np.ndarray, impact: ImpactArrays) 
         & (impact.impulse_normal > 0.0)
         & (lost >= deformation_energy(scenario, params) - tolerance)
     )
+
+
+def quantities_of_rows(scenario: Scenario, params: np.ndarray) -> ImpactQuantities:
+    """delta-V, PDOF, EES and the common-velocity gap of every row (sim.impact_quantities),
+    from the impulse alone: no run-out.  For a posterior's draws, say."""
+    params = np.atleast_2d(np.asarray(params, float))
+    pre = pre_impact(scenario, params)
+    return impact_quantities(scenario, params, pre, apply_impact(scenario, params, pre))
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sim.case import apply_impact, named_to_row, pre_impact, simulate_case
+from sim.case import apply_impact, named_to_row, pre_impact, quantities_of_rows, simulate_case
 from sim.conditions import PARAMETER_NAMES
 from sim.impact_quantities import (
     clock_direction,
@@ -187,6 +187,7 @@ def test_without_crush_data_the_split_is_not_determined(twin):
 def test_rows_of_a_batch_match_the_single_case_record(twin):
     rows = random_rows(twin, np.random.default_rng(SEED + 3), 20)
     q, _, _ = quantities_of(twin, rows)
+    assert quantities_record(quantities_of_rows(twin, rows), 5) == quantities_record(q, 5)
     columns = scalar_columns(q)
     assert all(c.shape == (20,) for c in columns.values())
     picked = q.take(np.array([7]))
