@@ -196,3 +196,19 @@ def test_rows_of_a_batch_match_the_single_case_record(twin):
     named = dict(zip(PARAMETER_NAMES, rows[7], strict=True))
     case = simulate_case(twin, named, engine="batch")
     assert case.impact["quantities"] == quantities_record(single)
+
+
+def test_terminal_table_shows_ees_with_crush_data_and_says_so_without(twin):
+    from tools.terminal import impact_table
+
+    row = named_to_row(parameters(K_A=8e5, K_B=5e5, V_A=12.0, V_B=6.0))
+    scenario = posed(replace(twin, crush={"A": 0.25, "B": 0.15}), (-1.8, 0.0, 0.0),
+                     (1.7, 0.0, 180.0))  # fmt: skip
+    with_crush = quantities_record(quantities_of(scenario, row)[0])
+    lines = impact_table(with_crush).splitlines()
+    assert lines[1].split()[-1] == f"{with_crush['A']['ees_kmh']:.1f}"  # A's EES column
+    assert "split by the crush energies" in lines[3]
+    without = impact_table(quantities_record(quantities_of(posed(twin, (-1.8, 0.0, 0.0),
+                                                                 (1.7, 0.0, 180.0)), row)[0]))
+    assert without.splitlines()[1].split()[-1] == "-"
+    assert "not determined" in without

@@ -27,8 +27,8 @@ def impact_table(quantities: dict) -> str:
                      f"{clock:>7}{_num(q['ees_kmh'], '.1f'):>12}")  # fmt: skip
     gap = quantities["common_velocity_at_O"]
     ees = ("EES split by the crush energies 1/2 K s^2" if quantities["ees_split"] ==
-        SPLIT_BY_CRUSH else f"EES split not determined (no crush data): total's "
-        f"equivalent {quantities['ees_total_kmh']:.1f} km/h")  # fmt: skip
+        SPLIT_BY_CRUSH else f"EES split not determined (no crush data); the total's "
+        f"equivalent speed (both masses) {quantities['ees_total_kmh']:.1f} km/h")  # fmt: skip
     lines.append(f"impulse {quantities['impulse_N_s'] / 1e3:.2f} kN s, energy lost "
                  f"{quantities['energy_lost_J'] / 1e3:.1f} kJ; {ees}; velocity gap at O "
                  f"{gap['gap_m_s']:.2f} m/s (0 = common velocity)")  # fmt: skip
