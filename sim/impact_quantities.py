@@ -53,12 +53,15 @@ if TYPE_CHECKING:  # sim.case imports this module: no import cycle at run time
 __all__ = [
     "KMH_PER_MS",
     "PDOF_CONVENTION",
+    "SPLIT_BY_CRUSH",
+    "SPLIT_UNDETERMINED",
     "ImpactQuantities",
     "clock_direction",
     "impact_quantities",
     "pdof_degrees",
     "quantities_record",
     "scalar_columns",
+    "to_body_frame",
     "wrap_pdof",
 ]
 
