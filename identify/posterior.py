@@ -46,8 +46,9 @@ from identify.driver import Checkpoint, NoCheckpoint
 from identify.evidence import ADMISSIBLE_COST
 from identify.priors import JointPrior
 from identify.space import ParameterSpace
-from sim.case import cost, simulate_cases
+from sim.case import cost, quantities_of_rows, simulate_cases
 from sim.conditions import PARAMETER_NAMES, PARAMETER_UNITS
+from sim.impact_quantities import PDOF_CONVENTION, clock_direction, scalar_columns
 from sim.scenario import Scenario
 from sim.scenario_priors import Uncertainty
 
@@ -465,6 +466,36 @@ def summarise(posterior: Posterior, exceed: Mapping[str, float] | None = None) -
         "clusters": find_clusters(posterior),
         "diagnostics": diagnostics(posterior),
     }
+
+
+def impact_summary(scenario: Scenario, posterior: Posterior) -> dict[str, Any]:
+    """Median and 90 % interval of delta-V, PDOF, impulse, energy lost and EES over the draws.
+
+    Undetermined quantities (per-vehicle EES without crush data) are None.
+    PDOF is summarised on (-180, 180] (positive from the right), continuous
+    through head-on; its median is also given as a clock direction.
+    """
+    columns = scalar_columns(quantities_of_rows(scenario, posterior.draws))
+    summary: dict[str, Any] = {"pdof_convention": PDOF_CONVENTION + "; summarised as "
+                               "pdof_signed in (-180, 180], positive from the right"}
+    for name, values in columns.items():
+        finite = values[np.isfinite(values)]
+        if finite.size < max(1, values.size // 2):
+            summary[name] = None
+            continue
+        low, median, high = np.quantile(finite, [0.05, 0.5, 0.95])
+        summary[name] = {"median": float(median), "interval_90": [float(low), float(high)]}
+    for side in ("A", "B"):
+        entry = summary.get(f"pdof_signed_{side}_deg")
+        if entry is not None:
+            entry["median_clock"] = int(clock_direction(np.array([entry["median"] % 360.0]))[0])
+    return summary
+
+
+def representative_draw(posterior: Posterior) -> np.ndarray:
+    """The kept draw of highest posterior density: one concrete case to replay and show."""
+    log_p = posterior.prior.log_pdf(posterior.draws) + posterior.draw_blobs[:, 6]
+    return posterior.draws[int(np.argmax(log_p))].copy()
 
 
 def exceedance(posterior: Posterior, exceed: Mapping[str, float]) -> dict[str, float]:

@@ -27,6 +27,7 @@ from tools.output import (
     write_json,
 )
 from tools.progress import ProgressBar
+from tools.terminal import print_findings
 
 NAME = "posterior"
 HELP = ("Sample the posterior distribution of the pre-impact conditions given the rest poses: "
@@ -119,7 +120,13 @@ def seed_rows_from(path: str, scenario: Scenario) -> np.ndarray:
 
 
 def run(args: argparse.Namespace) -> int:
-    from identify.posterior import PosteriorError, PosteriorOptions, sample_posterior, summarise
+    from identify.posterior import (
+        PosteriorError,
+        PosteriorOptions,
+        impact_summary,
+        sample_posterior,
+        summarise,
+    )
 
     check_options(args)
     scenario = load_scenario(args.scenario)
@@ -152,12 +159,16 @@ def run(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     summary = summarise(posterior, questions)
+    representative, findings = representative_case(scenario, posterior, bounds, summary)
     record = {
         "kind": "posterior",
         "scenario_name": scenario.name,
         "partial": posterior.partial,
         "interrupted_by": stop.signal_name or None,
         **summary,
+        "impact": impact_summary(scenario, posterior) if posterior.draws.size else None,
+        "representative": representative,
+        "warnings": [f.to_dict() for f in findings],
         "priors": posterior.prior.to_dict(),
         "uncertainty": posterior.uncertainty.to_dict(),
         "bounds": {k: list(v) for k, v in bounds.items()},
@@ -177,7 +188,43 @@ def run(args: argparse.Namespace) -> int:
     if not posterior.partial and record["diagnostics"]["converged"]:
         checkpoint.discard()  # an unconverged chain stays, so --resume --max-steps can extend it
     print(terminal_summary(scenario, record, out))
+    print_findings(findings)
     return 130 if stop() else 0
+
+
+def representative_case(scenario: Scenario, posterior, bounds: dict,
+                        summary: dict) -> tuple[dict | None, list]:  # fmt: skip
+    """The draw of highest posterior density, re-simulated with pymunk, and the warnings:
+    those of that case (identify.findings) and the posterior's own (convergence, fit,
+    clusters)."""
+    from identify.findings import Finding, findings_for, scenario_findings
+    from identify.posterior import representative_draw
+    from sim.case import row_to_named, simulate_case
+
+    findings = list(scenario_findings(scenario))
+    diagnostics, fit = summary["diagnostics"], summary["fit"]
+    if not diagnostics["converged"]:
+        r_hat, ess = diagnostics["r_hat_max"], diagnostics["ess_min"]
+        findings.append(Finding("not_converged", "the posterior has not converged (R-hat max "
+                                f"{r_hat:.3f}, ESS min {ess:.0f}; needed <= 1.01 and >= 400): do "
+                                "not quote its intervals" if r_hat is not None else "the "
+                                "posterior has no diagnostics (stopped too early)", r_hat))
+    if fit["misfit"]:
+        findings.append(Finding("misfit", fit["message"], fit["best_cost"]))
+    if summary["clusters"].get("separate"):
+        findings.append(Finding("clusters", summary["clusters"]["message"],
+                                summary["clusters"].get("separation")))  # fmt: skip
+    if posterior.draws.shape[0] == 0:
+        return None, findings
+    parameters = row_to_named(representative_draw(posterior))
+    case = simulate_case(scenario, parameters, engine="pymunk")
+    findings += [f for f in findings_for(scenario, parameters, bounds, case)
+                 if f.code != "cost_above_admissible" or not fit["misfit"]]  # fmt: skip
+    record = {"note": "the kept draw of highest posterior density, re-simulated with the "
+              "pymunk engine: one concrete case that fits, not the answer (the answer is the "
+              "distribution above)", "parameters": parameters, "cost": case.cost,
+              "rest": case.rest, "errors": case.errors, "impact": case.impact}  # fmt: skip
+    return record, findings
 
 
 def draws_csv(posterior) -> bytes:
@@ -226,6 +273,12 @@ def terminal_summary(scenario: Scenario, record: dict, out: Path) -> str:
                      f"{unit:<6}{ess:>7}{r_hat:>8}")  # fmt: skip
     for question, probability in record["exceedance"].items():
         lines.append(f"P({question}) = {probability:.3f}")
+    impact = record.get("impact") or {}
+    dv = {s: impact.get(f"delta_v_{s}_kmh") for s in ("A", "B")}
+    parts = [f"{s} {d['median']:.1f} km/h ({d['interval_90'][0]:.1f} - {d['interval_90'][1]:.1f})"
+             for s, d in dv.items() if d is not None]  # fmt: skip
+    if parts:
+        lines.append("delta-V " + ", ".join(parts) + " (median, 90 %)")
     lines.append(f"fit: {record['fit']['message']}")
     lines.append(f"clusters: {record['clusters']['message']}")
     d = record["diagnostics"]

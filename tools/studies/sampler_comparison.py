@@ -77,6 +77,7 @@ def run_dynesty(path: str, seed: int, nlive: int) -> dict[str, float]:
     scenario = load_scenario(path)
     space = ParameterSpace.from_bounds(scenario.bounds)
     prior = JointPrior.from_specs(space, scenario.priors)
+    assert scenario.uncertainty is not None  # the loader always sets it
     likelihood = RestLikelihood(scenario, scenario.uncertainty)
     calls = [0]
 
