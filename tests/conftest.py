@@ -96,3 +96,78 @@ def make_vehicle() -> Callable[..., Vehicle]:
         return Vehicle(**values)
 
     return build
+
+
+# ---- records for the report and animation tests ----------------------------------------------
+
+PROVENANCE_KEYS = ("version", "versions", "seed", "command_line", "scenario", "scenario_sha256",
+                   "scenario_document")
+
+
+def posterior_record(identified: dict, *, converged: bool = True, misfit: bool = False) -> dict:
+    """A posterior.json of the lead's schema (POSTERIOR.md), around an identify result.
+
+    Hand-made (the sampler is another issue): the report must render whatever
+    numbers it holds, so these are plain values near the identified point.
+    """
+    free, fixed = {}, {}
+    for name, value in identified["parameters"].items():
+        low, high = identified["bounds"][name]
+        if low == high:
+            fixed[name] = {"value": low}
+            continue
+        sd = 0.1 * (high - low)
+        free[name] = {"median": value, "mean": value, "sd": sd,
+                      "interval_50": [value - 0.67 * sd, value + 0.67 * sd],
+                      "interval_90": [value - 1.64 * sd, value + 1.64 * sd],
+                      "interval_95": [value - 1.96 * sd, value + 1.96 * sd],
+                      "ess": 812.0 if converged else 41.0,
+                      "r_hat": 1.003 if converged else 1.21, "mc_se_median": 1.25 * sd / 28.5}
+    record = {
+        "parameters": {**free, **fixed},
+        "exceedance": {"V_A>13.89": 0.31, "V_B>8.33": 0.07},
+        "fit": {"best_cost": 3.1 if misfit else 0.4, "median_cost": 5.2 if misfit else 0.9,
+                "fraction_admissible": 0.0 if misfit else 0.62, "misfit": misfit,
+                "message": "no draw within the admissible errors" if misfit else "ok"},
+        "diagnostics": {"sampler": "emcee", "walkers": 32, "steps": 2000, "burn_in": 500,
+                        "thin": 5, "evaluations": 64000, "acceptance": 0.31,
+                        "autocorr_time": 48.0, "ess_min": 812.0 if converged else 41.0,
+                        "r_hat_max": 1.004 if converged else 1.21, "converged": converged},
+        "priors": {name: {"kind": "uniform", "low": identified["bounds"][name][0],
+                          "high": identified["bounds"][name][1]} for name in free},
+        "uncertainty": {"position_sd_m": 0.5, "yaw_sd_deg": 8.5},
+        "impact": {"delta_v_A": {"median": 6.1, "interval_90": [5.2, 7.0]}},
+        "warnings": [] if converged else [{"code": "not_converged",
+                                           "message": "R-hat above 1.01", "value": 1.21}],
+        "wall_s": 12.5,
+    }
+    record.update({key: identified[key] for key in PROVENANCE_KEYS})
+    return record
+
+
+@pytest.fixture(scope="session")
+def report_inputs(tmp_path_factory) -> dict[str, Path]:
+    """Output folders of a quick identify and a replay of twin.yaml, and a posterior folder
+    (posterior.json of the lead's schema, pictures) beside them: kind -> folder."""
+    import json
+
+    import matplotlib.pyplot as plt
+
+    from tools.cli import main
+
+    root = tmp_path_factory.mktemp("records")
+    folders = {kind: root / kind for kind in ("identify", "replay", "posterior")}
+    assert main(["identify", str(TWIN), "--samples", "64", "--starts", "1",
+                 "--max-evaluations", "20", "--workers", "1", "--quiet",
+                 "--out", str(folders["identify"])]) == 0  # fmt: skip
+    assert main(["replay", str(TWIN), "--out", str(folders["replay"])]) == 0
+    identified = json.loads((folders["identify"] / "result.json").read_text(encoding="utf-8"))
+    folders["posterior"].mkdir()
+    (folders["posterior"] / "posterior.json").write_text(
+        json.dumps(posterior_record(identified)), encoding="utf-8")
+    for name in ("posterior.png", "rest_cloud.png"):
+        fig, ax = plt.subplots(figsize=(2, 2))
+        ax.plot([0, 1], [1, 0])
+        fig.savefig(folders["posterior"] / name, dpi=40)
+        plt.close(fig)
+    return folders

@@ -57,8 +57,8 @@ def run(args: argparse.Namespace) -> int:
     parameters, label = conditions(record.kind, record.data, str(record.path))
     scenario = scenario_of(record.data, str(record.path))
     motion = simulate_motion(scenario, parameters, fps=args.fps, speed=args.speed, label=label)
-    write_movie(motion, out, fps=args.fps)
-    print(f"{scenario.name}: {label}, {motion.frames} frames from t = -{LEAD_TIME:g} s to "
-          f"{motion.times[-1]:.2f} s (cost {motion.cost:.3g}); wrote {out} in "
+    frames = write_movie(motion, out, fps=args.fps)
+    print(f"{scenario.name}: {label} (cost {motion.cost:.3g}), t = -{LEAD_TIME:g} s to "
+          f"{motion.times[-1]:.2f} s in {frames} frames; wrote {out} in "
           f"{time.perf_counter() - started:.1f} s")  # fmt: skip
     return 0

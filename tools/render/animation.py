@@ -1,5 +1,9 @@
 """The crash as a movie (GIF through pillow, MP4 through imageio-ffmpeg's bundled ffmpeg).
 
+The frames are drawn by blitting (below) and handed to pillow or ffmpeg directly:
+matplotlib's PillowWriter and FFMpegWriter redraw the whole figure, every tick
+label included, for each frame, which made a 3 s crash take 17 s.
+
 A top view of both vehicles from just before the impact to rest: the outlines
 moving, their paths growing, the impact point O, the measured rest outlines with
 their tolerance rectangles, and a clock.  Off-screen (matplotlib's Agg backend).
@@ -7,14 +11,16 @@ their tolerance rectangles, and a clock.  Off-screen (matplotlib's Agg backend).
 
 from __future__ import annotations
 
+import io
 import math
+import os
 from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib import animation  # noqa: E402
+import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
 from sim.scenario import SIDES  # noqa: E402
@@ -23,16 +29,20 @@ from tools.render.motion import APPROACH_NOTE, HOLD_TIME, Motion, extent  # noqa
 from tools.render.plots import COLOURS, outline_world  # noqa: E402
 
 FIGURE_SIZE = (6.4, 5.6)  # [in]
-FORMATS = ("gif", "mp4")
 
 
 class CrashFigure:
-    """A figure showing one frame of a motion at a time (``show(k)``)."""
+    """A figure showing one frame of a motion at a time: ``frame(k)`` gives its pixels.
 
-    def __init__(self, motion: Motion, *, title: str | None = None) -> None:
+    The still parts (grid, labels, measured rest, O) are drawn once; each frame
+    restores them and draws only the moving vehicles, their paths and the clock
+    (matplotlib's blitting), which is several times faster than a full redraw.
+    """
+
+    def __init__(self, motion: Motion, *, dpi: float = 80.0, title: str | None = None) -> None:
         self.motion = motion
         scenario = motion.scenario
-        self.fig, self.ax = plt.subplots(figsize=FIGURE_SIZE)
+        self.fig, self.ax = plt.subplots(figsize=FIGURE_SIZE, dpi=dpi)
         ax = self.ax
         tol = scenario.admissible_position
         for side in SIDES:
@@ -47,9 +57,10 @@ class CrashFigure:
                 color="black", ls="none", label="impact point O")  # fmt: skip
         self.bodies, self.paths = {}, {}
         for side in SIDES:
-            self.paths[side], = ax.plot([], [], color=COLOURS[side], lw=1.3)
+            self.paths[side], = ax.plot([], [], color=COLOURS[side], lw=1.3, animated=True)
             self.bodies[side] = ax.add_patch(Polygon([(0, 0)] * 4, closed=True, alpha=0.55,
-                                                     color=COLOURS[side], label=side))  # fmt: skip
+                                                     color=COLOURS[side], label=side,
+                                                     animated=True))  # fmt: skip
         x0, x1, y0, y1 = extent(motion)
         ax.set_xlim(x0, x1)
         ax.set_ylim(y0, y1)
@@ -58,15 +69,19 @@ class CrashFigure:
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.set_title(title or f"{scenario.name}: {motion.label}", fontsize=10)
-        ax.legend(loc="best", fontsize=7, framealpha=0.85)
-        self.clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=11,
-                             family="monospace")  # fmt: skip
-        self.fig.text(0.01, 0.005, APPROACH_NOTE, fontsize=6,
-                      color="0.35")  # fmt: skip
+        ax.legend(loc="upper right", fontsize=7, framealpha=0.85)
+        self.clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=10,
+                             family="monospace", animated=True)  # fmt: skip
+        self.fig.text(0.01, 0.005, APPROACH_NOTE, fontsize=6, color="0.35")
         self.fig.tight_layout()
+        self._background = None
 
-    def show(self, k: int) -> list:
-        """Draw frame ``k``; returns the artists that changed."""
+    @property
+    def moving(self) -> list:
+        return [*self.paths.values(), *self.bodies.values(), self.clock]
+
+    def show(self, k: int) -> None:
+        """Move the vehicles, paths and clock to frame ``k`` (no drawing)."""
         motion = self.motion
         t = motion.times[k]
         for side in SIDES:
@@ -76,8 +91,19 @@ class CrashFigure:
                                       motion.poses[side][: k + 1, 1])  # fmt: skip
         phase = "approach (extrapolated)" if t < 0 else (
             "run-out" if t < max(motion.stop_time.values()) else "at rest")
-        self.clock.set_text(f"t = {t:+6.2f} s  {phase}")
-        return [*self.bodies.values(), *self.paths.values(), self.clock]
+        self.clock.set_text(f"t = {t:+5.2f} s  {phase}")
+
+    def frame(self, k: int) -> np.ndarray:
+        """The pixels (height, width, RGB) of frame ``k``."""
+        canvas = self.fig.canvas
+        if self._background is None:  # the still parts, once (after any change of layout)
+            canvas.draw()
+            self._background = canvas.copy_from_bbox(self.fig.bbox)
+        canvas.restore_region(self._background)
+        self.show(k)
+        for artist in self.moving:
+            self.ax.draw_artist(artist)
+        return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
     def close(self) -> None:
         plt.close(self.fig)
@@ -96,30 +122,60 @@ def ffmpeg_path() -> str:
     except ImportError:
         raise UsageError("MP4 needs the 'video' extra (imageio-ffmpeg and its bundled ffmpeg): "
                          "pip install 'crashrecon[video]', or write a .gif") from None
-    return imageio_ffmpeg.get_ffmpeg_exe()
+    return str(imageio_ffmpeg.get_ffmpeg_exe())
 
 
-def write_movie(motion: Motion, out: Path, *, fps: float, dpi: float = 80.0) -> None:
-    """Write the motion to ``out`` (.gif or .mp4), atomically."""
-    suffix = out.suffix.lower().lstrip(".")
-    if suffix not in FORMATS:
-        raise UsageError(f"--out {out}: the movie must end in .gif or .mp4")
-    if suffix == "mp4":
-        matplotlib.rcParams["animation.ffmpeg_path"] = ffmpeg_path()
-        writer: animation.AbstractMovieWriter = animation.FFMpegWriter(
-            fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"])
-    else:
-        writer = animation.PillowWriter(fps=fps)
-    figure = CrashFigure(motion)
-    # the writer needs a real file name; write beside the target, then rename atomically
-    temporary = out.with_name(f".{out.stem}.partial.{suffix}")
-    out.parent.mkdir(parents=True, exist_ok=True)
+def gif_bytes(frames: list[np.ndarray], fps: float) -> bytes:
+    """An endlessly looping GIF through pillow (what matplotlib's PillowWriter does)."""
+    from PIL import Image
+
+    # one palette for every frame, from the last (it holds every colour: paths complete);
+    # mapping to a given palette is far cheaper than a median cut per frame
+    palette = Image.fromarray(frames[-1]).quantize(colors=96, method=Image.Quantize.MEDIANCUT)
+    mapped: dict[int, Image.Image] = {}  # held frames are the same array: map them once
+    for f in frames:
+        if id(f) not in mapped:
+            mapped[id(f)] = Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE)
+    images = [mapped[id(f)] for f in frames]
+    buffer = io.BytesIO()
+    images[0].save(buffer, format="GIF", save_all=True, append_images=images[1:],
+                   duration=round(1000 / fps), loop=0)  # fmt: skip
+    return buffer.getvalue()
+
+
+def mp4_bytes(frames: list[np.ndarray], fps: float, folder: Path) -> bytes:
+    """H.264 MP4 through imageio-ffmpeg's bundled ffmpeg (its encoder needs a real file)."""
+    import imageio_ffmpeg
+
+    height, width = frames[0].shape[:2]
+    temporary = folder / f".crashrecon-{os.getpid()}.mp4"
     try:
-        with writer.saving(figure.fig, str(temporary), dpi):
-            for k in frame_order(motion, fps):
-                figure.show(k)
-                writer.grab_frame()
-        write_atomic(out, temporary.read_bytes())
+        writer = imageio_ffmpeg.write_frames(str(temporary), (width, height), fps=fps,
+                                             codec="libx264", pix_fmt_out="yuv420p",
+                                             macro_block_size=2)  # fmt: skip
+        writer.send(None)  # start the encoder
+        for f in frames:
+            writer.send(np.ascontiguousarray(f))
+        writer.close()
+        return temporary.read_bytes()
+    finally:
+        temporary.unlink(missing_ok=True)
+
+
+def write_movie(motion: Motion, out: Path, *, fps: float, dpi: float = 80.0) -> int:
+    """Write the motion to ``out`` (.gif or .mp4) atomically; returns the frame count."""
+    suffix = out.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise UsageError(f"--out {out}: the movie must end in .gif or .mp4")
+    if suffix == ".mp4":
+        ffmpeg_path()  # the clear message before any work
+    figure = CrashFigure(motion, dpi=dpi)
+    try:
+        still = {k: figure.frame(k) for k in range(motion.frames)}
     finally:
         figure.close()
-        temporary.unlink(missing_ok=True)
+    frames = [still[k] for k in frame_order(motion, fps)]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    data = gif_bytes(frames, fps) if suffix == ".gif" else mp4_bytes(frames, fps, out.parent)
+    write_atomic(out, data)
+    return len(frames)

@@ -1,0 +1,197 @@
+"""crashrecon report: the page's content, its self-containment and its error messages.
+
+The page is read with the standard library's HTML parser, so these tests see what a
+browser would load: every attribute, every style sheet and script.  The real
+browser test is tests/test_browser.py.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from html.parser import HTMLParser
+from pathlib import Path
+
+import pytest
+from conftest import posterior_record
+
+from tools.cli import main
+from tools.render.inputs import kind_of, load_records
+from tools.render.report import exceedance_text, report_html
+
+URL = re.compile(r"(?i)\b(https?|ftp):|//[a-z0-9.-]+\.[a-z]{2,}/")
+
+
+class Page(HTMLParser):
+    """Tags, attributes, the text of each element id, style and script bodies."""
+
+    def __init__(self) -> None:
+        super().__init__(convert_charrefs=True)
+        self.tags: list[tuple[str, dict]] = []
+        self.raw: list[str] = []  # style sheets and scripts
+        self.text: list[str] = []
+        self._in: list[str] = []
+
+    def handle_starttag(self, tag, attrs):
+        self.tags.append((tag, dict(attrs)))
+        self._in.append(tag)
+
+    def handle_endtag(self, tag):
+        if self._in and self._in[-1] == tag:
+            self._in.pop()
+
+    def handle_data(self, data):
+        if self._in and self._in[-1] in ("style", "script"):
+            self.raw.append(data)
+        else:
+            self.text.append(data)
+
+
+def parse(html: str) -> Page:
+    page = Page()
+    page.feed(html)
+    return page
+
+
+@pytest.fixture(scope="module")
+def full_report(report_inputs, tmp_path_factory) -> tuple[Path, str]:
+    out = tmp_path_factory.mktemp("report") / "report.html"
+    folders = [str(report_inputs[k]) for k in ("identify", "posterior", "replay")]
+    assert main(["report", *folders, "--out", str(out)]) == 0
+    return out, out.read_text(encoding="utf-8")
+
+
+def test_report_fetches_nothing(full_report):
+    """No http:/https: reference in any attribute, style sheet or script (nor anywhere in
+    this page's text), and every src/href is a data URI or a fragment of the page."""
+    _, html = full_report
+    page = parse(html)
+    for tag, attrs in page.tags:
+        for name, value in attrs.items():
+            assert not URL.search(value or ""), f"<{tag} {name}={value[:80]!r}>"
+            if name in ("src", "href", "poster", "srcset", "data", "action"):
+                assert value.startswith(("data:", "#")), f"<{tag} {name}={value[:80]!r}>"
+    for body in page.raw:
+        assert not URL.search(body), URL.search(body)
+        assert "@import" not in body and "url(" not in body
+    assert not URL.search(html), f"a URL in the page: {URL.search(html)}"
+    assert {t for t, _ in page.tags}.isdisjoint({"iframe", "object", "embed"})
+    assert all(attrs.get("rel") == "icon" for t, attrs in page.tags if t == "link")
+
+
+def test_report_has_every_section_answer_first(full_report):
+    _, html = full_report
+    order = [m for m in re.findall(r'<section id="([^"]+)"', html)]
+    assert order == ["the-answer", "animation", "the-case", "method", "figures", "provenance"]
+    page = parse(html)
+    ids = [attrs.get("id") for _, attrs in page.tags]
+    assert ids.index("answer") < ids.index("player")
+    assert "@media print" in html and "page-break-before: always" in html
+
+
+def test_posterior_answer_shows_medians_intervals_and_probabilities(full_report, report_inputs):
+    _, html = full_report
+    posterior = json.loads((report_inputs["posterior"] / "posterior.json").read_text())
+    answer = html[html.index('id="answer"'):html.index("</table>", html.index('id="answer"'))]
+    v_a = posterior["parameters"]["V_A"]
+    assert f"{v_a['median']:.2f}" in answer
+    low, high = v_a["interval_90"]
+    assert f"{low:.2f} &#8211; {high:.2f}" in answer
+    assert "90 % interval" in answer
+    assert "P(V_A &gt; 13.89 <small>" in html and "<b>0.31</b>" in html  # with km/h, 50.0
+    assert "(50.0 km/h)" in html
+    assert "The fit is good" in html  # 62 % of the draws admissible
+    assert "Fixed, not inferred: K_A" in html
+
+
+def test_identify_answer_shows_point_and_evidence_set(full_report, report_inputs):
+    _, html = full_report
+    result = json.loads((report_inputs["identify"] / "result.json").read_text())
+    assert "best point" in html and "evidence set" in html
+    assert f"{result['parameters']['V_B']:.2f}" in html
+    if result["cost"] > 1:  # twin.yaml's rest poses are placeholders: nothing admissible
+        assert "Nothing is admissible" in html
+
+
+def test_case_provenance_and_pictures(full_report, report_inputs):
+    _, html = full_report
+    result = json.loads((report_inputs["identify"] / "result.json").read_text())
+    assert "The case: twin" in html and "synthetic lateral impact" in html
+    assert "yaw inertia" in html and "1900" in html  # A's, kg m2
+    assert result["scenario_sha256"][:16] in html
+    assert "crashrecon identify" in html and "crashrecon replay" in html
+    assert "crashrecon report" in html and "crashrecon animate" in html
+    images = [a for t, a in parse(html).tags if t == "img"]
+    # reconstruction.png, replay.png, posterior.png, rest_cloud.png: all embedded
+    assert len(images) == 4
+    assert all(a["src"].startswith("data:image/png;base64,") for a in images)
+
+
+def test_animation_data_is_in_the_page(full_report):
+    _, html = full_report
+    data = json.loads(re.search(r'<script type="application/json" id="motion-data">(.*?)'
+                                r"</script>", html, re.S).group(1))  # fmt: skip
+    assert data["t"][0] == pytest.approx(-0.5) and data["t"][-1] == pytest.approx(data["stop"])
+    assert set(data["sides"]) == {"A", "B"}
+    assert len(data["sides"]["A"]["x"]) == len(data["t"])
+    assert "extrapolated backwards" in html
+
+
+@pytest.mark.parametrize(("converged", "misfit", "expected"), [
+    (False, False, "The sampler did not converge"),
+    (True, True, "The model does not reproduce the evidence"),
+])  # fmt: skip
+def test_posterior_warning_boxes(report_inputs, tmp_path, converged, misfit, expected):
+    identified = json.loads((report_inputs["identify"] / "result.json").read_text())
+    path = tmp_path / "posterior.json"
+    path.write_text(json.dumps(posterior_record(identified, converged=converged, misfit=misfit)))
+    html = report_html(load_records([str(path)]), report_command="crashrecon report x")
+    assert expected in html
+    assert 'class="box warning"' in html or 'class="box bad"' in html
+
+
+def test_exceedance_keys_in_plain_words():
+    assert exceedance_text("V_A>13.89", 0.734) == (
+        "P(V_A &gt; 13.89 <small>(50.0 km/h)</small> m/s) = <b>0.73</b>")
+    assert exceedance_text("something odd", 0.5) == "P(something odd) = <b>0.50</b>"
+
+
+def test_kinds_by_keys_and_declared_kind(report_inputs):
+    for kind, name in (("identify", "result.json"), ("replay", "replay.json"),
+                       ("posterior", "posterior.json")):  # fmt: skip
+        data = json.loads((report_inputs[kind] / name).read_text())
+        assert kind_of(data, Path(name)) == kind
+    assert kind_of({"kind": "posterior"}, Path("x.json")) == "posterior"
+    assert kind_of({"study": "cost", "rows": []}, Path("x.json")) == "sensitivity"
+
+
+@pytest.mark.parametrize(("content", "message"), [
+    ({"kind": "calibration", "coverage": 0.9}, r"kind 'calibration' is not one"),
+    ({"coverage": {"V_A": 0.9}, "ranks": []}, r"not a record 'crashrecon report' knows"),
+    ([1, 2, 3], r"must hold a JSON object"),
+])  # fmt: skip
+def test_unknown_records_exit_2_naming_the_file(tmp_path, capsys, content, message):
+    path = tmp_path / "calibration.json"
+    path.write_text(json.dumps(content))
+    assert main(["report", str(path), "--out", str(tmp_path / "r.html")]) == 2
+    err = capsys.readouterr().err
+    assert re.search(message, err) and str(path) in err
+    assert not (tmp_path / "r.html").exists()
+
+
+def test_bad_paths_exit_2(tmp_path, capsys):
+    assert main(["report", str(tmp_path / "missing")]) == 2
+    assert "no such file or folder" in capsys.readouterr().err
+    assert main(["report", str(tmp_path)]) == 2
+    assert "no record in this folder" in capsys.readouterr().err
+    broken = tmp_path / "result.json"
+    broken.write_text("{not json")
+    assert main(["report", str(broken)]) == 2
+    assert "not a valid JSON" in capsys.readouterr().err
+
+
+def test_report_of_a_folder_defaults_to_report_html_inside(report_inputs, capsys):
+    folder = report_inputs["replay"]
+    assert main(["report", str(folder)]) == 0
+    assert (folder / "report.html").is_file()
+    assert "bytes" in capsys.readouterr().out
