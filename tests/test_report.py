@@ -98,8 +98,7 @@ def test_posterior_answer_shows_medians_intervals_and_probabilities(full_report,
     low, high = v_a["interval_90"]
     assert f"{low:.2f} &#8211; {high:.2f}" in answer
     assert "90 % interval" in answer
-    assert "P(V_A &gt; 13.89 <small>" in html and "<b>0.31</b>" in html  # with km/h, 50.0
-    assert "(50.0 km/h)" in html
+    assert "P(V_A &gt; 13.89 m/s <small>(50.0 km/h)</small>) = <b>0.31</b>" in html
     assert "The fit is good" in html  # 62 % of the draws admissible
     assert "Fixed, not inferred: K_A" in html
 
@@ -152,7 +151,7 @@ def test_posterior_warning_boxes(report_inputs, tmp_path, converged, misfit, exp
 
 def test_exceedance_keys_in_plain_words():
     assert exceedance_text("V_A>13.89", 0.734) == (
-        "P(V_A &gt; 13.89 <small>(50.0 km/h)</small> m/s) = <b>0.73</b>")
+        "P(V_A &gt; 13.89 m/s <small>(50.0 km/h)</small>) = <b>0.73</b>")
     assert exceedance_text("something odd", 0.5) == "P(something odd) = <b>0.50</b>"
 
 

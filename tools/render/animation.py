@@ -15,6 +15,7 @@ import io
 import math
 import os
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -55,12 +56,13 @@ class CrashFigure:
                                  lw=0.7, label="tolerance" if side == "A" else None))  # fmt: skip
         ax.plot([scenario.impact_point[0]], [scenario.impact_point[1]], marker="x", ms=9,
                 color="black", ls="none", label="impact point O")  # fmt: skip
-        self.bodies, self.paths = {}, {}
+        self.bodies: dict[str, Polygon] = {}
+        self.paths = {}
         for side in SIDES:
             self.paths[side], = ax.plot([], [], color=COLOURS[side], lw=1.3, animated=True)
-            self.bodies[side] = ax.add_patch(Polygon([(0, 0)] * 4, closed=True, alpha=0.55,
-                                                     color=COLOURS[side], label=side,
-                                                     animated=True))  # fmt: skip
+            self.bodies[side] = Polygon([(0, 0)] * 4, closed=True, alpha=0.55,
+                                        color=COLOURS[side], label=side, animated=True)
+            ax.add_patch(self.bodies[side])
         x0, x1, y0, y1 = extent(motion)
         ax.set_xlim(x0, x1)
         ax.set_ylim(y0, y1)
@@ -95,7 +97,7 @@ class CrashFigure:
 
     def frame(self, k: int) -> np.ndarray:
         """The pixels (height, width, RGB) of frame ``k``."""
-        canvas = self.fig.canvas
+        canvas: Any = self.fig.canvas  # Agg: copy_from_bbox, restore_region, buffer_rgba
         if self._background is None:  # the still parts, once (after any change of layout)
             canvas.draw()
             self._background = canvas.copy_from_bbox(self.fig.bbox)

@@ -35,7 +35,7 @@ def _grid(x0: float, x1: float, y0: float, y1: float) -> tuple[list[str], list[s
             labels.append(f'<text x="{k}" y="{-y0 - 0.15:.3f}" text-anchor="middle">{k}</text>')
     for k in range(math.ceil(y0), math.floor(y1) + 1):
         lines.append(f'<line x1="{x0:.3f}" y1="{k}" x2="{x1:.3f}" y2="{k}"/>')
-        if k % step == 0:
+        if k % step == 0 and y0 + 0.6 < k < y1 - 0.4:  # clear of the x labels and the top
             labels.append(f'<text x="{x0 + 0.15:.3f}" y="{-k - 0.08:.3f}">{k}</text>')
     return [f'<g class="grid">{"".join(lines)}</g>'], labels
 

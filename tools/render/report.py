@@ -21,8 +21,7 @@ from sim.scenario import SIDES, Scenario
 from tools.output import UsageError
 from tools.records import vehicle_record
 from tools.render.inputs import Record
-from tools.render.motion import MOTION_PREFERENCE, Motion, conditions, scenario_of, \
-    simulate_motion
+from tools.render.motion import MOTION_PREFERENCE, Motion, conditions, scenario_of, simulate_motion
 from tools.render.player import PLAYER_SCRIPT, player_html
 
 STYLE = resources.files("tools.render").joinpath("report.css").read_text("utf-8")
@@ -103,7 +102,8 @@ def key_values(data: Mapping) -> str:
 
 
 def box(kind: str, paragraphs: Iterable[str]) -> str:
-    return f'<div class="box {kind}">' + "".join(f"<p>{p}</p>" for p in paragraphs) + "</div>"
+    return f'<div class="box {kind}">' + "".join(f"<p>{p}</p>" for p in paragraphs if p) + (
+        "</div>")
 
 
 def section(ident: str, title: str, body: str) -> str:
@@ -128,7 +128,9 @@ def exceedance_text(key: str, probability: object) -> str:
         name, op, raw = match.groups()
         unit = unit_of(name)
         threshold = float(raw)
-        shown = f"{escape(name)} {escape(op)} {with_kmh(threshold, unit)} {unit}"
+        shown = f"{escape(name)} {escape(op)} {number(threshold, unit)} {escape(unit)}"
+        if unit == "m/s":
+            shown += f" <small>({threshold * KMH:.1f} km/h)</small>"
     else:
         shown = escape(key)
     if isinstance(probability, int | float) and not isinstance(probability, bool):
@@ -151,7 +153,7 @@ def posterior_answer(record: Record, *, ident: str) -> str:
         rows.append((f"<code>{escape(name)}</code>", escape(DESCRIPTION.get(name, "")),
                      with_kmh(entry.get("median"), unit),
                      f"{number(low, unit)} &#8211; {number(high, unit)}", escape(unit),
-                     number(entry.get("ess")), number(entry.get("r_hat"))))  # fmt: skip
+                     number(entry.get("ess"), "count"), number(entry.get("r_hat"))))  # fmt: skip
     html = [table(("unknown", "", "median", "90 % interval", "unit", "ESS", "R-hat"), rows,
                   cls="answer", ident=ident)]  # fmt: skip
     if fixed:
@@ -166,10 +168,10 @@ def posterior_answer(record: Record, *, ident: str) -> str:
         for name, entry in impact.items():
             if isinstance(entry, Mapping):
                 low, high = (entry.get("interval_90") or [None, None])[:2]
-                impact_rows.append((escape(name), number(entry.get("median")),
-                                    f"{number(low)} &#8211; {number(high)}"))  # fmt: skip
+                impact_rows.append((escape(name), number(entry.get("median"), ""),
+                                    f"{number(low, '')} &#8211; {number(high, '')}"))  # fmt: skip
             else:
-                impact_rows.append((escape(name), number(entry), ""))
+                impact_rows.append((escape(name), number(entry, ""), ""))
         html.append("<h3>The impact</h3>" + table(("quantity", "median", "90 % interval"),
                                                   impact_rows))  # fmt: skip
     html.append(posterior_verdict(data))
@@ -182,7 +184,8 @@ def posterior_verdict(data: Mapping) -> str:
     diag = data.get("diagnostics") or {}
     fraction = fit.get("fraction_admissible")
     best, median = fit.get("best_cost"), fit.get("median_cost")
-    message = escape(str(fit.get("message") or ""))
+    note = str(fit.get("message") or "")
+    message = "" if note.lower() in ("", "ok") else f"The sampler says: {escape(note)}"
     out = []
     if fit.get("misfit") or (isinstance(fraction, int | float) and fraction <= 0):
         out.append(box("bad", [
@@ -201,8 +204,8 @@ def posterior_verdict(data: Mapping) -> str:
         out.append(box("warning", [
             "<b>The sampler did not converge</b>: the intervals are not reliable yet. "
             f"Largest R-hat {number(diag.get('r_hat_max'))} (needs &#8804; {R_HAT_MAX}), "
-            f"smallest ESS {number(diag.get('ess_min'))} (needs &#8805; {ESS_MIN}); run more "
-            "steps."]))  # fmt: skip
+            f"smallest ESS {number(diag.get('ess_min'), 'count')} (needs &#8805; {ESS_MIN}); "
+            "run more steps."]))  # fmt: skip
     warnings = data.get("warnings") or []
     if warnings:
         items = [f"<b>{escape(str(w.get('code', 'warning')))}</b>: "
@@ -330,7 +333,7 @@ def case_section(scenario: Scenario, records: list[Record]) -> str:
     html = [f"<p>{escape(str(doc.get('description', '')))}</p>"]
     if doc.get("source"):
         html.append(f"<p><b>Source:</b> {escape(str(doc['source']))}</p>")
-    shas = {r.data.get("scenario_sha256") for r in records if r.data.get("scenario_sha256")}
+    shas = {str(r.data["scenario_sha256"]) for r in records if r.data.get("scenario_sha256")}
     if len(shas) > 1:
         html.append(box("warning", ["<b>The records come from different scenario files</b> "
                                     f"(SHA-256 {', '.join(sorted(s[:12] for s in shas))}); "
@@ -470,6 +473,7 @@ def report_html(records: list[Record], *, report_command: str) -> str:
     """The whole page."""
     motion_record, why_not = choose_motion(records)
     motion = None
+    scenario: Scenario | None
     if motion_record is not None:
         parameters, label = conditions(motion_record.kind, motion_record.data,
                                        str(motion_record.path))  # fmt: skip
