@@ -194,3 +194,22 @@ def test_report_of_a_folder_defaults_to_report_html_inside(report_inputs, capsys
     assert main(["report", str(folder)]) == 0
     assert (folder / "report.html").is_file()
     assert "bytes" in capsys.readouterr().out
+
+
+def test_sensitivity_record_alone_and_beside_identify(report_inputs, tmp_path):
+    """sensitivity.json holds no scenario_document: the page still shows its table, says why
+    nothing is animated, and takes the case from the identify record when given one."""
+    result = report_inputs["identify"] / "result.json"
+    study = tmp_path / "study"
+    twin_yaml = Path(__file__).parent / "data" / "twin.yaml"
+    assert main(["sensitivity", str(twin_yaml), "--param", "cg_x", "--vehicle", "A",
+                 "--values=-50,50", "--from", str(result),
+                 "--quiet", "--out", str(study)]) == 0  # fmt: skip
+    alone = report_html(load_records([str(study)]), report_command="crashrecon report x")
+    assert "Sensitivity to the mass properties" in alone and "+50 mm" in alone
+    assert "No animation" in alone and "scenario_document" in alone
+    assert "<title>twin: reconstruction report</title>" in alone
+    both = report_html(load_records([str(report_inputs["identify"]), str(study)]),
+                       report_command="crashrecon report x")  # fmt: skip
+    assert 'id="player"' in both and "The case: twin" in both
+    assert both.count("data:image/png;base64,") == 3  # reconstruction, rest_positions, cost

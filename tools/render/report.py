@@ -48,6 +48,8 @@ def number(value: object, unit: str = "-") -> str:
     """A number as a person reads it: fixed decimals by unit, else 4 significant digits."""
     if isinstance(value, bool) or not isinstance(value, int | float):
         return escape(str(value)) if value is not None else "&#8212;"
+    if isinstance(value, int):  # counts, seeds, sizes: every digit
+        return str(value).replace("-", "&#8722;")
     if not math.isfinite(value):
         return "&#8212;"
     if unit in DECIMALS:
@@ -85,14 +87,17 @@ def flat_rows(data: Mapping, prefix: str = "") -> list[tuple[str, str]]:
     rows: list[tuple[str, str]] = []
     for key, value in data.items():
         name = f"{prefix}{key}"
-        if isinstance(value, Mapping) and value:
+        same = {json.dumps(v) for v in value.values()} if isinstance(value, Mapping) else set()
+        if isinstance(value, Mapping) and len(value) > 3 and len(same) == 1:
+            rows.append((f"{name} (every one)", number(next(iter(value.values())), "")))
+        elif isinstance(value, Mapping) and value:
             rows += flat_rows(value, f"{name}.")
         elif isinstance(value, list) and all(isinstance(v, int | float) for v in value):
             rows.append((name, ", ".join(number(v) for v in value) or "[]"))
         elif isinstance(value, list | dict):
             rows.append((name, escape(json.dumps(value, default=str))))
         else:
-            rows.append((name, number(value)))
+            rows.append((name, number(value, "")))
     return rows
 
 
@@ -371,9 +376,9 @@ def case_section(scenario: Scenario, records: list[Record]) -> str:
                                        c.get("y"), c.get("yaw_deg")))  # fmt: skip
     html.append("<h3>Poses of the reference point R</h3>"
                 + table(("", "x [m]", "y [m]", "yaw [deg]"), pose_rows)
-                + f"<p>Impact point O = ({number(scenario.impact_point[0], 'm4')}, "
-                f"{number(scenario.impact_point[1], 'm4')}) m. Admissible errors of the rest "
-                f"poses: &#177;{number(scenario.admissible_position)} m in position, &#177;"
+                + f"<p>Impact point O = ({number(scenario.impact_point[0], 'm')}, "
+                f"{number(scenario.impact_point[1], 'm')}) m. Admissible errors of the rest "
+                f"poses: &#177;{number(scenario.admissible_position, 'm')} m in position, &#177;"
                 f"{number(math.degrees(scenario.admissible_yaw), 'deg')} deg in yaw.</p>")
     if doc.get("notes"):
         html.append("<h3>Notes of the scenario (the reasoning behind inferred values)</h3>"
@@ -483,7 +488,8 @@ def report_html(records: list[Record], *, report_command: str) -> str:
         source = next((r for r in records if isinstance(r.data.get("scenario_document"), dict)),
                       None)  # fmt: skip
         scenario = scenario_of(source.data, str(source.path)) if source else None
-    name = scenario.name if scenario else "crashrecon"
+    named = [str(r.data["scenario_name"]) for r in records if r.data.get("scenario_name")]
+    name = scenario.name if scenario else (named[0] if named else "crashrecon")
     kinds = ", ".join(sorted({r.kind for r in records}, key=ORDER.index))
     sections = [answer_section(records)]
     if motion is not None:
