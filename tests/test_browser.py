@@ -83,6 +83,9 @@ def browser_run(report, tmp_path_factory):
             page.fill("#time", "0")  # the slider to the first frame
             seen["slider_start"] = page.inner_text("#clock")
             seen["title"] = page.title()
+            page.emulate_media(media="print")  # the print style sheet hides the controls
+            seen["print"] = (page.is_visible(".controls"), page.is_visible("#answer"),
+                             page.inner_text("#clock"))
         finally:
             context.close()
     seen["shots"] = shots
@@ -127,3 +130,8 @@ def test_animation_shows_both_vehicles_and_plays(browser_run):
     before, after, label = browser_run["paused"]
     assert before == after and label == "Play"
     assert browser_run["slider_start"].startswith("t = -0.50 s")
+
+
+def test_print_hides_the_controls(browser_run):
+    controls, answer, _ = browser_run["print"]
+    assert not controls and answer

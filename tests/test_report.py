@@ -161,6 +161,8 @@ def test_kinds_by_keys_and_declared_kind(report_inputs):
         data = json.loads((report_inputs[kind] / name).read_text())
         assert kind_of(data, Path(name)) == kind
     assert kind_of({"kind": "posterior"}, Path("x.json")) == "posterior"
+    assert kind_of({"schema": "crashrecon/replay@1"}, Path("x.json")) == "replay"
+    assert kind_of({"kind": "identification", "parameters": {}}, Path("x.json")) == "identify"
     assert kind_of({"study": "cost", "rows": []}, Path("x.json")) == "sensitivity"
 
 

@@ -30,6 +30,8 @@ PICTURES = {
                     ("cost.png", "Normalised cost (eq. 6) against the variation")),
 }  # fmt: skip
 KNOWN = tuple(RECORD_FILES)
+DECLARED = {"identify": ("identif", "result"), "posterior": ("posterior",),
+            "replay": ("replay",), "sensitivity": ("sensitivity",)}  # words of a kind/schema key
 
 
 @dataclass(frozen=True)
@@ -44,9 +46,9 @@ def kind_of(data: dict, path: Path) -> str:
     """Which command wrote ``data`` (read from ``path``), or a ``UsageError``."""
     declared = data.get("kind", data.get("schema"))
     if isinstance(declared, str):
-        name = declared.split("/")[-1].split(".")[0].lower()
-        for kind in KNOWN:
-            if name.startswith(kind) or (kind == "identify" and name == "result"):
+        name = declared.lower()  # "posterior", "crashrecon/posterior@1", "identification"
+        for kind, words in DECLARED.items():
+            if any(word in name for word in words):
                 return kind
         raise UsageError(f"{path}: kind {declared!r} is not one that 'crashrecon report' "
                          f"knows (it reads {', '.join(KNOWN)})")  # fmt: skip

@@ -44,16 +44,17 @@
 
   function tick(now) {
     if (!playing) return;
-    if (clockStart === null) clockStart = now - (data.t[frame] - data.t[0]) * 1000 / rate.value;
-    const crashTime = data.t[0] + (now - clockStart) * rate.value / 1000;
-    if (crashTime > data.t[last] + HOLD * rate.value) {
+    const speed = Number(rate.value);
+    if (clockStart === null) clockStart = now - (data.t[frame] - data.t[0]) * 1000 / speed;
+    const crashTime = data.t[0] + (now - clockStart) * speed / 1000;
+    if (crashTime > data.t[last] + HOLD * speed) {
       clockStart = now;
       show(0);
     } else {
       let k = frame;
       if (data.t[k] > crashTime) k = 0;
       while (k < last && data.t[k + 1] <= crashTime) k++;
-      if (k !== frame || k === 0) show(k);
+      if (k !== frame) show(k);
     }
     window.requestAnimationFrame(tick);
   }
