@@ -180,11 +180,24 @@ def test_unknown_records_exit_2_naming_the_file(tmp_path, capsys, content, messa
     assert not (tmp_path / "r.html").exists()
 
 
+def test_a_record_of_an_unexpected_shape_exits_2(report_inputs, tmp_path, capsys):
+    record = json.loads((report_inputs["posterior"] / "posterior.json").read_text())
+    record["parameters"]["V_A"]["interval_90"] = 3.0  # not a pair: shown as blank
+    record["exceedance"] = ["V_A>13.89"]  # not an object
+    path = tmp_path / "posterior.json"
+    path.write_text(json.dumps(record))
+    assert main(["report", str(path), "--out", str(tmp_path / "r.html")]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}: this posterior record has an unexpected shape for its answer" in err
+    assert not (tmp_path / "r.html").exists()
+
+
 def test_bad_paths_exit_2(tmp_path, capsys):
     assert main(["report", str(tmp_path / "missing")]) == 2
     assert "no such file or folder" in capsys.readouterr().err
+    (tmp_path / "calibration.json").write_text("{}")
     assert main(["report", str(tmp_path)]) == 2
-    assert "no record in this folder" in capsys.readouterr().err
+    assert "no record 'crashrecon report' knows in this folder" in capsys.readouterr().err
     broken = tmp_path / "result.json"
     broken.write_text("{not json")
     assert main(["report", str(broken)]) == 2

@@ -82,8 +82,11 @@ def load_records(paths: list[str]) -> list[Record]:
         if path.is_dir():
             found = [path / name for name in RECORD_FILES.values() if (path / name).is_file()]
             if not found:
-                raise UsageError(f"{path}: no record in this folder (looked for "
-                                 f"{', '.join(RECORD_FILES.values())})")  # fmt: skip
+                others = sorted(p.name for p in path.glob("*.json"))
+                raise UsageError(f"{path}: no record 'crashrecon report' knows in this folder "
+                                 f"(looked for {', '.join(RECORD_FILES.values())}"
+                                 + (f"; found {', '.join(others)}" if others else "")
+                                 + ")")  # fmt: skip
             records += [_record(p) for p in found]
         elif path.is_file():
             records.append(_record(path))

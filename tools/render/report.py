@@ -12,7 +12,7 @@ import json
 import math
 import re
 import shlex
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from html import escape
 from importlib import resources
 
@@ -143,6 +143,21 @@ def exceedance_text(key: str, probability: object) -> str:
     return f"P({shown}) = {number(probability)}"
 
 
+def interval(entry: Mapping, key: str = "interval_90") -> tuple[object, object]:
+    """(low, high) of an interval entry, or two blanks when it is not a pair."""
+    pair = entry.get(key)
+    return (pair[0], pair[1]) if isinstance(pair, list) and len(pair) == 2 else (None, None)
+
+
+def rendered(record: Record, what: str, build: Callable[..., str], **options) -> str:
+    """``build(record, **options)``, a record of an unexpected shape a ``UsageError``."""
+    try:
+        return build(record, **options)
+    except (AttributeError, KeyError, TypeError, ValueError, IndexError) as exc:
+        raise UsageError(f"{record.path}: this {record.kind} record has an unexpected shape "
+                         f"for its {what} ({type(exc).__name__}: {exc})") from None
+
+
 def posterior_answer(record: Record, *, ident: str) -> str:
     data = record.data
     params = data.get("parameters") or {}
@@ -154,7 +169,7 @@ def posterior_answer(record: Record, *, ident: str) -> str:
         if "median" not in entry:
             fixed.append(f"{escape(name)} = {number(entry.get('value'), unit)} {unit}")
             continue
-        low, high = (entry.get("interval_90") or [None, None])[:2]
+        low, high = interval(entry)
         rows.append((f"<code>{escape(name)}</code>", escape(DESCRIPTION.get(name, "")),
                      with_kmh(entry.get("median"), unit),
                      f"{number(low, unit)} &#8211; {number(high, unit)}", escape(unit),
@@ -172,7 +187,7 @@ def posterior_answer(record: Record, *, ident: str) -> str:
         impact_rows = []
         for name, entry in impact.items():
             if isinstance(entry, Mapping):
-                low, high = (entry.get("interval_90") or [None, None])[:2]
+                low, high = interval(entry)
                 impact_rows.append((escape(name), number(entry.get("median"), ""),
                                     f"{number(low, '')} &#8211; {number(high, '')}"))  # fmt: skip
             else:
@@ -313,7 +328,8 @@ def answer_section(records: list[Record]) -> str:
     for k, record in enumerate(sorted(records, key=lambda r: ORDER.index(r.kind))):
         parts.append(f"<h3>{escape(TITLES[record.kind])} <small>(<code>"
                      f"{escape(str(record.path))}</code>)</small></h3>")  # fmt: skip
-        parts.append(ANSWERS[record.kind](record, ident="answer" if k == 0 else f"answer-{k}"))
+        ident = "answer" if k == 0 else f"answer-{k}"
+        parts.append(rendered(record, "answer", ANSWERS[record.kind], ident=ident))
     return section("the-answer", "The answer", "".join(parts))
 
 
@@ -438,7 +454,7 @@ def provenance_section(records: list[Record], report_command: str, motion: Motio
     rows, commands = [], []
     for record in records:
         data = record.data
-        versions = data.get("versions") or {}
+        versions = data["versions"] if isinstance(data.get("versions"), dict) else {}
         rows.append((f"<code>{escape(str(record.path))}</code>", escape(record.kind),
                      escape(str(data.get("version"))),
                      escape(", ".join(f"{k} {v}" for k, v in versions.items() if v)),
