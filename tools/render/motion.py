@@ -152,6 +152,12 @@ def conditions(kind: str, data: Mapping, path: str) -> tuple[dict[str, float], s
         return (check_parameters(values, path, "reference.parameters"),
                 "reference case of the sensitivity study")  # fmt: skip
     if kind == "posterior":
+        representative = data.get("representative")
+        if isinstance(representative, Mapping) and isinstance(representative.get("parameters"),
+                                                              Mapping):  # fmt: skip
+            return (check_parameters(representative["parameters"], path,
+                                     "representative.parameters"),
+                    "posterior draw of highest density (one case, not the distribution)")
         table = data.get("parameters")
         if not isinstance(table, Mapping):
             raise UsageError(f"{path}: key 'parameters' is missing or not an object")

@@ -184,16 +184,18 @@ def posterior_answer(record: Record, *, ident: str) -> str:
         html.append(f"<h3>Probabilities asked for</h3><ul>{items}</ul>")
     impact = data.get("impact")
     if isinstance(impact, Mapping) and impact:
-        impact_rows = []
+        impact_rows, notes = [], []
         for name, entry in impact.items():
-            if isinstance(entry, Mapping):
+            if isinstance(entry, str):  # a convention, e.g. of the PDOF: a note, not a row
+                notes.append(f"<p class=\"note\">{escape(entry)}</p>")
+            elif isinstance(entry, Mapping):
                 low, high = interval(entry)
                 impact_rows.append((escape(name), number(entry.get("median"), ""),
                                     f"{number(low, '')} &#8211; {number(high, '')}"))  # fmt: skip
             else:
                 impact_rows.append((escape(name), number(entry, ""), ""))
         html.append("<h3>The impact</h3>" + table(("quantity", "median", "90 % interval"),
-                                                  impact_rows))  # fmt: skip
+                                                  impact_rows) + "".join(notes))  # fmt: skip
     html.append(posterior_verdict(data))
     return "".join(html)
 
