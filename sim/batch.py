@@ -1,16 +1,27 @@
 """Batch run-out: many vehicles advanced at once, the same physics as pymunk.
 
-The tyre forces come from ``sim.tyres.wheel_force`` (the function the pymunk
-callback calls) and every step follows Chipmunk's order and arithmetic:
+The tyre forces are ``sim.tyres``' law and every step repeats the step of
+``sim.engine_pymunk`` operation for operation, in the scheme the settings name
+(``sim.settings.INTEGRATORS``).  With ``"euler"`` that is Chipmunk's order:
 
     position += velocity * dt          (cpBodyUpdatePosition, old velocity)
     velocity += (force * (1/m)) * dt   (cpBodyUpdateVelocity, force at the new pose)
-    rest test on the new velocity      (sim.engine_pymunk._TyreCallback)
+    rest test on the new velocity      (sim.engine_pymunk)
 
 so both engines give the same rest positions to round-off.  Two kernels:
-numba (compiled, one vehicle at a time) when numba is installed, and a pure
-numpy one (all vehicles in lock-step, finished ones dropped every few
-hundred steps) that is always available.
+numba (compiled, one vehicle per loop iteration, on several threads for big
+batches) when numba is installed, and a pure numpy one (all vehicles in
+lock-step, finished ones dropped every few hundred steps) that is always
+available.
+
+Threads.  The numba kernel runs the vehicles of one call on
+``kernel_threads()`` threads (default: every core numba sees); each vehicle is
+advanced alone, so the result is the same bit for bit whatever the count.
+``set_kernel_threads(1)`` makes this process use the serial kernel only; do
+that in worker processes (Dask workers, the forked workers of
+``identify.parallel``, which do it themselves): numba's default thread pool
+("workqueue") is neither fork- nor thread-safe, and processes already use the
+cores.
 """
 
 from __future__ import annotations
@@ -23,6 +34,32 @@ from sim.settings import RunoutSettings
 from sim.tyres import TyreSetup, wheel_force
 
 _COMPACT_EVERY = 200  # [steps] how often the numpy kernel drops vehicles at rest
+_PARALLEL_FROM = 8  # [vehicles] smaller batches run serially (thread start-up costs more)
+
+_kernel_threads: int | None = None  # None: every core numba sees
+
+
+def set_kernel_threads(threads: int | None) -> None:
+    """Threads of the numba kernel in this process: 1 = serial only, None = every core.
+
+    The result of a batch does not depend on it.  Set 1 in worker processes.
+    """
+    global _kernel_threads
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)
+                                or threads < 1):  # fmt: skip
+        raise ValueError(f"kernel threads must be a positive integer or None, got {threads!r}")
+    _kernel_threads = threads
+
+
+def kernel_threads() -> int:
+    """Threads the numba kernel uses for a big batch in this process."""
+    if _kernel_threads is not None:
+        return _kernel_threads
+    if not numba_available():
+        return 1
+    import numba
+
+    return int(numba.config.NUMBA_NUM_THREADS)
 
 
 @dataclass(frozen=True)
@@ -47,6 +84,27 @@ class BatchSetups:
             return np.ascontiguousarray([getattr(s, name) for s in setups], dtype=float)
 
         return cls(**{name: column(name) for name in cls.__dataclass_fields__})
+
+    @classmethod
+    def repeat(cls, setup: TyreSetup, mu: np.ndarray) -> BatchSetups:
+        """``len(mu)`` copies of ``setup``, each with its own friction ``mu``.
+
+        The same arrays ``stack`` builds from ``[replace(setup, mu=m) for m in mu]``,
+        without a dataclass per row (the forward model's rows differ only in mu).
+        """
+        mu = np.array(mu, dtype=float).reshape(-1)
+        n = mu.shape[0]
+
+        def wheels(name: str) -> np.ndarray:
+            return np.tile(np.asarray(getattr(setup, name), dtype=float), (n, 1))
+
+        return cls(
+            mass=np.full(n, float(setup.mass)), yaw_inertia=np.full(n, float(setup.yaw_inertia)),
+            wheel_x=wheels("wheel_x"), wheel_y=wheels("wheel_y"),
+            cos_steer=wheels("cos_steer"), sin_steer=wheels("sin_steer"),
+            load=wheels("load"), blocked=wheels("blocked"), mu=mu,
+            rolling=np.full(n, float(setup.rolling)), alpha_max=np.full(n, float(setup.alpha_max)),
+        )  # fmt: skip
 
     def __len__(self) -> int:
         return len(self.mass)
@@ -92,18 +150,15 @@ def warm_up(kernel: str = "auto") -> None:
 
     Worker processes forked afterwards inherit the compiled code instead of
     each importing numba and loading the kernel again (about a second each).
+    Both the serial and the threaded kernel are loaded; the threaded one is
+    not run, so no thread pool is started here.
     """
     if kernel == "auto":
         kernel = "numba" if numba_available() else "numpy"
     if kernel == "numba":
-        from sim._batch_numba import run_out_numba
+        from sim._batch_numba import compile_kernels
 
-        one = np.ones((1, 4))
-        setups = BatchSetups(mass=np.ones(1), yaw_inertia=np.ones(1), wheel_x=one, wheel_y=one,
-                             cos_steer=one, sin_steer=0 * one, load=one, blocked=one,
-                             mu=np.ones(1), rolling=np.zeros(1), alpha_max=np.ones(1))  # fmt: skip
-        zero = np.zeros(1)
-        run_out_numba(setups, BatchStarts(zero, zero, zero, zero, zero, zero), RunoutSettings())
+        compile_kernels()
 
 
 def run_out_batch(
@@ -112,17 +167,22 @@ def run_out_batch(
     settings: RunoutSettings,
     *,
     kernel: str = "auto",
+    threads: int | None = None,
 ) -> BatchRest:
     """Advance every vehicle to rest or to the time cap.
 
-    ``kernel`` is ``"numba"``, ``"numpy"`` or ``"auto"`` (numba when installed).
+    ``kernel`` is ``"numba"``, ``"numpy"`` or ``"auto"`` (numba when installed);
+    ``threads`` overrides ``kernel_threads()`` for this call (numba only).
     """
     if kernel == "auto":
         kernel = "numba" if numba_available() else "numpy"
     if kernel == "numba":
         from sim._batch_numba import run_out_numba
 
-        return run_out_numba(setups, starts, settings)
+        count = kernel_threads() if threads is None else threads
+        if len(setups) < _PARALLEL_FROM:
+            count = 1
+        return run_out_numba(setups, starts, settings, threads=count)
     if kernel == "numpy":
         return _run_out_numpy(setups, starts, settings)
     raise ValueError(f"unknown batch kernel {kernel!r}: expected 'auto', 'numba' or 'numpy'")
@@ -170,14 +230,28 @@ def _run_out_numpy(setups: BatchSetups, starts: BatchStarts, settings: RunoutSet
     ax, ay, ayaw = x.copy(), y.copy(), yaw.copy()
     avx, avy, aom = vx.copy(), vy.copy(), omega.copy()
     arest = np.zeros(n, dtype=bool)
+    heun = settings.integrator == "heun"
+    v_eps = settings.regularisation_speed
     for step in range(1, settings.max_steps + 1):
-        ax = ax + avx * dt
-        ay = ay + avy * dt
-        ayaw = ayaw + aom * dt
-        fx, fy, mz = body_force_arrays(moving, ayaw, avx, avy, aom, settings.regularisation_speed)
-        avx = avx + (fx * inv_mass) * dt
-        avy = avy + (fy * inv_mass) * dt
-        aom = aom + (mz * inv_inertia) * dt
+        if heun:  # sim.settings.INTEGRATORS, as in sim._batch_numba
+            fx, fy, mz = body_force_arrays(moving, ayaw, avx, avy, aom, v_eps)
+            a1x, a1y, a1w = fx * inv_mass, fy * inv_mass, mz * inv_inertia
+            qx, qy, qw = avx + a1x * dt, avy + a1y * dt, aom + a1w * dt
+            ax = ax + ((avx + qx) * 0.5) * dt
+            ay = ay + ((avy + qy) * 0.5) * dt
+            ayaw = ayaw + ((aom + qw) * 0.5) * dt
+            fx, fy, mz = body_force_arrays(moving, ayaw, qx, qy, qw, v_eps)
+            avx = avx + ((a1x + fx * inv_mass) * 0.5) * dt
+            avy = avy + ((a1y + fy * inv_mass) * 0.5) * dt
+            aom = aom + ((a1w + mz * inv_inertia) * 0.5) * dt
+        else:
+            ax = ax + avx * dt
+            ay = ay + avy * dt
+            ayaw = ayaw + aom * dt
+            fx, fy, mz = body_force_arrays(moving, ayaw, avx, avy, aom, v_eps)
+            avx = avx + (fx * inv_mass) * dt
+            avy = avy + (fy * inv_mass) * dt
+            aom = aom + (mz * inv_inertia) * dt
         stopped = (np.sqrt(avx * avx + avy * avy) < settings.rest_speed) & (
             np.abs(aom) < settings.rest_yaw_rate
         )

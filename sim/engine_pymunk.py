@@ -5,11 +5,11 @@ callers get ``RunoutResult`` objects of plain floats.
 
 Each body has no shape (vehicles do not touch again after the impulse), no
 gravity (the plane is horizontal; static wheel loads stand in for it) and a
-custom ``velocity_func`` that computes the tyre forces with
-``sim.tyres.body_force`` and advances the velocity.  Chipmunk steps each body
-position first (with the velocity of the previous step), then velocity; the
-batch engine in ``sim.batch`` follows the same order so that both agree to
-round-off.
+custom ``velocity_func`` (and, for the second-order scheme, ``position_func``)
+that computes the tyre forces with ``sim.tyres.body_force`` and advances the
+body.  Chipmunk steps each body's position first, then its velocity; the
+batch engine in ``sim.batch`` repeats the same operations in the same order,
+so both agree to round-off.
 """
 
 from __future__ import annotations
@@ -38,31 +38,70 @@ class RunoutResult:
 
 
 class _TyreCallback:
-    """velocity_func of one body: tyre forces, explicit velocity update, rest test."""
+    """The tyre step of one body: Chipmunk calls ``position`` then ``velocity`` each step.
+
+    The step schemes are those of ``sim.settings.INTEGRATORS``:
+
+    * ``"euler"``: Chipmunk's own position update (old velocity), then
+      ``velocity`` applies the tyre force at the new pose, with the arithmetic
+      of cpBodyUpdateVelocity, ``v + (f * m_inv) * dt``;
+    * ``"heun"``: ``position`` evaluates the force at the old state, predicts
+      the velocity and moves the body with the mean of old and predicted
+      velocity; ``velocity`` evaluates the force again at the new pose and the
+      predicted velocity and applies the mean of both accelerations.
+
+    Then the rest test.  The batch kernels repeat these operations in this order.
+    """
 
     def __init__(self, setup: TyreSetup, settings: RunoutSettings) -> None:
         self.setup = setup
-        self.settings = settings
+        self.v_eps = settings.regularisation_speed
+        self.rest_speed = settings.rest_speed
+        self.rest_yaw_rate = settings.rest_yaw_rate
         self.inv_mass = 1.0 / setup.mass
         self.inv_inertia = 1.0 / setup.yaw_inertia
         self.at_rest = False
+        self.first = (0.0, 0.0, 0.0)  # heun: acceleration at the start of the step
+        self.predicted = (0.0, 0.0, 0.0)  # heun: predicted end-of-step velocity
 
-    def __call__(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
+    def heun_position(self, body: pymunk.Body, dt: float) -> None:
         if self.at_rest:
             return
         vx, vy = body.velocity
         omega = body.angular_velocity
-        fx, fy, mz = body_force(
-            self.setup, body.angle, vx, vy, omega, self.settings.regularisation_speed
-        )
+        fx, fy, mz = body_force(self.setup, body.angle, vx, vy, omega, self.v_eps)
+        ax, ay, aw = fx * self.inv_mass, fy * self.inv_mass, mz * self.inv_inertia
+        qx, qy, qw = vx + ax * dt, vy + ay * dt, omega + aw * dt
+        self.first, self.predicted = (ax, ay, aw), (qx, qy, qw)
+        x, y = body.position
+        body.position = (x + ((vx + qx) * 0.5) * dt, y + ((vy + qy) * 0.5) * dt)
+        body.angle = body.angle + ((omega + qw) * 0.5) * dt
+
+    def heun_velocity(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
+        if self.at_rest:
+            return
+        vx, vy = body.velocity
+        omega = body.angular_velocity
+        qx, qy, qw = self.predicted
+        ax, ay, aw = self.first
+        fx, fy, mz = body_force(self.setup, body.angle, qx, qy, qw, self.v_eps)
+        self._finish(body, vx + ((ax + fx * self.inv_mass) * 0.5) * dt,
+                     vy + ((ay + fy * self.inv_mass) * 0.5) * dt,
+                     omega + ((aw + mz * self.inv_inertia) * 0.5) * dt)  # fmt: skip
+
+    def euler_velocity(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
+        if self.at_rest:
+            return
+        vx, vy = body.velocity
+        omega = body.angular_velocity
+        fx, fy, mz = body_force(self.setup, body.angle, vx, vy, omega, self.v_eps)
         # the same arithmetic as Chipmunk's cpBodyUpdateVelocity: v + (f * m_inv) * dt
-        vx = vx + (fx * self.inv_mass) * dt
-        vy = vy + (fy * self.inv_mass) * dt
-        omega = omega + (mz * self.inv_inertia) * dt
-        if (
-            math.sqrt(vx * vx + vy * vy) < self.settings.rest_speed
-            and abs(omega) < self.settings.rest_yaw_rate
-        ):
+        self._finish(body, vx + (fx * self.inv_mass) * dt, vy + (fy * self.inv_mass) * dt,
+                     omega + (mz * self.inv_inertia) * dt)  # fmt: skip
+
+    def _finish(self, body: pymunk.Body, vx: float, vy: float, omega: float) -> None:
+        """Store the new velocity, or stop the body for good (rest test)."""
+        if math.sqrt(vx * vx + vy * vy) < self.rest_speed and abs(omega) < self.rest_yaw_rate:
             vx = vy = omega = 0.0
             self.at_rest = True
         body.velocity = (vx, vy)
@@ -83,7 +122,11 @@ def run_out(
         body.velocity = (start.vx, start.vy)
         body.angular_velocity = start.omega
         callback = _TyreCallback(setup, settings)
-        body.velocity_func = callback
+        if settings.integrator == "heun":
+            body.position_func = callback.heun_position
+            body.velocity_func = callback.heun_velocity
+        else:  # Chipmunk's own position update
+            body.velocity_func = callback.euler_velocity
         space.add(body)
         bodies.append(body)
         callbacks.append(callback)

@@ -4,6 +4,13 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
+# The step schemes both engines implement, operation for operation (sim.engine_pymunk,
+# sim.batch, sim._batch_numba).  With a = F(pose, velocity) / m (tyre forces, sim.tyres):
+#   "euler": x' = x + v dt;  v' = v + a(x', v) dt            (Chipmunk's own order)
+#   "heun":  a1 = a(x, v);  v* = v + a1 dt;  x' = x + (v + v*)/2 dt;
+#            v' = v + (a1 + a(x', v*))/2 dt                    (explicit trapezoid, 2nd order)
+INTEGRATORS = ("euler", "heun")
+
 
 @dataclass(frozen=True)
 class RunoutSettings:
@@ -33,6 +40,7 @@ class RunoutSettings:
     rest_yaw_rate: float = 0.05  # [rad/s]
     regularisation_speed: float = 0.2  # [m/s] v_eps of sim.tyres.wheel_force
     trace_every: int = 20  # [steps] trajectory sampling for pictures (pymunk engine only)
+    integrator: str = "euler"  # "euler" (Chipmunk's order) or "heun" (second order); INTEGRATORS
 
     def __post_init__(self) -> None:
         for name in ("dt", "max_time", "rest_speed", "rest_yaw_rate", "regularisation_speed"):
@@ -41,6 +49,9 @@ class RunoutSettings:
                 raise ValueError(
                     f"run-out setting {name} must be positive and finite, got {value!r}"
                 )
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"run-out setting integrator must be one of "
+                             f"{', '.join(INTEGRATORS)}, got {self.integrator!r}")  # fmt: skip
         if self.trace_every < 1:
             raise ValueError(f"run-out setting trace_every must be >= 1, got {self.trace_every!r}")
 

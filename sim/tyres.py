@@ -5,6 +5,13 @@ branches, so the very same function runs on floats (the pymunk callback), on
 numpy arrays of many vehicles (the numpy batch engine) and inside a numba
 kernel (the compiled batch engine).  Keep it that way: a branch or a Python
 ``if`` on a value would break the array and compiled paths.
+
+``wheel_force_lean`` is the same law for one wheel in plain floats, with
+branches that skip work whose result is known in advance (the free-wheel
+terms of a locked wheel, the slip angle of a saturated tyre, the square root
+of a contact faster than ``v_eps``).  It is what the pymunk callback and the
+numba kernel run; tests/test_tyres_lean.py proves it gives the very numbers of
+``wheel_force`` over random inputs, so ``wheel_force`` stays the definition.
 """
 
 from __future__ import annotations
@@ -44,6 +51,53 @@ def wheel_force(vcx, vcy, cos_steer, sin_steer, load, mu, rolling, alpha_max, bl
     fy_free = sin_steer * f_long + cos_steer * f_lat
     free = 1.0 - blocked
     return blocked * fx_locked + free * fx_free, blocked * fy_locked + free * fy_free
+
+
+# margin on the saturation and speed shortcuts of wheel_force_lean: a shortcut is taken
+# only when the exact test is passed by far more than any rounding error
+_SHORTCUT_MARGIN = 1.0 + 1e-9  # [-]
+_PI2 = math.pi * math.pi
+
+
+def wheel_force_lean(vcx, vcy, cos_steer, sin_steer, load, mu, rolling, alpha_max, blocked,
+                     v_eps):  # fmt: skip
+    """``wheel_force`` for floats, equal to it value for value, with fewer operations.
+
+    * a locked wheel (``blocked == 1``) skips the free-rolling terms, a free one
+      (``blocked == 0``) the sliding ones; ``1 * a + 0 * b`` is ``a`` exactly;
+    * a free wheel whose slip is certainly beyond ``alpha_max`` skips ``atan2``:
+      ``tan(x) < pi^2 x / (pi^2 - 4 x^2)`` on (0, pi/2) (Becker-Stark), so
+      ``|v_lat| > |v_long| * that bound`` means ``clip(alpha / alpha_max) = +-1``;
+    * a free wheel faster than ``v_eps`` skips the square root: ``fade`` is 1.
+    """
+    # locked: sliding friction, the operations of wheel_force in its order
+    if blocked == 1.0:
+        slide = mu * load / max(math.sqrt(vcx * vcx + vcy * vcy), v_eps)
+        return -slide * vcx, -slide * vcy
+    v_long = cos_steer * vcx + sin_steer * vcy
+    v_lat = cos_steer * vcy - sin_steer * vcx
+    speed2 = vcx * vcx + vcy * vcy
+    if speed2 > v_eps * v_eps * _SHORTCUT_MARGIN:
+        fade = 1.0
+    else:
+        fade = min(math.sqrt(speed2) / v_eps, 1.0)
+    a_long = abs(v_long)
+    if alpha_max < 1.5 and abs(v_lat) > a_long * (
+        _PI2 * alpha_max / (_PI2 - 4.0 * alpha_max * alpha_max)
+    ) * _SHORTCUT_MARGIN:
+        ratio = 1.0 if v_lat > 0.0 else -1.0
+    else:
+        ratio = min(max(math.atan2(v_lat, a_long) / alpha_max, -1.0), 1.0)
+    f_lat = -mu * load * ratio * fade
+    f_long = -rolling * load * min(max(v_long / v_eps, -1.0), 1.0)
+    fx_free = cos_steer * f_long - sin_steer * f_lat
+    fy_free = sin_steer * f_long + cos_steer * f_lat
+    if blocked == 0.0:
+        return fx_free, fy_free
+    slide = mu * load / max(math.sqrt(speed2), v_eps)  # partly blocked: the full blend
+    free = 1.0 - blocked
+    return (blocked * (-slide * vcx) + free * fx_free,
+            blocked * (-slide * vcy) + free * fy_free)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -92,7 +146,8 @@ def body_force(setup: TyreSetup, yaw, vx, vy, omega, v_eps):
     """Total tyre force [N] (ground frame) and yaw moment [N m] on one vehicle.
 
     Scalar version for the pymunk callback: a plain loop over the four wheels,
-    each through ``wheel_force``.
+    each through ``wheel_force_lean`` (the numbers of ``wheel_force``).  The
+    batch kernels repeat these sums in this order.
     """
     c, s = math.cos(yaw), math.sin(yaw)
     vbx = c * vx + s * vy  # CG velocity in the body frame
@@ -100,7 +155,7 @@ def body_force(setup: TyreSetup, yaw, vx, vy, omega, v_eps):
     fx = fy = mz = 0.0
     for i in range(4):
         rx, ry = setup.wheel_x[i], setup.wheel_y[i]
-        wfx, wfy = wheel_force(
+        wfx, wfy = wheel_force_lean(
             vbx - omega * ry,
             vby + omega * rx,
             setup.cos_steer[i],
