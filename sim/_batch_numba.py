@@ -23,7 +23,7 @@ from sim.settings import INTEGRATORS, RunoutSettings
 from sim.tyres import wheel_force_lean
 
 _wheel_force = numba.njit(cache=True, inline="always")(wheel_force_lean)
-_HEUN = INTEGRATORS.index("heun")
+_TRAPEZOID = INTEGRATORS.index("trapezoid")
 
 
 @numba.njit(cache=True, inline="always")
@@ -62,13 +62,14 @@ def _run_one(
     inv_j = 1.0 / inertia[k]
     rest = False
     stop = max_steps
+    # trapezoid: the acceleration at the start (then each step's end-of-step one, reused)
+    fx, fy, mz = _body_force(k, pa, ux, uy, w, wheel_x, wheel_y, cos_steer, sin_steer,
+                             load, blocked, mu, rolling, alpha_max, v_eps)  # fmt: skip
+    ax = fx * inv_m
+    ay = fy * inv_m
+    aw = mz * inv_j
     for step in range(1, max_steps + 1):
-        if scheme == _HEUN:
-            fx, fy, mz = _body_force(k, pa, ux, uy, w, wheel_x, wheel_y, cos_steer, sin_steer,
-                                     load, blocked, mu, rolling, alpha_max, v_eps)  # fmt: skip
-            ax = fx * inv_m
-            ay = fy * inv_m
-            aw = mz * inv_j
+        if scheme == _TRAPEZOID:
             qx = ux + ax * dt  # predicted velocity
             qy = uy + ay * dt
             qw = w + aw * dt
@@ -77,9 +78,15 @@ def _run_one(
             pa = pa + ((w + qw) * 0.5) * dt
             fx, fy, mz = _body_force(k, pa, qx, qy, qw, wheel_x, wheel_y, cos_steer, sin_steer,
                                      load, blocked, mu, rolling, alpha_max, v_eps)  # fmt: skip
-            ux = ux + ((ax + fx * inv_m) * 0.5) * dt
-            uy = uy + ((ay + fy * inv_m) * 0.5) * dt
-            w = w + ((aw + mz * inv_j) * 0.5) * dt
+            bx = fx * inv_m
+            by = fy * inv_m
+            bw = mz * inv_j
+            ux = ux + ((ax + bx) * 0.5) * dt
+            uy = uy + ((ay + by) * 0.5) * dt
+            w = w + ((aw + bw) * 0.5) * dt
+            ax = bx
+            ay = by
+            aw = bw
         else:
             px = px + ux * dt
             py = py + uy * dt

@@ -230,20 +230,23 @@ def _run_out_numpy(setups: BatchSetups, starts: BatchStarts, settings: RunoutSet
     ax, ay, ayaw = x.copy(), y.copy(), yaw.copy()
     avx, avy, aom = vx.copy(), vy.copy(), omega.copy()
     arest = np.zeros(n, dtype=bool)
-    heun = settings.integrator == "heun"
+    trapezoid = settings.integrator == "trapezoid"
     v_eps = settings.regularisation_speed
+    if trapezoid:  # the acceleration at the start; then each step's end-of-step one
+        fx, fy, mz = body_force_arrays(moving, ayaw, avx, avy, aom, v_eps)
+        bx, by, bw = fx * inv_mass, fy * inv_mass, mz * inv_inertia
     for step in range(1, settings.max_steps + 1):
-        if heun:  # sim.settings.INTEGRATORS, as in sim._batch_numba
-            fx, fy, mz = body_force_arrays(moving, ayaw, avx, avy, aom, v_eps)
-            a1x, a1y, a1w = fx * inv_mass, fy * inv_mass, mz * inv_inertia
-            qx, qy, qw = avx + a1x * dt, avy + a1y * dt, aom + a1w * dt
+        if trapezoid:  # sim.settings.INTEGRATORS, as in sim._batch_numba
+            qx, qy, qw = avx + bx * dt, avy + by * dt, aom + bw * dt
             ax = ax + ((avx + qx) * 0.5) * dt
             ay = ay + ((avy + qy) * 0.5) * dt
             ayaw = ayaw + ((aom + qw) * 0.5) * dt
             fx, fy, mz = body_force_arrays(moving, ayaw, qx, qy, qw, v_eps)
-            avx = avx + ((a1x + fx * inv_mass) * 0.5) * dt
-            avy = avy + ((a1y + fy * inv_mass) * 0.5) * dt
-            aom = aom + ((a1w + mz * inv_inertia) * 0.5) * dt
+            cx, cy, cw = fx * inv_mass, fy * inv_mass, mz * inv_inertia
+            avx = avx + ((bx + cx) * 0.5) * dt
+            avy = avy + ((by + cy) * 0.5) * dt
+            aom = aom + ((bw + cw) * 0.5) * dt
+            bx, by, bw = cx, cy, cw
         else:
             ax = ax + avx * dt
             ay = ay + avy * dt
@@ -263,6 +266,8 @@ def _run_out_numpy(setups: BatchSetups, starts: BatchStarts, settings: RunoutSet
             avx = np.where(stopped, 0.0, avx)
             avy = np.where(stopped, 0.0, avy)
             aom = np.where(stopped, 0.0, aom)
+            if trapezoid:  # and no acceleration either, so the next step moves it by 0
+                bx, by, bw = (np.where(stopped, 0.0, b) for b in (bx, by, bw))
         last = step == settings.max_steps
         if step % _COMPACT_EVERY == 0 or arest.all() or last:
             x[active], y[active], yaw[active] = ax, ay, ayaw
@@ -272,6 +277,8 @@ def _run_out_numpy(setups: BatchSetups, starts: BatchStarts, settings: RunoutSet
             ax, ay, ayaw = ax[keep], ay[keep], ayaw[keep]
             avx, avy, aom = avx[keep], avy[keep], aom[keep]
             arest = arest[keep]
+            if trapezoid:
+                bx, by, bw = bx[keep], by[keep], bw[keep]
             if active.size == 0:
                 break
             moving = setups.take(active)

@@ -43,17 +43,18 @@ class _TyreCallback:
     The step schemes are those of ``sim.settings.INTEGRATORS``:
 
     * ``"euler"``: Chipmunk's own position update (old velocity), then
-      ``velocity`` applies the tyre force at the new pose, with the arithmetic
-      of cpBodyUpdateVelocity, ``v + (f * m_inv) * dt``;
-    * ``"heun"``: ``position`` evaluates the force at the old state, predicts
-      the velocity and moves the body with the mean of old and predicted
-      velocity; ``velocity`` evaluates the force again at the new pose and the
-      predicted velocity and applies the mean of both accelerations.
+      ``euler_velocity`` applies the tyre force at the new pose, with the
+      arithmetic of cpBodyUpdateVelocity, ``v + (f * m_inv) * dt``;
+    * ``"trapezoid"``: ``trapezoid_position`` predicts the end-of-step velocity
+      from the acceleration in hand and moves the body with the mean of old and
+      predicted velocity; ``trapezoid_velocity`` evaluates the force at the new
+      pose and the predicted velocity and applies the mean of both
+      accelerations; the new one is kept for the next step.
 
     Then the rest test.  The batch kernels repeat these operations in this order.
     """
 
-    def __init__(self, setup: TyreSetup, settings: RunoutSettings) -> None:
+    def __init__(self, setup: TyreSetup, settings: RunoutSettings, start: BodyState) -> None:
         self.setup = setup
         self.v_eps = settings.regularisation_speed
         self.rest_speed = settings.rest_speed
@@ -61,33 +62,35 @@ class _TyreCallback:
         self.inv_mass = 1.0 / setup.mass
         self.inv_inertia = 1.0 / setup.yaw_inertia
         self.at_rest = False
-        self.first = (0.0, 0.0, 0.0)  # heun: acceleration at the start of the step
-        self.predicted = (0.0, 0.0, 0.0)  # heun: predicted end-of-step velocity
+        # trapezoid: the acceleration at the start of the step (first step: at the start state)
+        fx, fy, mz = body_force(setup, start.yaw, start.vx, start.vy, start.omega, self.v_eps)
+        self.accel = (fx * self.inv_mass, fy * self.inv_mass, mz * self.inv_inertia)
+        self.predicted = (0.0, 0.0, 0.0)  # trapezoid: predicted end-of-step velocity
 
-    def heun_position(self, body: pymunk.Body, dt: float) -> None:
+    def trapezoid_position(self, body: pymunk.Body, dt: float) -> None:
         if self.at_rest:
             return
         vx, vy = body.velocity
         omega = body.angular_velocity
-        fx, fy, mz = body_force(self.setup, body.angle, vx, vy, omega, self.v_eps)
-        ax, ay, aw = fx * self.inv_mass, fy * self.inv_mass, mz * self.inv_inertia
+        ax, ay, aw = self.accel
         qx, qy, qw = vx + ax * dt, vy + ay * dt, omega + aw * dt
-        self.first, self.predicted = (ax, ay, aw), (qx, qy, qw)
+        self.predicted = (qx, qy, qw)
         x, y = body.position
         body.position = (x + ((vx + qx) * 0.5) * dt, y + ((vy + qy) * 0.5) * dt)
         body.angle = body.angle + ((omega + qw) * 0.5) * dt
 
-    def heun_velocity(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
+    def trapezoid_velocity(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
         if self.at_rest:
             return
         vx, vy = body.velocity
         omega = body.angular_velocity
         qx, qy, qw = self.predicted
-        ax, ay, aw = self.first
+        ax, ay, aw = self.accel
         fx, fy, mz = body_force(self.setup, body.angle, qx, qy, qw, self.v_eps)
-        self._finish(body, vx + ((ax + fx * self.inv_mass) * 0.5) * dt,
-                     vy + ((ay + fy * self.inv_mass) * 0.5) * dt,
-                     omega + ((aw + mz * self.inv_inertia) * 0.5) * dt)  # fmt: skip
+        bx, by, bw = fx * self.inv_mass, fy * self.inv_mass, mz * self.inv_inertia
+        self.accel = (bx, by, bw)
+        self._finish(body, vx + ((ax + bx) * 0.5) * dt, vy + ((ay + by) * 0.5) * dt,
+                     omega + ((aw + bw) * 0.5) * dt)  # fmt: skip
 
     def euler_velocity(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
         if self.at_rest:
@@ -121,10 +124,10 @@ def run_out(
         body.angle = start.yaw
         body.velocity = (start.vx, start.vy)
         body.angular_velocity = start.omega
-        callback = _TyreCallback(setup, settings)
-        if settings.integrator == "heun":
-            body.position_func = callback.heun_position
-            body.velocity_func = callback.heun_velocity
+        callback = _TyreCallback(setup, settings, start)
+        if settings.integrator == "trapezoid":
+            body.position_func = callback.trapezoid_position
+            body.velocity_func = callback.trapezoid_velocity
         else:  # Chipmunk's own position update
             body.velocity_func = callback.euler_velocity
         space.add(body)
@@ -135,19 +138,24 @@ def run_out(
         [(0.0, s.x, s.y, s.yaw)] for s in starts
     ]
     stop_time = [settings.max_time] * len(bodies)
+    moving = list(range(len(bodies)))
+    dt, trace_every = settings.dt, settings.trace_every
+    step_space = space.step
     for step in range(1, settings.max_steps + 1):
-        space.step(settings.dt)
-        now = step * settings.dt
-        for i, (body, callback) in enumerate(zip(bodies, callbacks, strict=True)):
-            if stop_time[i] < settings.max_time:
-                continue
-            if callback.at_rest:
-                stop_time[i] = now
-                traces[i].append((now, body.position.x, body.position.y, body.angle))
-            elif step % settings.trace_every == 0:
-                traces[i].append((now, body.position.x, body.position.y, body.angle))
-        if all(c.at_rest for c in callbacks):
-            break
+        step_space(dt)
+        traced = step % trace_every == 0
+        for i in moving:
+            if callbacks[i].at_rest:
+                stop_time[i] = step * dt
+                body = bodies[i]
+                traces[i].append((stop_time[i], body.position.x, body.position.y, body.angle))
+            elif traced:
+                body = bodies[i]
+                traces[i].append((step * dt, body.position.x, body.position.y, body.angle))
+        if any(callbacks[i].at_rest for i in moving):
+            moving = [i for i in moving if not callbacks[i].at_rest]
+            if not moving:
+                break
 
     results = []
     for i, (body, callback) in enumerate(zip(bodies, callbacks, strict=True)):

@@ -6,10 +6,11 @@ from dataclasses import asdict, dataclass
 
 # The step schemes both engines implement, operation for operation (sim.engine_pymunk,
 # sim.batch, sim._batch_numba).  With a = F(pose, velocity) / m (tyre forces, sim.tyres):
-#   "euler": x' = x + v dt;  v' = v + a(x', v) dt            (Chipmunk's own order)
-#   "heun":  a1 = a(x, v);  v* = v + a1 dt;  x' = x + (v + v*)/2 dt;
-#            v' = v + (a1 + a(x', v*))/2 dt                    (explicit trapezoid, 2nd order)
-INTEGRATORS = ("euler", "heun")
+#   "euler":     x' = x + v dt;  v' = v + a(x', v) dt          (Chipmunk's own order; 1st order)
+#   "trapezoid": v* = v + a dt;  x' = x + (v + v*)/2 dt;  a' = a(x', v*);
+#                v' = v + (a + a')/2 dt;  a' is the next step's a   (2nd order, one force
+#                evaluation per step; a of the first step is a(x0, v0))
+INTEGRATORS = ("euler", "trapezoid")
 
 
 @dataclass(frozen=True)
@@ -40,7 +41,7 @@ class RunoutSettings:
     rest_yaw_rate: float = 0.05  # [rad/s]
     regularisation_speed: float = 0.2  # [m/s] v_eps of sim.tyres.wheel_force
     trace_every: int = 20  # [steps] trajectory sampling for pictures (pymunk engine only)
-    integrator: str = "euler"  # "euler" (Chipmunk's order) or "heun" (second order); INTEGRATORS
+    integrator: str = "trapezoid"  # step scheme, one of INTEGRATORS
 
     def __post_init__(self) -> None:
         for name in ("dt", "max_time", "rest_speed", "rest_yaw_rate", "regularisation_speed"):

@@ -72,7 +72,8 @@ def wheel_force_lean(vcx, vcy, cos_steer, sin_steer, load, mu, rolling, alpha_ma
     """
     # locked: sliding friction, the operations of wheel_force in its order
     if blocked == 1.0:
-        slide = mu * load / max(math.sqrt(vcx * vcx + vcy * vcy), v_eps)
+        speed = math.sqrt(vcx * vcx + vcy * vcy)
+        slide = mu * load / (speed if speed > v_eps else v_eps)
         return -slide * vcx, -slide * vcy
     v_long = cos_steer * vcx + sin_steer * vcy
     v_lat = cos_steer * vcy - sin_steer * vcx
@@ -80,21 +81,26 @@ def wheel_force_lean(vcx, vcy, cos_steer, sin_steer, load, mu, rolling, alpha_ma
     if speed2 > v_eps * v_eps * _SHORTCUT_MARGIN:
         fade = 1.0
     else:
-        fade = min(math.sqrt(speed2) / v_eps, 1.0)
+        fade = math.sqrt(speed2) / v_eps
+        fade = fade if fade < 1.0 else 1.0
     a_long = abs(v_long)
     if alpha_max < 1.5 and abs(v_lat) > a_long * (
         _PI2 * alpha_max / (_PI2 - 4.0 * alpha_max * alpha_max)
     ) * _SHORTCUT_MARGIN:
         ratio = 1.0 if v_lat > 0.0 else -1.0
     else:
-        ratio = min(max(math.atan2(v_lat, a_long) / alpha_max, -1.0), 1.0)
+        ratio = math.atan2(v_lat, a_long) / alpha_max
+        ratio = -1.0 if ratio < -1.0 else (1.0 if ratio > 1.0 else ratio)
     f_lat = -mu * load * ratio * fade
-    f_long = -rolling * load * min(max(v_long / v_eps, -1.0), 1.0)
+    ramp = v_long / v_eps
+    ramp = -1.0 if ramp < -1.0 else (1.0 if ramp > 1.0 else ramp)
+    f_long = -rolling * load * ramp
     fx_free = cos_steer * f_long - sin_steer * f_lat
     fy_free = sin_steer * f_long + cos_steer * f_lat
     if blocked == 0.0:
         return fx_free, fy_free
-    slide = mu * load / max(math.sqrt(speed2), v_eps)  # partly blocked: the full blend
+    speed = math.sqrt(speed2)
+    slide = mu * load / (speed if speed > v_eps else v_eps)  # partly blocked: the full blend
     free = 1.0 - blocked
     return (blocked * (-slide * vcx) + free * fx_free,
             blocked * (-slide * vcy) + free * fy_free)  # fmt: skip
@@ -152,21 +158,13 @@ def body_force(setup: TyreSetup, yaw, vx, vy, omega, v_eps):
     c, s = math.cos(yaw), math.sin(yaw)
     vbx = c * vx + s * vy  # CG velocity in the body frame
     vby = c * vy - s * vx
+    mu, rolling, alpha_max = setup.mu, setup.rolling, setup.alpha_max
     fx = fy = mz = 0.0
-    for i in range(4):
-        rx, ry = setup.wheel_x[i], setup.wheel_y[i]
-        wfx, wfy = wheel_force_lean(
-            vbx - omega * ry,
-            vby + omega * rx,
-            setup.cos_steer[i],
-            setup.sin_steer[i],
-            setup.load[i],
-            setup.mu,
-            setup.rolling,
-            setup.alpha_max,
-            setup.blocked[i],
-            v_eps,
-        )
+    for rx, ry, cos_steer, sin_steer, load, blocked in zip(
+        setup.wheel_x, setup.wheel_y, setup.cos_steer, setup.sin_steer, setup.load, setup.blocked
+    ):
+        wfx, wfy = wheel_force_lean(vbx - omega * ry, vby + omega * rx, cos_steer, sin_steer,
+                                    load, mu, rolling, alpha_max, blocked, v_eps)  # fmt: skip
         fx += wfx
         fy += wfy
         mz += rx * wfy - ry * wfx
