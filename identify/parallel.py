@@ -7,6 +7,11 @@ when to stop.  It then raises a shared stop event, which long tasks poll
 (``stop_requested``) to return their best so far, collects what arrives within
 ``STOP_GRACE`` seconds and terminates the rest (with SIGTERM, which workers
 therefore obey).
+
+Forked workers run the batch kernel serially (``sim.batch.set_kernel_threads(1)``):
+the processes already use the cores, and numba's default thread pool is not
+fork-safe (a pool started in the parent before the fork would hang a child that
+used it).  The result does not depend on the kernel's thread count.
 """
 
 from __future__ import annotations
@@ -17,6 +22,8 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from sim.batch import set_kernel_threads
+
 STOP_GRACE = 10.0  # [s] how long stopped workers may take to hand in their partial results
 
 _counter: Any = None  # shared evaluation counter, inherited by forked workers
@@ -26,6 +33,7 @@ _stop_event: Any = None  # set by the main process when the user asks to stop
 def _ignore_signals(counter: Any, stop_event: Any) -> None:
     global _counter, _stop_event
     _counter, _stop_event = counter, stop_event
+    set_kernel_threads(1)  # serial kernel: never touch numba's thread pool after a fork
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole process group
     # SIGTERM keeps its default: Pool.terminate() ends the workers with it, and a worker that
     # ignored it would block forever on the queue lock terminate() holds (the run would hang)

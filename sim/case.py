@@ -12,6 +12,7 @@ name says ``_deg``); ``np.radians`` is applied here and nowhere else.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -151,6 +152,12 @@ def runout_vehicle(scenario: Scenario, side: str, friction: float) -> Vehicle:
     return scenario.vehicles[side].with_friction(float(friction))
 
 
+@functools.lru_cache(maxsize=64)
+def _runout_setup(vehicle: Vehicle) -> TyreSetup:
+    """The run-out setup of ``vehicle`` (its friction is replaced row by row)."""
+    return TyreSetup.from_vehicle(vehicle)
+
+
 @dataclass(frozen=True)
 class RestArrays:
     """Computed rest of the reference points, (N,) arrays per side."""
@@ -183,12 +190,15 @@ def run_outs(
     details: dict[str, list] = {side: [] for side in SIDES}
     for side in SIDES:
         frictions = params[:, COLUMN[f"f_{side}"]]
-        setups = [TyreSetup.from_vehicle(runout_vehicle(scenario, side, f)) for f in frictions]
         start = post.states[side]
         if engine == "batch":
-            out = run_out_batch(BatchSetups.stack(setups), start, settings, kernel=kernel)
+            # rows differ only in friction: one setup, repeated (the arrays of
+            # BatchSetups.stack over runout_vehicle(scenario, side, f) for every f)
+            setups = BatchSetups.repeat(_runout_setup(scenario.vehicles[side]), frictions)
+            out = run_out_batch(setups, start, settings, kernel=kernel)
             cx, cy, cyaw, time, at_rest = out.x, out.y, out.yaw, out.time, out.at_rest
         else:
+            setups = [TyreSetup.from_vehicle(runout_vehicle(scenario, side, f)) for f in frictions]
             results = []
             for i, setup in enumerate(setups):
                 state = BodyState(

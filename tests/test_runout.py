@@ -8,6 +8,7 @@ wheelbase, CG 1.0 m behind the front axle, track 1.4 m) and set up with
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -26,7 +27,7 @@ def run_one(vehicle, start: BodyState, settings: RunoutSettings | None = None):
 def kinetic_energy_per_step(setup: TyreSetup, result) -> np.ndarray:
     """[J] kinetic energy after every step, read from a trace sampled every step.
 
-    Chipmunk moves each body with the velocity of the previous step
+    For the "euler" integrator only: Chipmunk moves each body with the velocity of the previous step
     (x_k = x_{k-1} + v_{k-1} dt, likewise the angle), so consecutive trace
     samples give each step's velocity, and no engine internals are needed.
     """
@@ -103,13 +104,19 @@ def regularised_stop(speed: float, deceleration_coefficient: float, settings: Ru
 def test_straight_stop_matches_the_regularised_closed_form(
     make_vehicle, speed, fields, coefficient, max_time
 ):
-    """Golden check at tight tolerance: explicit Euler with positions updated from the
-    previous velocity overshoots the integral by v0 dt / 2; the rest is round-off."""
+    """Golden check at tight tolerance.  The default trapezoid step is exact under a
+    constant deceleration and second order on the ramp, so the stop lies within
+    0.1 mm of the closed form; Chipmunk's Euler order (positions from the previous
+    velocity) overshoots it by v0 dt / 2, as its first-order bias predicts."""
     settings = RunoutSettings(max_time=max_time)
-    result = run_one(make_vehicle(**fields), BodyState(0.0, 0.0, 0.0, speed, 0.0, 0.0), settings)
+    start = BodyState(0.0, 0.0, 0.0, speed, 0.0, 0.0)
+    result = run_one(make_vehicle(**fields), start, settings)
     time, distance = regularised_stop(speed, coefficient, settings)
     assert result.at_rest
     assert result.time == pytest.approx(time, abs=settings.dt)
+    assert result.x == pytest.approx(distance, abs=1e-4)
+    euler = replace(settings, integrator="euler")
+    result = run_one(make_vehicle(**fields), start, euler)
     assert result.x == pytest.approx(distance + speed * settings.dt / 2, abs=1e-3)
 
 
@@ -128,14 +135,19 @@ def test_braking_the_left_wheels_yaws_the_car_left(make_vehicle):
     against f_r m g / 2 of rolling resistance on the free right wheels (no slip yet, so
     no lateral force), gives the yaw moment (track/2)(mu - f_r) m g / 2 =
     0.7 * 0.79 * 4905 = 2712.5 N m, so omega' = 2712.5 / 1500 = 1.8083 rad/s2.
-    Positions move with the previous step's velocity: the yaw after two steps is
-    omega' dt^2."""
-    settings = RunoutSettings(trace_every=1)
+    The trapezoid step moves the pose with the mean of the old velocity and the one
+    predicted from the start acceleration: the yaw after one step is omega' dt^2 / 2,
+    the constant-acceleration answer.  In Chipmunk's Euler order positions move with
+    the previous step's velocity: the yaw after two steps is omega' dt^2."""
     start = BodyState(0.0, 0.0, 0.0, 10.0, 0.0, 0.0)
-    result = run_one(make_vehicle(blocked=("FL", "RL")), start, settings)
     yaw_acceleration = 0.7 * (0.8 - 0.01) * 1000.0 * G / 2 / 1500.0
-    assert result.trace[2][3] == pytest.approx(yaw_acceleration * settings.dt**2, rel=1e-6)
+    settings = RunoutSettings(trace_every=1)
+    result = run_one(make_vehicle(blocked=("FL", "RL")), start, settings)
+    assert result.trace[1][3] == pytest.approx(yaw_acceleration * settings.dt**2 / 2, rel=1e-12)
     assert result.at_rest and result.yaw > 0.2  # it ends turned to the left
+    euler = replace(settings, integrator="euler")
+    result = run_one(make_vehicle(blocked=("FL", "RL")), start, euler)
+    assert result.trace[2][3] == pytest.approx(yaw_acceleration * settings.dt**2, rel=1e-6)
 
 
 def test_time_cap_flags_a_moving_vehicle_and_stops_where_it_is(make_vehicle):
@@ -254,9 +266,12 @@ def test_spinning_car_comes_to_rest(make_vehicle, blocked, start):
     ids=["locked", "spin-free", "front-locked-offset", "one-locked-steered", "rear-locked"],
 )
 def test_kinetic_energy_never_rises_from_step_to_step(make_vehicle, fields, start):
+    """The tyre law only dissipates.  Read through Chipmunk's Euler order, where each
+    trace step is exactly one step's velocity (the trapezoid's trace steps are the
+    mean of two velocities, not a state)."""
     vehicle = make_vehicle(**fields)
     setup = TyreSetup.from_vehicle(vehicle)
-    settings = RunoutSettings(trace_every=1, max_time=12.0)
+    settings = RunoutSettings(trace_every=1, max_time=12.0, integrator="euler")
     result = run_out([setup], [start], settings)[0]
     assert result.at_rest
     energy = kinetic_energy_per_step(setup, result)
