@@ -138,7 +138,7 @@ def run_out_numba(setups, starts, settings: RunoutSettings, threads: int = 1):
     time = np.empty(n)
     at_rest = np.zeros(n, dtype=np.bool_)
     if threads > 1:
-        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
         advance = _advance_parallel
     else:
         advance = _advance_serial

@@ -59,7 +59,7 @@ def kernel_threads() -> int:
         return 1
     import numba
 
-    return int(numba.config.NUMBA_NUM_THREADS)
+    return int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
 
 
 @dataclass(frozen=True)

@@ -194,8 +194,8 @@ def run_outs(
         if engine == "batch":
             # rows differ only in friction: one setup, repeated (the arrays of
             # BatchSetups.stack over runout_vehicle(scenario, side, f) for every f)
-            setups = BatchSetups.repeat(_runout_setup(scenario.vehicles[side]), frictions)
-            out = run_out_batch(setups, start, settings, kernel=kernel)
+            repeated = BatchSetups.repeat(_runout_setup(scenario.vehicles[side]), frictions)
+            out = run_out_batch(repeated, start, settings, kernel=kernel)
             cx, cy, cyaw, time, at_rest = out.x, out.y, out.yaw, out.time, out.at_rest
         else:
             setups = [TyreSetup.from_vehicle(runout_vehicle(scenario, side, f)) for f in frictions]

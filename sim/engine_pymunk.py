@@ -5,9 +5,9 @@ callers get ``RunoutResult`` objects of plain floats.
 
 Each body has no shape (vehicles do not touch again after the impulse), no
 gravity (the plane is horizontal; static wheel loads stand in for it) and a
-custom ``velocity_func`` (and, for the second-order scheme, ``position_func``)
-that computes the tyre forces with ``sim.tyres.body_force`` and advances the
-body.  Chipmunk steps each body's position first, then its velocity; the
+custom ``velocity_func`` that computes the tyre forces with
+``sim.tyres.body_force`` and advances the velocity.  Chipmunk steps each
+body's position first (its own cpBodyUpdatePosition), then its velocity; the
 batch engine in ``sim.batch`` repeats the same operations in the same order,
 so both agree to round-off.
 """
@@ -21,7 +21,7 @@ import pymunk
 
 from sim.impact import BodyState
 from sim.settings import RunoutSettings
-from sim.tyres import TyreSetup, body_force
+from sim.tyres import TyreSetup, wheel_rows, wheels_force
 
 
 @dataclass(frozen=True)
@@ -40,16 +40,18 @@ class RunoutResult:
 class _TyreCallback:
     """The tyre step of one body: Chipmunk calls ``position`` then ``velocity`` each step.
 
-    The step schemes are those of ``sim.settings.INTEGRATORS``:
+    The step schemes are those of ``sim.settings.INTEGRATORS``.  Chipmunk moves
+    the pose itself (cpBodyUpdatePosition: ``p + v * dt``, ``angle + w * dt``) with
+    the velocity the body holds; the callback decides what that velocity is.
 
-    * ``"euler"``: Chipmunk's own position update (old velocity), then
-      ``euler_velocity`` applies the tyre force at the new pose, with the
-      arithmetic of cpBodyUpdateVelocity, ``v + (f * m_inv) * dt``;
-    * ``"trapezoid"``: ``trapezoid_position`` predicts the end-of-step velocity
-      from the acceleration in hand and moves the body with the mean of old and
-      predicted velocity; ``trapezoid_velocity`` evaluates the force at the new
-      pose and the predicted velocity and applies the mean of both
-      accelerations; the new one is kept for the next step.
+    * ``"euler"``: the body holds its velocity; ``euler_velocity`` applies the
+      tyre force at the new pose, with the arithmetic of cpBodyUpdateVelocity,
+      ``v + (f * m_inv) * dt``;
+    * ``"trapezoid"``: the callback keeps the velocity ``v`` and the acceleration
+      ``a`` itself, and hands the body the velocity of the coming position step,
+      ``(v + q) * 0.5`` with ``q = v + a dt`` predicted.  ``trapezoid_velocity``
+      evaluates the force at the new pose and ``q``, applies the mean of both
+      accelerations to ``v`` and keeps the new one for the next step.
 
     Then the rest test.  The batch kernels repeat these operations in this order.
     """
@@ -61,54 +63,73 @@ class _TyreCallback:
         self.rest_yaw_rate = settings.rest_yaw_rate
         self.inv_mass = 1.0 / setup.mass
         self.inv_inertia = 1.0 / setup.yaw_inertia
+        self.dt = settings.dt
         self.at_rest = False
-        # trapezoid: the acceleration at the start of the step (first step: at the start state)
-        fx, fy, mz = body_force(setup, start.yaw, start.vx, start.vy, start.omega, self.v_eps)
+        # trapezoid state: velocity, acceleration (first step: at the start state), prediction
+        self.velocity = (start.vx, start.vy, start.omega)
+        self.wheels = wheel_rows(setup)
+        self.law = (setup.mu, setup.rolling, setup.alpha_max)
+        fx, fy, mz = self._force(start.yaw, start.vx, start.vy, start.omega)
         self.accel = (fx * self.inv_mass, fy * self.inv_mass, mz * self.inv_inertia)
-        self.predicted = (0.0, 0.0, 0.0)  # trapezoid: predicted end-of-step velocity
+        self.predicted = self.velocity
 
-    def trapezoid_position(self, body: pymunk.Body, dt: float) -> None:
-        if self.at_rest:
-            return
-        vx, vy = body.velocity
-        omega = body.angular_velocity
-        ax, ay, aw = self.accel
+    def _force(self, yaw: float, vx: float, vy: float, omega: float) -> tuple[float, ...]:
+        """sim.tyres.body_force of this vehicle."""
+        return wheels_force(self.wheels, *self.law, yaw, vx, vy, omega, self.v_eps)
+
+    def start(self, body: pymunk.Body, integrator: str) -> None:
+        """Give the body the velocity of its first position step."""
+        if integrator == "trapezoid":
+            self._hand_over(body)
+            body.velocity_func = self.trapezoid_velocity
+        else:
+            body.velocity_func = self.euler_velocity
+
+    def _hand_over(self, body: pymunk.Body) -> None:
+        """Predict the end-of-step velocity; the body moves with the mean of both."""
+        (vx, vy, omega), (ax, ay, aw), dt = self.velocity, self.accel, self.dt
         qx, qy, qw = vx + ax * dt, vy + ay * dt, omega + aw * dt
         self.predicted = (qx, qy, qw)
-        x, y = body.position
-        body.position = (x + ((vx + qx) * 0.5) * dt, y + ((vy + qy) * 0.5) * dt)
-        body.angle = body.angle + ((omega + qw) * 0.5) * dt
+        body.velocity = ((vx + qx) * 0.5, (vy + qy) * 0.5)
+        body.angular_velocity = (omega + qw) * 0.5
 
     def trapezoid_velocity(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
         if self.at_rest:
             return
-        vx, vy = body.velocity
-        omega = body.angular_velocity
+        (vx, vy, omega), (ax, ay, aw) = self.velocity, self.accel
         qx, qy, qw = self.predicted
-        ax, ay, aw = self.accel
-        fx, fy, mz = body_force(self.setup, body.angle, qx, qy, qw, self.v_eps)
+        fx, fy, mz = self._force(body.angle, qx, qy, qw)
         bx, by, bw = fx * self.inv_mass, fy * self.inv_mass, mz * self.inv_inertia
         self.accel = (bx, by, bw)
-        self._finish(body, vx + ((ax + bx) * 0.5) * dt, vy + ((ay + by) * 0.5) * dt,
-                     omega + ((aw + bw) * 0.5) * dt)  # fmt: skip
+        vx = vx + ((ax + bx) * 0.5) * dt
+        vy = vy + ((ay + by) * 0.5) * dt
+        omega = omega + ((aw + bw) * 0.5) * dt
+        if self._stops(body, vx, vy, omega):
+            return
+        self.velocity = (vx, vy, omega)
+        self._hand_over(body)
 
     def euler_velocity(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
         if self.at_rest:
             return
         vx, vy = body.velocity
         omega = body.angular_velocity
-        fx, fy, mz = body_force(self.setup, body.angle, vx, vy, omega, self.v_eps)
+        fx, fy, mz = self._force(body.angle, vx, vy, omega)
         # the same arithmetic as Chipmunk's cpBodyUpdateVelocity: v + (f * m_inv) * dt
-        self._finish(body, vx + (fx * self.inv_mass) * dt, vy + (fy * self.inv_mass) * dt,
-                     omega + (mz * self.inv_inertia) * dt)  # fmt: skip
+        vx = vx + (fx * self.inv_mass) * dt
+        vy = vy + (fy * self.inv_mass) * dt
+        omega = omega + (mz * self.inv_inertia) * dt
+        if not self._stops(body, vx, vy, omega):
+            body.velocity = (vx, vy)
+            body.angular_velocity = omega
 
-    def _finish(self, body: pymunk.Body, vx: float, vy: float, omega: float) -> None:
-        """Store the new velocity, or stop the body for good (rest test)."""
+    def _stops(self, body: pymunk.Body, vx: float, vy: float, omega: float) -> bool:
+        """Rest test on the new velocity; at rest the body stops for good."""
         if math.sqrt(vx * vx + vy * vy) < self.rest_speed and abs(omega) < self.rest_yaw_rate:
-            vx = vy = omega = 0.0
             self.at_rest = True
-        body.velocity = (vx, vy)
-        body.angular_velocity = omega
+            body.velocity = (0.0, 0.0)
+            body.angular_velocity = 0.0
+        return self.at_rest
 
 
 def run_out(
@@ -125,11 +146,7 @@ def run_out(
         body.velocity = (start.vx, start.vy)
         body.angular_velocity = start.omega
         callback = _TyreCallback(setup, settings, start)
-        if settings.integrator == "trapezoid":
-            body.position_func = callback.trapezoid_position
-            body.velocity_func = callback.trapezoid_velocity
-        else:  # Chipmunk's own position update
-            body.velocity_func = callback.euler_velocity
+        callback.start(body, settings.integrator)
         space.add(body)
         bodies.append(body)
         callbacks.append(callback)

@@ -155,14 +155,23 @@ def body_force(setup: TyreSetup, yaw, vx, vy, omega, v_eps):
     each through ``wheel_force_lean`` (the numbers of ``wheel_force``).  The
     batch kernels repeat these sums in this order.
     """
+    return wheels_force(wheel_rows(setup), setup.mu, setup.rolling, setup.alpha_max, yaw, vx, vy,
+                        omega, v_eps)  # fmt: skip
+
+
+def wheel_rows(setup: TyreSetup) -> tuple[tuple[float, ...], ...]:
+    """(x, y, cos_steer, sin_steer, load, blocked) of each wheel: ``wheels_force``'s input."""
+    return tuple(zip(setup.wheel_x, setup.wheel_y, setup.cos_steer, setup.sin_steer, setup.load,
+                     setup.blocked, strict=True))  # fmt: skip
+
+
+def wheels_force(wheels, mu, rolling, alpha_max, yaw, vx, vy, omega, v_eps):
+    """``body_force`` on precomputed ``wheel_rows`` (what the pymunk callback calls)."""
     c, s = math.cos(yaw), math.sin(yaw)
     vbx = c * vx + s * vy  # CG velocity in the body frame
     vby = c * vy - s * vx
-    mu, rolling, alpha_max = setup.mu, setup.rolling, setup.alpha_max
     fx = fy = mz = 0.0
-    for rx, ry, cos_steer, sin_steer, load, blocked in zip(
-        setup.wheel_x, setup.wheel_y, setup.cos_steer, setup.sin_steer, setup.load, setup.blocked
-    ):
+    for rx, ry, cos_steer, sin_steer, load, blocked in wheels:
         wfx, wfy = wheel_force_lean(vbx - omega * ry, vby + omega * rx, cos_steer, sin_steer,
                                     load, mu, rolling, alpha_max, blocked, v_eps)  # fmt: skip
         fx += wfx

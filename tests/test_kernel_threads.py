@@ -82,7 +82,7 @@ def test_kernel_threads_is_settable_and_checked():
         set_kernel_threads(before)
     for bad in (0, -2, 1.5, True):
         with pytest.raises(ValueError, match=r"kernel threads must be a positive integer or None"):
-            set_kernel_threads(bad)  # type: ignore[arg-type]
+            set_kernel_threads(bad)
 
 
 def _run_chunk(task):

@@ -1,13 +1,13 @@
-"""sim.tyres.wheel_force_lean (what pymunk and numba run) against sim.tyres.wheel_force (the law).
+"""sim.tyres.wheel_force_lean (run by pymunk and numba) against sim.tyres.wheel_force (the law).
 
 The lean variant skips work whose result is known (the other wheel type, the
 slip angle of a saturated tyre, the square root above v_eps); it must give
 the same numbers to round-off.  Round-off, not bit for bit, only because
 ``math.atan2`` (libm) and ``numpy.arctan2`` (numpy's own) may differ by one
-unit in the last place; the tolerance, 1e-14 of mu F_z, is a few such units.  The random inputs crowd the
-places where a shortcut could go wrong: slip angles within a hair of
-alpha_max, contact speeds within a hair of v_eps, zero velocity, and
-partly blocked wheels.
+unit in the last place; the tolerance, 1e-14 of mu F_z, is a few such units.
+The random inputs crowd the places where a shortcut could go wrong: slip
+angles within a hair of alpha_max, contact speeds within a hair of v_eps,
+zero velocity, and partly blocked wheels.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ N = 20000
 
 def random_inputs(seed: int) -> list[tuple[float, ...]]:
     rng = np.random.default_rng(seed)
-    cases = []
+    cases: list[tuple[float, ...]] = []
     for k in range(N):
         alpha_max = math.radians(rng.choice([0.5, 6.0, 10.0, 14.0, 45.0, 89.0]))
         v_eps = rng.choice([0.05, 0.2, 1.0])

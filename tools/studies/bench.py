@@ -3,11 +3,15 @@
     python tools/studies/bench.py [--scenario scenarios/jari1.yaml] [--quick]
 
 Measures, in one run on this machine: pymunk and batch milliseconds per vehicle
-run-out (the same JARI-like post-impact states for both) and their ratio; the
-full default identification (4096 samples, 10 starts, all cores) with each
-engine and the agreement of their costs; and the batch identification's wall
-time for 1024, 4096 and 16384 samples.  ``--quick`` skips the pymunk-engine
-identification, which takes many minutes.
+run-out (the same JARI-like post-impact states for both), nanoseconds per
+vehicle-step of the batch kernel (all kernel threads, and one), their ratio;
+``sim.case.simulate_cases`` on 64 rows and on one; the full default
+identification (4096 samples, 10 starts) with all cores and with one worker;
+``posterior_wall_s`` (a hook, see ``posterior_figures``); the largest rest-pose
+shift of the default dt against 0.25 ms (tools/studies/dt_budget.py, 200 cases
+per scenario with ``--quick``, else 1000); without ``--quick`` also the
+pymunk-engine identification (many minutes) and the sampling stage alone for
+1024, 4096 and 16384 samples.
 """
 
 from __future__ import annotations
@@ -16,16 +20,25 @@ import argparse
 import os
 import platform
 import time
+from typing import Any
 
 import numpy as np
 
 from identify.sample import sobol_samples
 from identify.space import ParameterSpace
 from sim import engine_pymunk
-from sim.batch import BatchSetups, BatchStarts, numba_available, run_out_batch
-from sim.case import apply_impact, is_consistent, post_impact, pre_impact, runout_vehicle
+from sim.batch import BatchSetups, BatchStarts, kernel_threads, numba_available, run_out_batch
+from sim.case import (
+    apply_impact,
+    is_consistent,
+    post_impact,
+    pre_impact,
+    runout_vehicle,
+    simulate_cases,
+)
 from sim.impact import BodyState
 from sim.scenario import load_scenario
+from sim.settings import RunoutSettings
 from sim.tyres import TyreSetup
 from tools.studies.bench_identify import bench_identification
 
@@ -45,7 +58,7 @@ def runout_cases(path: str, count: int):
     return setups, post
 
 
-def time_engines(path: str, count: int) -> dict[str, float]:
+def time_engines(path: str, count: int) -> dict[str, Any]:
     setups, post = runout_cases(path, count)
     settings = load_scenario(path).settings
     started = time.perf_counter()
@@ -59,9 +72,13 @@ def time_engines(path: str, count: int) -> dict[str, float]:
     starts = BatchStarts(post.x, post.y, post.yaw, post.vx, post.vy, post.omega)
     kernel = "numba" if numba_available() else "numpy"
     run_out_batch(stacked, starts, settings, kernel=kernel)  # compile / warm the cache
-    started = time.perf_counter()
-    batch = run_out_batch(stacked, starts, settings, kernel=kernel)
-    batch_ms = 1e3 * (time.perf_counter() - started) / len(setups)
+    figures: dict[int, float] = {}
+    for threads in (1, kernel_threads()):
+        started = time.perf_counter()
+        batch = run_out_batch(stacked, starts, settings, kernel=kernel, threads=threads)
+        figures[threads] = time.perf_counter() - started
+    batch_s = figures[kernel_threads()]
+    steps = float(np.sum(np.round(batch.time / settings.dt)))  # vehicle-steps of the batch
     started = time.perf_counter()
     run_out_batch(stacked, starts, settings, kernel="numpy")
     numpy_ms = 1e3 * (time.perf_counter() - started) / len(setups)
@@ -69,12 +86,66 @@ def time_engines(path: str, count: int) -> dict[str, float]:
     return {
         "runouts_timed": len(setups),
         "mean_runout_s": float(np.mean([r.time for r in reference])),
+        "dt_s": settings.dt,
+        "integrator": settings.integrator,
+        "kernel_threads": kernel_threads(),
+        "ns_per_vehicle_step": 1e9 * batch_s / steps,
+        "ns_per_vehicle_step_1_thread": 1e9 * figures[1] / steps,
         "pymunk_ms_per_runout": pymunk_ms,
-        f"batch_{kernel}_ms_per_runout": batch_ms,
+        "batch_ms_per_runout": 1e3 * batch_s / len(setups),
+        f"batch_{kernel}_1_thread_ms_per_runout": 1e3 * figures[1] / len(setups),
         "batch_numpy_ms_per_runout": numpy_ms,
-        "speedup_batch_over_pymunk": pymunk_ms / batch_ms,
+        "speedup_batch_over_pymunk": pymunk_ms / (1e3 * batch_s / len(setups)),
         "max_rest_gap_m": gap,
     }
+
+
+def time_forward_model(path: str, rows: int = 64, repeats: int = 20) -> dict[str, Any]:
+    """sim.case.simulate_cases on ``rows`` rows per call (a posterior's vectorised call)."""
+    scenario = load_scenario(path)
+    params = sobol_samples(ParameterSpace.from_bounds(scenario.bounds), rows, seed=2)
+    simulate_cases(scenario, params)  # warm
+    started = time.perf_counter()
+    for _ in range(repeats):
+        batch = simulate_cases(scenario, params)
+    wall = (time.perf_counter() - started) / repeats
+    one = time.perf_counter()
+    for i in range(repeats):
+        simulate_cases(scenario, params[i % rows])
+    single = (time.perf_counter() - one) / repeats
+    return {f"simulate_cases_{rows}_rows_ms": 1e3 * wall,
+            f"simulate_cases_{rows}_rows_consistent": int(batch.consistent.sum()),
+            "simulate_cases_1_row_ms": 1e3 * single}  # fmt: skip
+
+
+def dt_budget_figures(cases: int) -> dict[str, Any]:
+    """Largest rest-pose shift at the default dt against 0.25 ms (tools/studies/dt_budget.py)."""
+    from tools.studies.dt_budget import SCENARIOS, consistent_rows, shifts
+
+    dt = RunoutSettings().dt
+    position = yaw = 0.0
+    for path in SCENARIOS:
+        scenario = load_scenario(path)
+        rows = consistent_rows(scenario, cases)
+        table = shifts(scenario, rows, [dt], scenario.settings.integrator)
+        position, yaw = max(position, table[dt][0]), max(yaw, table[dt][2])
+    return {"dt_budget_cases_per_scenario": cases, "dt_largest_shift_mm": 1e3 * position,
+            "dt_largest_yaw_shift_deg": yaw}  # fmt: skip
+
+
+def posterior_figures(path: str) -> dict[str, Any] | None:
+    """HOOK for the lead: the default posterior's wall time, once identify.posterior exists.
+
+    Calls ``identify.posterior.bench_posterior(path) -> dict`` (a documented entry point
+    to be written with the posterior; it must return at least ``wall_s``).  None when
+    the module or the entry point is missing.
+    """
+    try:
+        import identify.posterior as posterior
+    except ImportError:
+        return None
+    entry = getattr(posterior, "bench_posterior", None)
+    return None if entry is None else entry(path)
 
 
 def main() -> None:
@@ -87,20 +158,29 @@ def main() -> None:
           f"python {platform.python_version()}")  # fmt: skip
     print(f"scenario: {args.scenario}")
     for name, value in time_engines(args.scenario, args.runouts).items():
-        print(f"{name}: {value:.6g}")
+        print(f"{name}: {value:.6g}" if isinstance(value, float) else f"{name}: {value}")
+    for name, value in time_forward_model(args.scenario).items():
+        print(f"{name}: {value:.6g}" if isinstance(value, float) else f"{name}: {value}")
     batch = bench_identification(args.scenario, engine="batch")
     print(f"identify_batch_wall_s: {batch['wall_s']:.3f}")
     print(f"identify_batch_cost: {batch['cost']:.9g}")
     print(f"identify_batch_simulations: {batch['simulations']}")
+    one = bench_identification(args.scenario, engine="batch", workers=1)
+    print(f"identify_batch_1_worker_wall_s: {one['wall_s']:.3f}")
+    print(f"identify_batch_1_worker_cost: {one['cost']:.9g}")
+    posterior = posterior_figures(args.scenario)
+    print(f"posterior_wall_s: {posterior['wall_s']:.3f}" if posterior else
+          "posterior_wall_s: n/a (identify.posterior.bench_posterior not available)")  # fmt: skip
+    for name, value in dt_budget_figures(200 if args.quick else 1000).items():
+        print(f"{name}: {value:.4g}" if isinstance(value, float) else f"{name}: {value}")
     if not args.quick:
         reference = bench_identification(args.scenario, engine="pymunk")
         print(f"identify_pymunk_wall_s: {reference['wall_s']:.3f}")
         print(f"identify_pymunk_cost: {reference['cost']:.9g}")
         print(f"identify_cost_difference: {abs(reference['cost'] - batch['cost']):.3g}")
-    for samples in (1024, 4096, 16384):
-        figures = bench_identification(args.scenario, samples=samples, starts=0)
-        print(f"sampling_{samples}_wall_s: {figures['wall_s']:.3f}")
-
+        for samples in (1024, 4096, 16384):
+            figures = bench_identification(args.scenario, samples=samples, starts=0)
+            print(f"sampling_{samples}_wall_s: {figures['wall_s']:.3f}")
 
 if __name__ == "__main__":
     main()

@@ -1,6 +1,7 @@
 """The run-out time step from an error budget: prints a table and ``name: value`` lines.
 
-    python tools/studies/dt_budget.py [--cases 1000] [--dts 1,2,5,10] [--integrators euler,trapezoid]
+    python tools/studies/dt_budget.py [--cases 1000] [--dts 1,2,5,10]
+                                      [--integrators euler,trapezoid] [--scenarios A.yaml,...]
 
 For each scenario (the three JARI tests and tests/data/twin.yaml) it draws
 Sobol' samples in the scenario's bounds, keeps the first ``--cases``
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
@@ -62,7 +64,7 @@ def shifts(scenario: Scenario, rows: np.ndarray, dts: list[float], integrator: s
     """Largest position [m] and yaw [deg] shift against REFERENCE_DT, per dt."""
     rx, ry, ryaw, rrest = rest_poses(scenario, rows, REFERENCE_DT, integrator)
     valid = rrest.all(axis=1)
-    out = {"cases": int(valid.sum()), "capped": int((~valid).sum())}
+    out: dict[Any, Any] = {"cases": int(valid.sum()), "capped": int((~valid).sum())}
     for dt in dts:
         x, y, yaw, _ = rest_poses(scenario, rows, dt, integrator)
         position = np.hypot(x - rx, y - ry)[valid]
