@@ -26,6 +26,7 @@ cores.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,6 +63,15 @@ def kernel_threads() -> int:
     return int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
 
 
+_WHEEL_FIELDS = ("wheel_x", "wheel_y", "cos_steer", "sin_steer", "load", "blocked")
+
+
+@functools.lru_cache(maxsize=64)
+def _wheel_table(setup: TyreSetup) -> np.ndarray:
+    """(6, 4) wheel arrays of one setup, in _WHEEL_FIELDS order (cached: setups are frozen)."""
+    return np.array([getattr(setup, name) for name in _WHEEL_FIELDS], dtype=float)
+
+
 @dataclass(frozen=True)
 class BatchSetups:
     """Struct-of-arrays form of N ``TyreSetup`` (wheel arrays are (N, 4))."""
@@ -94,17 +104,14 @@ class BatchSetups:
         """
         mu = np.array(mu, dtype=float).reshape(-1)
         n = mu.shape[0]
-
-        def wheels(name: str) -> np.ndarray:
-            return np.tile(np.asarray(getattr(setup, name), dtype=float), (n, 1))
-
-        return cls(
-            mass=np.full(n, float(setup.mass)), yaw_inertia=np.full(n, float(setup.yaw_inertia)),
-            wheel_x=wheels("wheel_x"), wheel_y=wheels("wheel_y"),
-            cos_steer=wheels("cos_steer"), sin_steer=wheels("sin_steer"),
-            load=wheels("load"), blocked=wheels("blocked"), mu=mu,
-            rolling=np.full(n, float(setup.rolling)), alpha_max=np.full(n, float(setup.alpha_max)),
-        )  # fmt: skip
+        wheels = np.empty((len(_WHEEL_FIELDS), n, 4))  # each [i] a C-contiguous (n, 4) block
+        wheels[:] = _wheel_table(setup)[:, None, :]
+        scalars = np.empty((4, n))  # mass, yaw_inertia, rolling, alpha_max
+        scalars[:] = np.array([setup.mass, setup.yaw_inertia, setup.rolling,
+                               setup.alpha_max])[:, None]  # fmt: skip
+        return cls(mass=scalars[0], yaw_inertia=scalars[1], rolling=scalars[2],
+                   alpha_max=scalars[3], mu=mu,
+                   **{name: wheels[i] for i, name in enumerate(_WHEEL_FIELDS)})  # fmt: skip
 
     def __len__(self) -> int:
         return len(self.mass)

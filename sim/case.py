@@ -290,15 +290,18 @@ def simulate_cases(
     if not consistent.any():
         return CaseBatch(params, impact, consistent, None, None, costs)
     keep = np.flatnonzero(consistent)
-    sub_pre = PreImpact(
-        cg={s: pre.cg[s][keep] for s in SIDES},
-        yaw={s: pre.yaw[s][keep] for s in SIDES},
-        velocity={s: pre.velocity[s][keep] for s in SIDES},
-        omega={s: pre.omega[s][keep] for s in SIDES},
-    )
-    sub_impact = _take(impact, keep)
+    if keep.size == consistent.size:  # lean path (every row, e.g. a refinement step): no copies
+        sub_pre, sub_impact, sub_params = pre, impact, params
+    else:
+        sub_pre = PreImpact(
+            cg={s: pre.cg[s][keep] for s in SIDES},
+            yaw={s: pre.yaw[s][keep] for s in SIDES},
+            velocity={s: pre.velocity[s][keep] for s in SIDES},
+            omega={s: pre.omega[s][keep] for s in SIDES},
+        )
+        sub_impact, sub_params = _take(impact, keep), params[keep]
     post = post_impact(scenario, sub_pre, sub_impact)
-    rest, _ = run_outs(scenario, params[keep], post, engine=engine, settings=settings,
+    rest, _ = run_outs(scenario, sub_params, post, engine=engine, settings=settings,
                        kernel=kernel)  # fmt: skip
     errors = rest_errors(scenario, rest)
     costs[keep] = cost(scenario, errors)
