@@ -38,7 +38,7 @@ class RunoutResult:
 
 
 class _TyreCallback:
-    """The tyre step of one body: Chipmunk calls ``position`` then ``velocity`` each step.
+    """The tyre step of one body (its ``velocity_func``; Chipmunk moves the pose first).
 
     The step schemes are those of ``sim.settings.INTEGRATORS``.  Chipmunk moves
     the pose itself (cpBodyUpdatePosition: ``p + v * dt``, ``angle + w * dt``) with

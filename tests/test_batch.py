@@ -1,8 +1,9 @@
 """Batch run-out engines (sim.batch) against the pymunk reference (sim.engine_pymunk).
 
-The batch kernels repeat Chipmunk's step order and the same tyre arithmetic,
-so the rest of every vehicle must agree with pymunk's to round-off; the test
-allows 1e-6 m and 1e-6 degrees.  The random cases mix locked and free wheels,
+The batch kernels repeat the pymunk engine's step (the default trapezoid
+scheme, and Chipmunk's Euler order) and the same tyre arithmetic, so the rest
+of every vehicle must agree with pymunk's to round-off; the test allows 1e-6 m
+and 1e-6 degrees.  The random cases mix locked and free wheels,
 steered fronts, CG offsets and post-impact mass changes; speeds of 2-6 m/s keep
 the run-outs around 1-2 s (pymunk costs ~40 us per body step, so the 400
 reference run-outs take ~15-25 s, computed once per module).  The time cap is 3 s,
@@ -110,6 +111,20 @@ def test_batch_rest_positions_match_pymunk(cases, kernel):
     np.testing.assert_array_equal(out.at_rest, [r.at_rest for r in reference])
     np.testing.assert_allclose(out.time, [r.time for r in reference], rtol=0,
                                atol=SETTINGS.dt / 2)  # fmt: skip
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_batch_matches_pymunk_with_the_euler_step_too(cases, kernel):
+    setups, starts, _ = cases
+    euler = RunoutSettings(max_time=3.0, integrator="euler")
+    picked = range(0, 40)
+    reference = [run_out([setups[i]], [starts[i]], euler)[0] for i in picked]
+    out = run_out_batch(BatchSetups.stack([setups[i] for i in picked]),
+                        stack_starts([starts[i] for i in picked]), euler,
+                        kernel=kernel)  # fmt: skip
+    distance = np.hypot(out.x - [r.x for r in reference], out.y - [r.y for r in reference])
+    assert distance.max() <= 1e-6
+    np.testing.assert_array_equal(out.at_rest, [r.at_rest for r in reference])
 
 
 @pytest.mark.parametrize("kernel", KERNELS)
