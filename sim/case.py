@@ -12,6 +12,7 @@ name says ``_deg``); ``np.radians`` is applied here and nowhere else.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -160,6 +161,12 @@ def runout_vehicle(scenario: Scenario, side: str, friction: float) -> Vehicle:
     return scenario.vehicles[side].with_friction(float(friction))
 
 
+@functools.lru_cache(maxsize=64)
+def _runout_setup(vehicle: Vehicle) -> TyreSetup:
+    """The run-out setup of ``vehicle`` (its friction is replaced row by row)."""
+    return TyreSetup.from_vehicle(vehicle)
+
+
 @dataclass(frozen=True)
 class RestArrays:
     """Computed rest of the reference points, (N,) arrays per side."""
@@ -192,12 +199,15 @@ def run_outs(
     details: dict[str, list] = {side: [] for side in SIDES}
     for side in SIDES:
         frictions = params[:, COLUMN[f"f_{side}"]]
-        setups = [TyreSetup.from_vehicle(runout_vehicle(scenario, side, f)) for f in frictions]
         start = post.states[side]
         if engine == "batch":
-            out = run_out_batch(BatchSetups.stack(setups), start, settings, kernel=kernel)
+            # rows differ only in friction: one setup, repeated (the arrays of
+            # BatchSetups.stack over runout_vehicle(scenario, side, f) for every f)
+            repeated = BatchSetups.repeat(_runout_setup(scenario.vehicles[side]), frictions)
+            out = run_out_batch(repeated, start, settings, kernel=kernel)
             cx, cy, cyaw, time, at_rest = out.x, out.y, out.yaw, out.time, out.at_rest
         else:
+            setups = [TyreSetup.from_vehicle(runout_vehicle(scenario, side, f)) for f in frictions]
             results = []
             for i, setup in enumerate(setups):
                 state = BodyState(
@@ -289,15 +299,18 @@ def simulate_cases(
     if not consistent.any():
         return CaseBatch(params, impact, consistent, None, None, costs)
     keep = np.flatnonzero(consistent)
-    sub_pre = PreImpact(
-        cg={s: pre.cg[s][keep] for s in SIDES},
-        yaw={s: pre.yaw[s][keep] for s in SIDES},
-        velocity={s: pre.velocity[s][keep] for s in SIDES},
-        omega={s: pre.omega[s][keep] for s in SIDES},
-    )
-    sub_impact = _take(impact, keep)
+    if keep.size == consistent.size:  # lean path (every row, e.g. a refinement step): no copies
+        sub_pre, sub_impact, sub_params = pre, impact, params
+    else:
+        sub_pre = PreImpact(
+            cg={s: pre.cg[s][keep] for s in SIDES},
+            yaw={s: pre.yaw[s][keep] for s in SIDES},
+            velocity={s: pre.velocity[s][keep] for s in SIDES},
+            omega={s: pre.omega[s][keep] for s in SIDES},
+        )
+        sub_impact, sub_params = _take(impact, keep), params[keep]
     post = post_impact(scenario, sub_pre, sub_impact)
-    rest, _ = run_outs(scenario, params[keep], post, engine=engine, settings=settings,
+    rest, _ = run_outs(scenario, sub_params, post, engine=engine, settings=settings,
                        kernel=kernel)  # fmt: skip
     errors = rest_errors(scenario, rest)
     costs[keep] = cost(scenario, errors)

@@ -6,10 +6,10 @@ callers get ``RunoutResult`` objects of plain floats.
 Each body has no shape (vehicles do not touch again after the impulse), no
 gravity (the plane is horizontal; static wheel loads stand in for it) and a
 custom ``velocity_func`` that computes the tyre forces with
-``sim.tyres.body_force`` and advances the velocity.  Chipmunk steps each body
-position first (with the velocity of the previous step), then velocity; the
-batch engine in ``sim.batch`` follows the same order so that both agree to
-round-off.
+``sim.tyres.body_force`` and advances the velocity.  Chipmunk steps each
+body's position first (its own cpBodyUpdatePosition), then its velocity; the
+batch engine in ``sim.batch`` repeats the same operations in the same order,
+so both agree to round-off.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import pymunk
 
 from sim.impact import BodyState
 from sim.settings import RunoutSettings
-from sim.tyres import TyreSetup, body_force
+from sim.tyres import TyreSetup, wheel_rows, wheels_force
 
 
 @dataclass(frozen=True)
@@ -38,35 +38,98 @@ class RunoutResult:
 
 
 class _TyreCallback:
-    """velocity_func of one body: tyre forces, explicit velocity update, rest test."""
+    """The tyre step of one body (its ``velocity_func``; Chipmunk moves the pose first).
 
-    def __init__(self, setup: TyreSetup, settings: RunoutSettings) -> None:
+    The step schemes are those of ``sim.settings.INTEGRATORS``.  Chipmunk moves
+    the pose itself (cpBodyUpdatePosition: ``p + v * dt``, ``angle + w * dt``) with
+    the velocity the body holds; the callback decides what that velocity is.
+
+    * ``"euler"``: the body holds its velocity; ``euler_velocity`` applies the
+      tyre force at the new pose, with the arithmetic of cpBodyUpdateVelocity,
+      ``v + (f * m_inv) * dt``;
+    * ``"trapezoid"``: the callback keeps the velocity ``v`` and the acceleration
+      ``a`` itself, and hands the body the velocity of the coming position step,
+      ``(v + q) * 0.5`` with ``q = v + a dt`` predicted.  ``trapezoid_velocity``
+      evaluates the force at the new pose and ``q``, applies the mean of both
+      accelerations to ``v`` and keeps the new one for the next step.
+
+    Then the rest test.  The batch kernels repeat these operations in this order.
+    """
+
+    def __init__(self, setup: TyreSetup, settings: RunoutSettings, start: BodyState) -> None:
         self.setup = setup
-        self.settings = settings
+        self.v_eps = settings.regularisation_speed
+        self.rest_speed = settings.rest_speed
+        self.rest_yaw_rate = settings.rest_yaw_rate
         self.inv_mass = 1.0 / setup.mass
         self.inv_inertia = 1.0 / setup.yaw_inertia
+        self.dt = settings.dt
         self.at_rest = False
+        # trapezoid state: velocity, acceleration (first step: at the start state), prediction
+        self.velocity = (start.vx, start.vy, start.omega)
+        self.wheels = wheel_rows(setup)
+        self.law = (setup.mu, setup.rolling, setup.alpha_max)
+        fx, fy, mz = self._force(start.yaw, start.vx, start.vy, start.omega)
+        self.accel = (fx * self.inv_mass, fy * self.inv_mass, mz * self.inv_inertia)
+        self.predicted = self.velocity
 
-    def __call__(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
+    def _force(self, yaw: float, vx: float, vy: float, omega: float) -> tuple[float, ...]:
+        """sim.tyres.body_force of this vehicle."""
+        return wheels_force(self.wheels, *self.law, yaw, vx, vy, omega, self.v_eps)
+
+    def start(self, body: pymunk.Body, integrator: str) -> None:
+        """Give the body the velocity of its first position step."""
+        if integrator == "trapezoid":
+            self._hand_over(body)
+            body.velocity_func = self.trapezoid_velocity
+        else:
+            body.velocity_func = self.euler_velocity
+
+    def _hand_over(self, body: pymunk.Body) -> None:
+        """Predict the end-of-step velocity; the body moves with the mean of both."""
+        (vx, vy, omega), (ax, ay, aw), dt = self.velocity, self.accel, self.dt
+        qx, qy, qw = vx + ax * dt, vy + ay * dt, omega + aw * dt
+        self.predicted = (qx, qy, qw)
+        body.velocity = ((vx + qx) * 0.5, (vy + qy) * 0.5)
+        body.angular_velocity = (omega + qw) * 0.5
+
+    def trapezoid_velocity(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
+        if self.at_rest:
+            return
+        (vx, vy, omega), (ax, ay, aw) = self.velocity, self.accel
+        qx, qy, qw = self.predicted
+        fx, fy, mz = self._force(body.angle, qx, qy, qw)
+        bx, by, bw = fx * self.inv_mass, fy * self.inv_mass, mz * self.inv_inertia
+        self.accel = (bx, by, bw)
+        vx = vx + ((ax + bx) * 0.5) * dt
+        vy = vy + ((ay + by) * 0.5) * dt
+        omega = omega + ((aw + bw) * 0.5) * dt
+        if self._stops(body, vx, vy, omega):
+            return
+        self.velocity = (vx, vy, omega)
+        self._hand_over(body)
+
+    def euler_velocity(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
         if self.at_rest:
             return
         vx, vy = body.velocity
         omega = body.angular_velocity
-        fx, fy, mz = body_force(
-            self.setup, body.angle, vx, vy, omega, self.settings.regularisation_speed
-        )
+        fx, fy, mz = self._force(body.angle, vx, vy, omega)
         # the same arithmetic as Chipmunk's cpBodyUpdateVelocity: v + (f * m_inv) * dt
         vx = vx + (fx * self.inv_mass) * dt
         vy = vy + (fy * self.inv_mass) * dt
         omega = omega + (mz * self.inv_inertia) * dt
-        if (
-            math.sqrt(vx * vx + vy * vy) < self.settings.rest_speed
-            and abs(omega) < self.settings.rest_yaw_rate
-        ):
-            vx = vy = omega = 0.0
+        if not self._stops(body, vx, vy, omega):
+            body.velocity = (vx, vy)
+            body.angular_velocity = omega
+
+    def _stops(self, body: pymunk.Body, vx: float, vy: float, omega: float) -> bool:
+        """Rest test on the new velocity; at rest the body stops for good."""
+        if math.sqrt(vx * vx + vy * vy) < self.rest_speed and abs(omega) < self.rest_yaw_rate:
             self.at_rest = True
-        body.velocity = (vx, vy)
-        body.angular_velocity = omega
+            body.velocity = (0.0, 0.0)
+            body.angular_velocity = 0.0
+        return self.at_rest
 
 
 def run_out(
@@ -82,8 +145,8 @@ def run_out(
         body.angle = start.yaw
         body.velocity = (start.vx, start.vy)
         body.angular_velocity = start.omega
-        callback = _TyreCallback(setup, settings)
-        body.velocity_func = callback
+        callback = _TyreCallback(setup, settings, start)
+        callback.start(body, settings.integrator)
         space.add(body)
         bodies.append(body)
         callbacks.append(callback)
@@ -92,19 +155,24 @@ def run_out(
         [(0.0, s.x, s.y, s.yaw)] for s in starts
     ]
     stop_time = [settings.max_time] * len(bodies)
+    moving = list(range(len(bodies)))
+    dt, trace_every = settings.dt, settings.trace_every
+    step_space = space.step
     for step in range(1, settings.max_steps + 1):
-        space.step(settings.dt)
-        now = step * settings.dt
-        for i, (body, callback) in enumerate(zip(bodies, callbacks, strict=True)):
-            if stop_time[i] < settings.max_time:
-                continue
-            if callback.at_rest:
-                stop_time[i] = now
-                traces[i].append((now, body.position.x, body.position.y, body.angle))
-            elif step % settings.trace_every == 0:
-                traces[i].append((now, body.position.x, body.position.y, body.angle))
-        if all(c.at_rest for c in callbacks):
-            break
+        step_space(dt)
+        traced = step % trace_every == 0
+        for i in moving:
+            if callbacks[i].at_rest:
+                stop_time[i] = step * dt
+                body = bodies[i]
+                traces[i].append((stop_time[i], body.position.x, body.position.y, body.angle))
+            elif traced:
+                body = bodies[i]
+                traces[i].append((step * dt, body.position.x, body.position.y, body.angle))
+        if any(callbacks[i].at_rest for i in moving):
+            moving = [i for i in moving if not callbacks[i].at_rest]
+            if not moving:
+                break
 
     results = []
     for i, (body, callback) in enumerate(zip(bodies, callbacks, strict=True)):
