@@ -46,6 +46,7 @@ from identify.driver import Checkpoint, NoCheckpoint
 from identify.evidence import ADMISSIBLE_COST
 from identify.priors import JointPrior
 from identify.space import ParameterSpace
+from sim.batch import kernel_threads, set_kernel_threads
 from sim.case import cost, quantities_of_rows, simulate_cases
 from sim.conditions import PARAMETER_NAMES, PARAMETER_UNITS
 from sim.impact_quantities import PDOF_CONVENTION, clock_direction, scalar_columns
@@ -363,7 +364,22 @@ def sample_posterior(
     progress: Callable[[str, int, int], None] = lambda stage, done, total: None,
     checkpoint: Checkpoint | None = None,
 ) -> Posterior:
-    """Sample p(theta | rest) of ``scenario`` until converged or out of steps."""
+    """Sample p(theta | rest) of ``scenario`` until converged or out of steps.
+
+    ``options.workers`` threads run the batch kernel for this call (the draws do
+    not depend on it); the process's setting is restored afterwards.
+    """
+    previous = kernel_threads()
+    set_kernel_threads(options.workers)
+    try:
+        return _sample(scenario, options, bounds=bounds, seed_rows=seed_rows,
+                       should_stop=should_stop, progress=progress, checkpoint=checkpoint)
+    finally:
+        set_kernel_threads(previous)
+
+
+def _sample(scenario: Scenario, options: PosteriorOptions, *, bounds, seed_rows, should_stop,
+            progress, checkpoint) -> Posterior:  # fmt: skip
     started = time.perf_counter()
     checkpoint = checkpoint or NoCheckpoint()
     space = ParameterSpace.from_bounds(bounds or scenario.bounds)

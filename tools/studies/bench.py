@@ -7,8 +7,8 @@ run-out (the same JARI-like post-impact states for both), nanoseconds per
 vehicle-step of the batch kernel (all kernel threads, and one), their ratio;
 ``sim.case.simulate_cases`` on 64 rows and on one; the full default
 identification (4096 samples, 10 starts) with all cores and with one worker;
-``posterior_wall_s`` (a hook, see ``posterior_figures``); the largest rest-pose
-shift of the default dt against 0.25 ms (tools/studies/dt_budget.py, 200 cases
+``posterior_wall_s`` (the default posterior of crashrecon posterior, converged or not:
+its diagnostics are printed beside it); the largest rest-pose shift of the default dt against 0.25 ms (tools/studies/dt_budget.py, 200 cases
 per scenario with ``--quick``, else 1000); without ``--quick`` also the
 pymunk-engine identification (many minutes) and the sampling stage alone for
 1024, 4096 and 16384 samples.
@@ -133,19 +133,22 @@ def dt_budget_figures(cases: int) -> dict[str, Any]:
             "dt_largest_yaw_shift_deg": yaw}  # fmt: skip
 
 
-def posterior_figures(path: str) -> dict[str, Any] | None:
-    """HOOK for the lead: the default posterior's wall time, once identify.posterior exists.
+def posterior_figures(path: str) -> dict[str, Any]:
+    """The default posterior of ``path`` (crashrecon posterior's defaults, all cores)."""
+    from identify.posterior import PosteriorOptions, sample_posterior, summarise
 
-    Calls ``identify.posterior.bench_posterior(path) -> dict`` (a documented entry point
-    to be written with the posterior; it must return at least ``wall_s``).  None when
-    the module or the entry point is missing.
-    """
-    try:
-        import identify.posterior as posterior
-    except ImportError:
-        return None
-    entry = getattr(posterior, "bench_posterior", None)
-    return None if entry is None else entry(path)
+    started = time.perf_counter()
+    posterior = sample_posterior(load_scenario(path),
+                                 PosteriorOptions(workers=os.cpu_count() or 1))  # fmt: skip
+    wall = time.perf_counter() - started
+    summary = summarise(posterior)
+    d = summary["diagnostics"]
+    return {"posterior_wall_s": wall, "posterior_evaluations": posterior.evaluations,
+            "posterior_steps": d["steps"], "posterior_ess_min": d["ess_min"],
+            "posterior_ess_V_A": summary["parameters"]["V_A"]["ess"],
+            "posterior_ess_V_B": summary["parameters"]["V_B"]["ess"],
+            "posterior_r_hat_max": d["r_hat_max"],
+            "posterior_converged": str(d["converged"])}  # fmt: skip
 
 
 def main() -> None:
@@ -168,9 +171,8 @@ def main() -> None:
     one = bench_identification(args.scenario, engine="batch", workers=1)
     print(f"identify_batch_1_worker_wall_s: {one['wall_s']:.3f}")
     print(f"identify_batch_1_worker_cost: {one['cost']:.9g}")
-    posterior = posterior_figures(args.scenario)
-    print(f"posterior_wall_s: {posterior['wall_s']:.3f}" if posterior else
-          "posterior_wall_s: n/a (identify.posterior.bench_posterior not available)")  # fmt: skip
+    for name, value in posterior_figures(args.scenario).items():
+        print(f"{name}: {value:.6g}" if isinstance(value, float) else f"{name}: {value}")
     for name, value in dt_budget_figures(200 if args.quick else 1000).items():
         print(f"{name}: {value:.4g}" if isinstance(value, float) else f"{name}: {value}")
     if not args.quick:
