@@ -69,11 +69,12 @@ YAW_TOLERANCE = math.radians(0.1)  # [rad] and a rest yaw within this
 YAW_LENGTH = 1.0  # [m/rad] weight of the yaw residual: 0.1 deg counts as 1.7 mm
 FD_STEP = 2e-3  # [m/s, m/s, rad/s] forward-difference step of the Jacobian columns
 SOLVE_TOLERANCE = 1e-9  # [m] residual norm at which a start stops: far below the tolerances
-MAX_ITERATIONS = 40  # [-] Levenberg-Marquardt iterations (batch calls) at most
+MAX_ITERATIONS = 100  # [-] Levenberg-Marquardt iterations (batch calls) at most
 _DAMPING_START = 1e-3  # [-] Marquardt's lambda, relative to diag(J^T J)
 _DAMPING_MAX = 1e10  # [-] a start whose damping grows past this has stalled
 _SAME_SOLUTION = 1e-4  # [-] relative distance under which two converged velocities are one
-_LINE_OFFSETS = (0.0, math.radians(25.0), -math.radians(25.0))  # [rad] start directions
+_MERGE = 1e-2  # [-] relative distance under which a worse live start is dropped
+_LINE_OFFSETS = (0.0,)  # [rad] start directions off the line to rest (more: slower, no new finds on JARI 1, 4, 5)
 
 
 @dataclass(frozen=True)
@@ -191,7 +192,7 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
 
 
 def default_starts(problem: RunoutProblem) -> np.ndarray:
-    """(K, 3) first guesses ``(vx, vy, omega)``: both senses of turn x three approach lines.
+    """(K, 3) first guesses ``(vx, vy, omega)``: both senses of turn along the line to rest.
 
     Each guess makes the vehicle slide with every wheel at full friction
     (deceleration mu g) over a path of ``d + k |dpsi|`` (``k`` the radius of
@@ -305,9 +306,14 @@ def solve_runouts(
 
     ``starts[i]`` (K_i, 3) are problem i's first guesses ``(vx, vy, omega)``
     [m/s, m/s, rad/s]; ``None`` (or no ``starts``) takes ``default_starts``.
-    Every iteration is one ``run_out_batch`` call over every live start and
-    its Jacobian columns.  Never raises on an unreachable pose: its result
-    has no solutions and names the closest reach.
+    Every iteration is one ``run_out_batch`` call over every live start: a
+    trial point (one run-out) for a start whose Jacobian is fresh enough, or
+    the three forward-difference columns at its current point for one whose
+    last step failed on a Broyden-updated Jacobian.  A start stops when its
+    residual is below ``SOLVE_TOLERANCE``, when it stalls, or when it comes
+    within ``_SAME_SOLUTION`` of a better live start of the same problem (it
+    would find the same solution).  Never raises on an unreachable pose: its
+    result has no solutions and names the closest reach.
     """
     if not problems:
         return []
@@ -316,45 +322,89 @@ def solve_runouts(
                for i, p in enumerate(problems)]  # fmt: skip
     setups = BatchSetups.stack([TyreSetup.from_vehicle(p.vehicle) for p in problems])
     owner = np.concatenate([np.full(len(g), i) for i, g in enumerate(guesses)]).astype(int)
-    x = np.concatenate(guesses)
-    k = len(x)
+    k = len(owner)
     evaluations = np.zeros(len(problems), int)
 
-    def run(rows: np.ndarray, points: np.ndarray) -> dict:
-        owners = np.repeat(owner[rows], 4)
+    def run(owners: np.ndarray, points: np.ndarray) -> dict:
         np.add.at(evaluations, owners, 1)
-        return _evaluate(setups, problems, owners, _with_columns(points), settings, kernel)
+        return _evaluate(setups, problems, owners, points, settings, kernel)
 
-    first = run(np.arange(k), x)
+    x = np.concatenate(guesses)
+    first = run(np.repeat(owner, 4), _with_columns(x))
     residual, jacobian = _split(first["residual"], k)
     state = _Starts(problem=owner, x=x, residual=residual, jacobian=jacobian,
                     cost=_cost(residual, first["at_rest"][::4]), damping=np.full(k, _DAMPING_START),
                     active=np.ones(k, bool))  # fmt: skip
+    fresh = np.ones(k, bool)  # the Jacobian is a finite-difference one, not Broyden-updated
     state.active &= ~(state.cost <= SOLVE_TOLERANCE**2)
     for _ in range(max_iterations):
+        _drop_duplicates(state)
         rows = np.flatnonzero(state.active)
         if rows.size == 0:
             break
-        step = _step(state, rows)
-        trial = state.x[rows] + step
-        out = run(rows, trial)
-        t_res, t_jac = _split(out["residual"], rows.size)
-        t_cost = _cost(t_res, out["at_rest"][::4])
-        better = t_cost < state.cost[rows]
-        good, bad = rows[better], rows[~better]
-        state.x[good], state.residual[good] = trial[better], t_res[better]
-        state.jacobian[good], state.cost[good] = t_jac[better], t_cost[better]
-        state.damping[good] = np.maximum(state.damping[good] / 3.0, 1e-12)
-        state.damping[bad] *= 4.0
-        tiny = np.linalg.norm(step, axis=1) <= 1e-13 * (1.0 + np.linalg.norm(trial, axis=1))
-        state.active[rows] = ~((state.cost[rows] <= SOLVE_TOLERANCE**2)
-                               | (state.damping[rows] > _DAMPING_MAX) | tiny)  # fmt: skip
-    final = _evaluate(setups, problems, owner, state.x, settings, kernel)  # the records
-    np.add.at(evaluations, owner, 1)
+        # a Broyden-updated Jacobian whose step just failed gets new columns instead of a trial
+        refresh, trial_rows = rows[~fresh[rows]], rows[fresh[rows]]
+        step = _step(state, trial_rows) if trial_rows.size else np.zeros((0, 3))
+        trial = state.x[trial_rows] + step
+        points = np.concatenate([trial, _with_columns(state.x[refresh]).reshape(-1, 4, 3)[:, 1:, :]
+                                 .reshape(-1, 3)])  # fmt: skip
+        owners = np.concatenate([owner[trial_rows], np.repeat(owner[refresh], 3)])
+        out = run(owners, points)
+        n = trial_rows.size
+        if refresh.size:
+            cols = out["residual"][n:].reshape(-1, 3, 3)  # [start, column j, residual i]
+            state.jacobian[refresh] = ((cols - state.residual[refresh][:, None, :])
+                                       .transpose(0, 2, 1) / FD_STEP)  # fmt: skip
+            fresh[refresh] = True
+        if n:
+            _take_trial(state, fresh, trial_rows, step, out["residual"][:n],
+                        out["at_rest"][:n])  # fmt: skip
+    final = run(owner, state.x)  # the records
     records = [_solution(state.x[i], final, i) for i in range(k)]
     return [_result(p, [r for r, o in zip(records, owner, strict=True) if o == i],
                     int(evaluations[i]), len(guesses[i]))
             for i, p in enumerate(problems)]  # fmt: skip
+
+
+def _take_trial(state: _Starts, fresh: np.ndarray, rows: np.ndarray, step: np.ndarray,
+                residual: np.ndarray, at_rest: np.ndarray) -> None:  # fmt: skip
+    """Accept or reject each trial; Broyden's rank-one update of the Jacobian either way."""
+    cost = _cost(residual, at_rest)
+    better = cost < state.cost[rows]
+    moved = at_rest & np.all(np.isfinite(residual), axis=1)
+    # Broyden (1965), "good" update: J += (dr - J s) s^T / (s^T s), from any finite trial
+    ss = np.einsum("ka,ka->k", step, step)
+    use = moved & (ss > 0.0)
+    if use.any():
+        r, s_, d = rows[use], step[use], residual[use] - state.residual[rows[use]]
+        predicted = np.einsum("kia,ka->ki", state.jacobian[r], s_)
+        state.jacobian[r] += np.einsum("ki,ka->kia", d - predicted, s_) / ss[use][:, None, None]
+    good, bad = rows[better], rows[~better]
+    state.x[good], state.residual[good], state.cost[good] = (state.x[good] + step[better],
+                                                              residual[better], cost[better])  # fmt: skip
+    state.damping[good] = np.maximum(state.damping[good] / 3.0, 1e-12)
+    state.damping[bad] *= 4.0
+    fresh[rows[use]] = False
+    fresh[bad] = False  # a failed step: fresh columns before the next one
+    tiny = np.sqrt(ss) <= 1e-13 * (1.0 + np.linalg.norm(state.x[rows], axis=1))
+    state.active[rows] = ~((state.cost[rows] <= SOLVE_TOLERANCE**2)
+                           | (state.damping[rows] > _DAMPING_MAX) | tiny)  # fmt: skip
+
+
+def _drop_duplicates(state: _Starts) -> None:
+    """Stop a live start that has come close to a better live (or solved) start of the same
+    problem: it is in the same basin and would only find the same solution again."""
+    rows = np.flatnonzero(state.active | (state.cost <= SOLVE_TOLERANCE**2))  # live or solved
+    for i in sorted(rows, key=lambda r: state.cost[r]):
+        if not (state.active[i] or state.cost[i] <= SOLVE_TOLERANCE**2):
+            continue
+        same = rows[(state.problem[rows] == state.problem[i]) & (rows != i) & state.active[rows]]
+        if same.size == 0:
+            continue
+        gap = np.linalg.norm(state.x[same] - state.x[i], axis=1)
+        close = same[(gap <= _MERGE * (1.0 + np.linalg.norm(state.x[i])))
+                     & (state.cost[same] >= state.cost[i])]  # fmt: skip
+        state.active[close] = False
 
 
 def _solution(x: np.ndarray, out: dict, i: int) -> RunoutSolution:

@@ -90,6 +90,7 @@ __all__ = [
     "estimate_momentum",
     "friction_work",
     "implied_yaw_rate",
+    "intact_velocity",
     "post_impact_velocity",
     "runout_geometry",
     "solve_momentum",
@@ -296,19 +297,28 @@ def post_impact_velocity(scenario: Scenario, side: str, friction: float,
     speed = rate * runout.distance
     omega = rate * runout.yaw_change
     vx, vy = speed * math.cos(runout.direction), speed * math.sin(runout.direction)
-    # intact CG: v_pre = v_post - omega z x s, s = G_post - G_pre (inverse of sim.case.post_impact)
-    sx = props.cg_offset[0] - vehicle.pre.cg_offset[0]
-    sy = props.cg_offset[1] - vehicle.pre.cg_offset[1]
-    c, s = math.cos(runout.yaw_start), math.sin(runout.yaw_start)
-    ox, oy = c * sx - s * sy, s * sx + c * sy
     return PostImpactVelocity(
         friction=friction,
         work=work,
         mu_eff=mu_eff,
         speed=speed,
         yaw_rate=omega,
-        velocity=(vx + omega * oy, vy - omega * ox),
+        velocity=intact_velocity(vehicle, runout.yaw_start, (vx, vy), omega),
     )
+
+
+def intact_velocity(vehicle: Vehicle, yaw: float, velocity: tuple[float, float],
+                    omega: float) -> tuple[float, float]:  # fmt: skip
+    """[m/s] of the intact CG from the run-out CG's velocity and the yaw rate at impact.
+
+    ``v_pre = v_post - omega z x s``, ``s = G_post - G_pre`` in the ground frame
+    at the impact yaw [rad]: the inverse of ``sim.case.post_impact``.
+    """
+    sx = vehicle.post.cg_offset[0] - vehicle.pre.cg_offset[0]
+    sy = vehicle.post.cg_offset[1] - vehicle.pre.cg_offset[1]
+    c, s = math.cos(yaw), math.sin(yaw)
+    ox, oy = c * sx - s * sy, s * sx + c * sy
+    return velocity[0] + omega * oy, velocity[1] - omega * ox
 
 
 def condition_number(direction_a: float, direction_b: float) -> float:

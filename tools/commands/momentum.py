@@ -1,4 +1,10 @@
-"""crashrecon momentum: the linear-momentum first estimate of the pre-impact speeds."""
+"""crashrecon momentum: the linear-momentum first estimate of the pre-impact speeds.
+
+``--method runout`` (the default) solves each vehicle's post-impact velocity from
+its rest pose with the run-out model (identify.momentum_runout) and prints the
+``straight`` method (identify.momentum) beside it; ``--method straight`` prints
+the straight method alone, as before.
+"""
 
 from __future__ import annotations
 
@@ -8,14 +14,19 @@ import math
 import sys
 
 from identify.momentum import MAX_CONDITION, MomentumError, MomentumEstimate, estimate_momentum
+from identify.momentum_runout import RunoutEstimate, estimate_runout
 from sim.scenario import SIDES, load_scenario
 from tools.output import UsageError, provenance
 
 NAME = "momentum"
 HELP = (
     "Estimate the pre-impact speeds from the run-outs and linear momentum (low / nominal / "
-    "high over the friction range): the nominal values identification bounds centre on."
+    "high over the friction range): the nominal values identification bounds centre on. "
+    "--method runout (default) solves the post-impact velocities from the rest poses with the "
+    "run-out model and shows the straight-line method beside it, with flags where the "
+    "evidence and a straight approach disagree."
 )
+METHODS = ("runout", "straight")
 
 KMH = 3.6  # [km/h per m/s]
 
@@ -23,6 +34,10 @@ KMH = 3.6  # [km/h per m/s]
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", help="scenario YAML file")
     parser.add_argument("--json", action="store_true", help="print a JSON object (SI units)")
+    parser.add_argument("--method", choices=METHODS, default="runout",
+                        help="runout: post-impact velocities whose simulated run-out reaches "
+                        "the rest poses (default; the straight method beside it); straight: "
+                        "straight-line run-out and work-energy alone")  # fmt: skip
     parser.add_argument("--dir-A", dest="dir_a", type=float, metavar="DEG",
                         help="approach direction of A (default: fixed in the scenario, else "
                         "the yaw at impact)")  # fmt: skip
@@ -93,23 +108,100 @@ def table(estimate: MomentumEstimate) -> str:
     return "\n".join(lines)
 
 
+def runout_table(estimate: RunoutEstimate) -> str:
+    """Both methods side by side, then the impulse, the energies and the flags."""
+    e, st = estimate, estimate.straight
+    lines = [f"momentum estimate: {e.name} ({e.scenario}), method runout (straight beside it)"]
+    dirs = ", ".join(f"{s} {math.degrees(e.directions[s]):.1f} deg ({e.direction_sources[s]})"
+                     for s in SIDES)  # fmt: skip
+    lines.append(f"approach directions: {dirs}")
+    lines.append(f"angle between them {math.degrees(st.angle_between):.1f} deg, "
+                 f"condition number {e.condition_number:.3g}")  # fmt: skip
+    lines.append("")
+    head = f"{'low':>8}{'nominal':>9}{'high':>8}"
+    lines.append(f"{'':<30}{'runout':^25}   {'straight':^25}")
+    lines.append(f"{'':<30}{head}    {head}")
+
+    def row(label: str, a, b, fmt: str = ".2f") -> None:
+        def cells(r) -> str:
+            if r is None:
+                return " " * 25
+            return f"{r.low:>8{fmt}}{r.nominal:>9{fmt}}{r.high:>8{fmt}}"
+
+        lines.append(f"{label:<30}{cells(a)}    {cells(b)}".rstrip())
+
+    for s in SIDES:
+        row(f"friction f_{s} [-]", e.friction[s], st.friction[s])
+    for s in SIDES:
+        row(f"V_{s} [m/s]", e.speed[s], st.speed[s])
+        row(f"V_{s} [km/h]", _kmh(e.speed[s]), _kmh(st.speed[s]), ".1f")
+    for s in SIDES:
+        row(f"post-impact {s} [m/s]", e.post_speed[s], st.post_speed[s])
+    for s in SIDES:
+        row(f"post yaw rate {s} [rad/s]", e.post_yaw_rate[s], st.post_yaw_rate[s])
+    for s in SIDES:
+        lines.append(f"{'pre yaw rate ' + s + ' [rad/s] (1)':<30}{e.implied_yaw_rate[s]:>17.2f}"
+                     f"{'':>12}{st.implied_yaw_rate[s]:>17.2f}")  # fmt: skip
+    lines.append("(1) implied by angular momentum about O, nominal")
+    lines.append("")
+    for s in SIDES:
+        result = e.inverse[s]["nominal"]
+        chosen = e.chosen[s]["nominal"]
+        lines.append(f"inverse run-out {result.message}; used: turns "
+                     f"{math.degrees(chosen.turn):+.0f} deg")  # fmt: skip
+    px, py = e.impulse_on_b
+    mid = e.impact["nominal"]
+    lines.append(f"impulse on B: ({px:.0f}, {py:.0f}) N s, |P| {math.hypot(px, py):.0f} N s; "
+                 f"on the surface at a = {math.degrees(mid.angle):.0f} deg: P_n {mid.impulse_normal:.0f},"
+                 f" P_t {mid.impulse_tangential:.0f} N s, restitution {mid.restitution:.2f}, "
+                 f"impulse ratio {mid.impulse_ratio:.2f}")  # fmt: skip
+    lo, hi = e.impact["low"], e.impact["high"]
+    lines.append(f"  over a = {math.degrees(lo.angle):.0f}..{math.degrees(hi.angle):.0f} deg: "
+                 f"restitution {lo.restitution:.2f}..{hi.restitution:.2f}, impulse ratio "
+                 f"{lo.impulse_ratio:.2f}..{hi.impulse_ratio:.2f}")  # fmt: skip
+    crush = ""
+    if e.crush_energy is not None:
+        crush = f", crush needs {e.crush_energy[0] / 1e3:.1f}-{e.crush_energy[1] / 1e3:.1f} kJ"
+    verdict = "plausible" if e.energy_consistent else "NOT plausible"
+    lines.append(f"impact energy (nominal, with the implied yaw rates): before "
+                 f"{e.energy_before / 1e3:.1f} kJ, after {e.energy_after / 1e3:.1f} kJ, lost "
+                 f"{e.energy_lost / 1e3:.1f} kJ{crush}: {verdict}")  # fmt: skip
+    lines.append("")
+    if e.flags:
+        lines.append("flags (where the evidence and a straight approach disagree):")
+        lines += [f"  - {flag}" for flag in e.flags]
+    else:
+        lines.append("flags: none (the rest poses agree with a straight approach)")
+    return "\n".join(lines)
+
+
+def _kmh(r):
+    return type(r)(KMH * r.low, KMH * r.nominal, KMH * r.high)
+
+
 def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     for warning in scenario.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     if not (math.isfinite(args.max_condition) and args.max_condition >= 1.0):
         raise UsageError(f"--max-condition {args.max_condition!r}: must be a finite number >= 1")
+    given = _given_directions(args)
     try:
-        estimate = estimate_momentum(scenario, directions_deg=_given_directions(args),
+        estimate = estimate_momentum(scenario, directions_deg=given,
                                      max_condition=args.max_condition)  # fmt: skip
+        runout = None
+        if args.method == "runout":
+            runout = estimate_runout(scenario, directions_deg=given,
+                                     max_condition=args.max_condition, straight=estimate)  # fmt: skip
     except MomentumError as exc:
         raise UsageError(str(exc)) from None
     for note in estimate.warnings:
         print(f"warning: {note}", file=sys.stderr)
     if args.json:
-        record = {**estimate.to_dict(),
+        record = estimate.to_dict() if runout is None else runout.to_dict()
+        record = {**record,
                   **provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256)}
         print(json.dumps(record, indent=2, allow_nan=False))  # every value is finite
     else:
-        print(table(estimate))
+        print(table(estimate) if runout is None else runout_table(runout))
     return 0
