@@ -74,7 +74,9 @@ _DAMPING_START = 1e-3  # [-] Marquardt's lambda, relative to diag(J^T J)
 _DAMPING_MAX = 1e10  # [-] a start whose damping grows past this has stalled
 _SAME_SOLUTION = 1e-4  # [-] relative distance under which two converged velocities are one
 _MERGE = 1e-2  # [-] relative distance under which a worse live start is dropped
-_LINE_OFFSETS = (0.0,)  # [rad] start directions off the line to rest (more: slower, no new finds on JARI 1, 4, 5)
+_LINE_OFFSETS = (
+    0.0,
+)  # [rad] start directions off the line to rest (more: slower, no new finds on JARI 1, 4, 5)
 
 
 @dataclass(frozen=True)
@@ -123,8 +125,11 @@ class RunoutSolution:
 
     @property
     def reached(self) -> bool:
-        return (self.at_rest and self.position_error <= POSITION_TOLERANCE
-                and abs(self.yaw_error) <= YAW_TOLERANCE)  # fmt: skip
+        return (
+            self.at_rest
+            and self.position_error <= POSITION_TOLERANCE
+            and abs(self.yaw_error) <= YAW_TOLERANCE
+        )
 
     def to_dict(self) -> dict:
         return {
@@ -133,8 +138,11 @@ class RunoutSolution:
             "yaw_rate_radps": self.yaw_rate,
             "turn_deg": math.degrees(self.turn),
             "duration_s": self.duration,
-            "rest": {"x_m": self.rest.x, "y_m": self.rest.y,
-                     "yaw_deg": math.degrees(self.rest.yaw)},  # fmt: skip
+            "rest": {
+                "x_m": self.rest.x,
+                "y_m": self.rest.y,
+                "yaw_deg": math.degrees(self.rest.yaw),
+            },
             "position_error_m": self.position_error,
             "yaw_error_deg": math.degrees(self.yaw_error),
             "at_rest": self.at_rest,
@@ -162,15 +170,21 @@ class InverseRunout:
         """One plain sentence: what was found."""
         label = self.problem.label or "the vehicle"
         if self.reachable:
-            senses = ", ".join(f"{s.speed:.2f} m/s, {s.yaw_rate:+.2f} rad/s (turns "
-                               f"{math.degrees(s.turn):+.0f} deg)" for s in self.solutions)  # fmt: skip
-            return f"{label}: rest pose reached by {len(self.solutions)} post-impact state(s): {senses}"
+            senses = ", ".join(
+                f"{s.speed:.2f} m/s, {s.yaw_rate:+.2f} rad/s (turns "
+                f"{math.degrees(s.turn):+.0f} deg)"
+                for s in self.solutions
+            )
+            count = len(self.solutions)
+            return f"{label}: rest pose reached by {count} post-impact state(s): {senses}"
         c = self.closest
         moving = "" if c.at_rest else ", still moving at the time cap"
-        return (f"{label}: the rest pose cannot be reached by this run-out (friction "
-                f"{self.problem.vehicle.friction:g}); the closest reach stops "
-                f"{c.position_error:.3f} m and {math.degrees(c.yaw_error):+.2f} deg from it{moving}, "
-                f"from {c.speed:.2f} m/s and {c.yaw_rate:+.2f} rad/s")  # fmt: skip
+        return (
+            f"{label}: the rest pose cannot be reached by this run-out (friction "
+            f"{self.problem.vehicle.friction:g}); the closest reach stops "
+            f"{c.position_error:.3f} m and {math.degrees(c.yaw_error):+.2f} deg from it{moving}, "
+            f"from {c.speed:.2f} m/s and {c.yaw_rate:+.2f} rad/s"
+        )
 
     def to_dict(self) -> dict:
         return {
@@ -221,8 +235,9 @@ def default_starts(problem: RunoutProblem) -> np.ndarray:
         time = 2.0 * path / v0
         speed, omega = 2.0 * d / time, 2.0 * turn / time
         for offset in _LINE_OFFSETS:
-            guesses.append((speed * math.cos(line + offset), speed * math.sin(line + offset),
-                            omega))  # fmt: skip
+            guesses.append(
+                (speed * math.cos(line + offset), speed * math.sin(line + offset), omega)
+            )
     return np.array(guesses, float).reshape(-1, 3)
 
 
@@ -239,13 +254,24 @@ class _Starts:
     active: np.ndarray  # (K,) bool
 
 
-def _evaluate(setups: BatchSetups, problems: Sequence[RunoutProblem], owner: np.ndarray,
-              points: np.ndarray, settings: RunoutSettings, kernel: str) -> dict:  # fmt: skip
+def _evaluate(
+    setups: BatchSetups,
+    problems: Sequence[RunoutProblem],
+    owner: np.ndarray,
+    points: np.ndarray,
+    settings: RunoutSettings,
+    kernel: str,
+) -> dict:
     """Run out ``points`` (M, 3) of the problems ``owner`` (M,) in one batch call."""
     start = np.array([(*p.start_cg, p.start.yaw) for p in problems])[owner]
-    starts = BatchStarts(x=start[:, 0].copy(), y=start[:, 1].copy(), yaw=start[:, 2].copy(),
-                         vx=points[:, 0].copy(), vy=points[:, 1].copy(),
-                         omega=points[:, 2].copy())  # fmt: skip
+    starts = BatchStarts(
+        x=start[:, 0].copy(),
+        y=start[:, 1].copy(),
+        yaw=start[:, 2].copy(),
+        vx=points[:, 0].copy(),
+        vy=points[:, 1].copy(),
+        omega=points[:, 2].copy(),
+    )
     out = run_out_batch(setups.take(owner), starts, settings, kernel=kernel)
     # back from the CG to R (sim.case.run_outs): R = CG - rot(yaw) cg_offset
     offset = np.array([p.vehicle.post.cg_offset for p in problems])[owner]
@@ -253,10 +279,18 @@ def _evaluate(setups: BatchSetups, problems: Sequence[RunoutProblem], owner: np.
     rx = out.x - (c * offset[:, 0] - s * offset[:, 1])
     ry = out.y - (s * offset[:, 0] + c * offset[:, 1])
     target = np.array([(p.rest.x, p.rest.y, p.rest.yaw) for p in problems])[owner]
-    residual = np.stack([rx - target[:, 0], ry - target[:, 1],
-                         YAW_LENGTH * _wrap(out.yaw - target[:, 2])], axis=-1)  # fmt: skip
-    return {"residual": residual, "at_rest": np.asarray(out.at_rest, bool), "x": rx, "y": ry,
-            "yaw": out.yaw, "time": out.time, "turn": out.yaw - start[:, 2]}  # fmt: skip
+    residual = np.stack(
+        [rx - target[:, 0], ry - target[:, 1], YAW_LENGTH * _wrap(out.yaw - target[:, 2])], axis=-1
+    )
+    return {
+        "residual": residual,
+        "at_rest": np.asarray(out.at_rest, bool),
+        "x": rx,
+        "y": ry,
+        "yaw": out.yaw,
+        "time": out.time,
+        "turn": out.yaw - start[:, 2],
+    }
 
 
 def _with_columns(points: np.ndarray) -> np.ndarray:
@@ -317,9 +351,12 @@ def solve_runouts(
     """
     if not problems:
         return []
-    guesses = [default_starts(p) if starts is None or starts[i] is None
-               else np.asarray(starts[i], float).reshape(-1, 3)
-               for i, p in enumerate(problems)]  # fmt: skip
+    guesses = [
+        default_starts(p)
+        if starts is None or starts[i] is None
+        else np.asarray(starts[i], float).reshape(-1, 3)
+        for i, p in enumerate(problems)
+    ]
     setups = BatchSetups.stack([TyreSetup.from_vehicle(p.vehicle) for p in problems])
     owner = np.concatenate([np.full(len(g), i) for i, g in enumerate(guesses)]).astype(int)
     k = len(owner)
@@ -332,9 +369,15 @@ def solve_runouts(
     x = np.concatenate(guesses)
     first = run(np.repeat(owner, 4), _with_columns(x))
     residual, jacobian = _split(first["residual"], k)
-    state = _Starts(problem=owner, x=x, residual=residual, jacobian=jacobian,
-                    cost=_cost(residual, first["at_rest"][::4]), damping=np.full(k, _DAMPING_START),
-                    active=np.ones(k, bool))  # fmt: skip
+    state = _Starts(
+        problem=owner,
+        x=x,
+        residual=residual,
+        jacobian=jacobian,
+        cost=_cost(residual, first["at_rest"][::4]),
+        damping=np.full(k, _DAMPING_START),
+        active=np.ones(k, bool),
+    )
     fresh = np.ones(k, bool)  # the Jacobian is a finite-difference one, not Broyden-updated
     state.active &= ~(state.cost <= SOLVE_TOLERANCE**2)
     for _ in range(max_iterations):
@@ -346,28 +389,41 @@ def solve_runouts(
         refresh, trial_rows = rows[~fresh[rows]], rows[fresh[rows]]
         step = _step(state, trial_rows) if trial_rows.size else np.zeros((0, 3))
         trial = state.x[trial_rows] + step
-        points = np.concatenate([trial, _with_columns(state.x[refresh]).reshape(-1, 4, 3)[:, 1:, :]
-                                 .reshape(-1, 3)])  # fmt: skip
+        points = np.concatenate(
+            [trial, _with_columns(state.x[refresh]).reshape(-1, 4, 3)[:, 1:, :].reshape(-1, 3)]
+        )
         owners = np.concatenate([owner[trial_rows], np.repeat(owner[refresh], 3)])
         out = run(owners, points)
         n = trial_rows.size
         if refresh.size:
             cols = out["residual"][n:].reshape(-1, 3, 3)  # [start, column j, residual i]
-            state.jacobian[refresh] = ((cols - state.residual[refresh][:, None, :])
-                                       .transpose(0, 2, 1) / FD_STEP)  # fmt: skip
+            state.jacobian[refresh] = (cols - state.residual[refresh][:, None, :]).transpose(
+                0, 2, 1
+            ) / FD_STEP
             fresh[refresh] = True
         if n:
-            _take_trial(state, fresh, trial_rows, step, out["residual"][:n],
-                        out["at_rest"][:n])  # fmt: skip
+            _take_trial(state, fresh, trial_rows, step, out["residual"][:n], out["at_rest"][:n])
     final = run(owner, state.x)  # the records
     records = [_solution(state.x[i], final, i) for i in range(k)]
-    return [_result(p, [r for r, o in zip(records, owner, strict=True) if o == i],
-                    int(evaluations[i]), len(guesses[i]))
-            for i, p in enumerate(problems)]  # fmt: skip
+    return [
+        _result(
+            p,
+            [r for r, o in zip(records, owner, strict=True) if o == i],
+            int(evaluations[i]),
+            len(guesses[i]),
+        )
+        for i, p in enumerate(problems)
+    ]
 
 
-def _take_trial(state: _Starts, fresh: np.ndarray, rows: np.ndarray, step: np.ndarray,
-                residual: np.ndarray, at_rest: np.ndarray) -> None:  # fmt: skip
+def _take_trial(
+    state: _Starts,
+    fresh: np.ndarray,
+    rows: np.ndarray,
+    step: np.ndarray,
+    residual: np.ndarray,
+    at_rest: np.ndarray,
+) -> None:
     """Accept or reject each trial; Broyden's rank-one update of the Jacobian either way."""
     cost = _cost(residual, at_rest)
     better = cost < state.cost[rows]
@@ -380,15 +436,19 @@ def _take_trial(state: _Starts, fresh: np.ndarray, rows: np.ndarray, step: np.nd
         predicted = np.einsum("kia,ka->ki", state.jacobian[r], s_)
         state.jacobian[r] += np.einsum("ki,ka->kia", d - predicted, s_) / ss[use][:, None, None]
     good, bad = rows[better], rows[~better]
-    state.x[good], state.residual[good], state.cost[good] = (state.x[good] + step[better],
-                                                              residual[better], cost[better])  # fmt: skip
+    state.x[good], state.residual[good], state.cost[good] = (
+        state.x[good] + step[better],
+        residual[better],
+        cost[better],
+    )
     state.damping[good] = np.maximum(state.damping[good] / 3.0, 1e-12)
     state.damping[bad] *= 4.0
     fresh[rows[use]] = False
     fresh[bad] = False  # a failed step: fresh columns before the next one
     tiny = np.sqrt(ss) <= 1e-13 * (1.0 + np.linalg.norm(state.x[rows], axis=1))
-    state.active[rows] = ~((state.cost[rows] <= SOLVE_TOLERANCE**2)
-                           | (state.damping[rows] > _DAMPING_MAX) | tiny)  # fmt: skip
+    state.active[rows] = ~(
+        (state.cost[rows] <= SOLVE_TOLERANCE**2) | (state.damping[rows] > _DAMPING_MAX) | tiny
+    )
 
 
 def _drop_duplicates(state: _Starts) -> None:
@@ -402,8 +462,10 @@ def _drop_duplicates(state: _Starts) -> None:
         if same.size == 0:
             continue
         gap = np.linalg.norm(state.x[same] - state.x[i], axis=1)
-        close = same[(gap <= _MERGE * (1.0 + np.linalg.norm(state.x[i])))
-                     & (state.cost[same] >= state.cost[i])]  # fmt: skip
+        close = same[
+            (gap <= _MERGE * (1.0 + np.linalg.norm(state.x[i])))
+            & (state.cost[same] >= state.cost[i])
+        ]
         state.active[close] = False
 
 
@@ -432,23 +494,36 @@ def _distinct(found: list[RunoutSolution]) -> list[RunoutSolution]:
     kept: list[RunoutSolution] = []
     for s in sorted(found, key=_badness):
         v = np.array([*s.velocity, s.yaw_rate])
-        if all(np.linalg.norm(v - np.array([*o.velocity, o.yaw_rate]))
-               > _SAME_SOLUTION * (1.0 + np.linalg.norm(v)) for o in kept):  # fmt: skip
+        if all(
+            np.linalg.norm(v - np.array([*o.velocity, o.yaw_rate]))
+            > _SAME_SOLUTION * (1.0 + np.linalg.norm(v))
+            for o in kept
+        ):
             kept.append(s)
     return kept
 
 
-def _result(problem: RunoutProblem, found: list[RunoutSolution], evaluations: int,
-            starts: int) -> InverseRunout:  # fmt: skip
+def _result(
+    problem: RunoutProblem, found: list[RunoutSolution], evaluations: int, starts: int
+) -> InverseRunout:
     reached = _distinct([s for s in found if s.reached])
     reached.sort(key=lambda s: abs(s.turn))  # the least turning first
     closest = min(found, key=lambda s: (_badness(s), s.position_error))
-    return InverseRunout(problem=problem, solutions=tuple(reached),
-                         closest=reached[0] if reached else closest, starts=starts,
-                         evaluations=evaluations)  # fmt: skip
+    return InverseRunout(
+        problem=problem,
+        solutions=tuple(reached),
+        closest=reached[0] if reached else closest,
+        starts=starts,
+        evaluations=evaluations,
+    )
 
 
-def solve_runout(problem: RunoutProblem, settings: RunoutSettings, *,
-                 starts: np.ndarray | None = None, kernel: str = "auto") -> InverseRunout:  # fmt: skip
+def solve_runout(
+    problem: RunoutProblem,
+    settings: RunoutSettings,
+    *,
+    starts: np.ndarray | None = None,
+    kernel: str = "auto",
+) -> InverseRunout:
     """``solve_runouts`` for one problem."""
     return solve_runouts([problem], settings, starts=[starts], kernel=kernel)[0]

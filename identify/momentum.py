@@ -66,6 +66,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -74,6 +75,9 @@ from sim.impact import crush_energy
 from sim.scenario import SIDES, Scenario
 from sim.tyres import TyreSetup, wheel_force
 from sim.vehicle import G, Vehicle, cg_world
+
+if TYPE_CHECKING:
+    from identify.momentum_runout import RunoutEstimate
 
 __all__ = [
     "DIRECTION_SPREAD_DEG",
@@ -542,9 +546,15 @@ def _with_warnings(estimate: MomentumEstimate) -> MomentumEstimate:
 
 
 def auto_bounds(
-    scenario: Scenario, estimate: MomentumEstimate | None = None
+    scenario: Scenario, estimate: MomentumEstimate | RunoutEstimate | None = None
 ) -> tuple[dict[str, tuple[float, float]], dict[str, str]]:
     """Identification bounds centred on the momentum estimate, and where each came from.
+
+    The estimate is the ``runout`` one (``identify.momentum_runout``) unless
+    one is given: it reads the post-impact velocities off the run-out model
+    instead of a straight line, the better centre (issue 12; measured in
+    the README).  Either kind works: only ``speed``, ``directions`` and
+    ``direction_sources`` are read.
 
     * V_A, V_B: nominal +/-20 % (paper Section 3, Step 3), widened to cover
       the low / high values of the friction range, never below 0.
@@ -560,7 +570,11 @@ def auto_bounds(
     Raises ``MomentumError`` when a nominal speed is not positive: bounds
     cannot be centred on it.
     """
-    estimate = estimate_momentum(scenario) if estimate is None else estimate
+    if estimate is None:
+        # imported here: identify.momentum_runout builds on this module
+        from identify.momentum_runout import estimate_runout
+
+        estimate = estimate_runout(scenario)
     bounds = dict(scenario.bounds)
     origin = {name: "scenario" for name in PARAMETER_NAMES}
     for s in SIDES:
@@ -570,7 +584,7 @@ def auto_bounds(
     return bounds, origin
 
 
-def _speed_bounds(scenario: Scenario, estimate: MomentumEstimate, side: str,
+def _speed_bounds(scenario: Scenario, estimate: MomentumEstimate | RunoutEstimate, side: str,
                   bounds: dict, origin: dict) -> None:  # fmt: skip
     name = f"V_{side}"
     lo, hi = scenario.bounds[name]
@@ -588,12 +602,14 @@ def _speed_bounds(scenario: Scenario, estimate: MomentumEstimate, side: str,
     high = max((1.0 + SPEED_SPREAD) * r.nominal, r.high)
     bounds[name] = (low, high)
     widened = low < (1.0 - SPEED_SPREAD) * r.nominal or high > (1.0 + SPEED_SPREAD) * r.nominal
-    origin[name] = f"momentum estimate {r.nominal:.3f} m/s +/-{100 * SPEED_SPREAD:g} %" + (
+    method = "straight" if isinstance(estimate, MomentumEstimate) else "run-out"
+    origin[name] = (f"momentum estimate ({method}) {r.nominal:.3f} m/s "
+                    f"+/-{100 * SPEED_SPREAD:g} %") + (
         f", widened to the friction range's {r.low:.3f}-{r.high:.3f} m/s" if widened else ""
     )
 
 
-def _direction_bounds(scenario: Scenario, estimate: MomentumEstimate, side: str,
+def _direction_bounds(scenario: Scenario, estimate: MomentumEstimate | RunoutEstimate, side: str,
                       bounds: dict, origin: dict) -> None:  # fmt: skip
     name = f"dir_{side}_deg"
     lo, hi = scenario.bounds[name]

@@ -60,7 +60,6 @@ from identify.momentum import (
     YAW_RATE_SPREAD,
     MomentumEstimate,
     Range,
-    _angle_between,
     _directions,
     _friction_ranges,
     estimate_momentum,
@@ -94,11 +93,15 @@ class ImpactImplied:
     approach_speed: float  # [m/s] g_n before the impact (> 0: the bodies approach)
 
     def to_dict(self) -> dict:
-        return {"a_deg": math.degrees(self.angle), "impulse_normal_Ns": self.impulse_normal,
-                "impulse_tangential_Ns": self.impulse_tangential,
-                "restitution": self.restitution, "impulse_ratio": self.impulse_ratio,
-                "opposes_sliding": self.opposes_sliding,
-                "approach_speed_mps": self.approach_speed}  # fmt: skip
+        return {
+            "a_deg": math.degrees(self.angle),
+            "impulse_normal_Ns": self.impulse_normal,
+            "impulse_tangential_Ns": self.impulse_tangential,
+            "restitution": self.restitution,
+            "impulse_ratio": self.impulse_ratio,
+            "opposes_sliding": self.opposes_sliding,
+            "approach_speed_mps": self.approach_speed,
+        }
 
 
 @dataclass(frozen=True)
@@ -125,7 +128,9 @@ class RunoutEstimate:
     post_velocity: dict[str, tuple[float, float]]  # [m/s] intact CG, nominal
     implied_yaw_rate: dict[str, float]  # [rad/s] pre-impact, nominal
     impulse_on_b: tuple[float, float]  # [N s] nominal
-    impact: dict[str, ImpactImplied]  # "low" / "nominal" / "high": at a's lower bound, middle, upper
+    impact: dict[
+        str, ImpactImplied
+    ]  # "low" / "nominal" / "high": at a's lower bound, middle, upper
     zero_yaw_approach: dict[str, tuple[float, float]] | None  # side -> ([m/s] speed, [rad] dir)
     energy_before: float  # [J] nominal, with the implied pre-impact yaw rates
     energy_after: float  # [J]
@@ -167,19 +172,24 @@ class RunoutEstimate:
             "implied_pre_impact_yaw_rate_radps": dict(self.implied_yaw_rate),
             "impulse_on_B_Ns": list(self.impulse_on_b),
             "impact_implied": {k: v.to_dict() for k, v in self.impact.items()},
-            "zero_yaw_rate_approach": None if self.zero_yaw_approach is None else {
+            "zero_yaw_rate_approach": None
+            if self.zero_yaw_approach is None
+            else {
                 s: {"speed_mps": v, "direction_deg": math.degrees(d)}
-                for s, (v, d) in self.zero_yaw_approach.items()},  # fmt: skip
-            "inverse_runout": {s: {k: r.to_dict() for k, r in self.inverse[s].items()}
-                               for s in SIDES},  # fmt: skip
+                for s, (v, d) in self.zero_yaw_approach.items()
+            },
+            "inverse_runout": {
+                s: {k: r.to_dict() for k, r in self.inverse[s].items()} for s in SIDES
+            },
             "chosen": {s: {k: r.to_dict() for k, r in self.chosen[s].items()} for s in SIDES},
             "alternatives": list(self.alternatives),
             "energy_J": {
-                "before": self.energy_before, "after": self.energy_after,
+                "before": self.energy_before,
+                "after": self.energy_after,
                 "lost": self.energy_lost,
                 "crush_low": None if self.crush_energy is None else self.crush_energy[0],
                 "crush_high": None if self.crush_energy is None else self.crush_energy[1],
-            },  # fmt: skip
+            },
             "energy_consistent": self.energy_consistent,
             "flags": list(self.flags),
             "straight": self.straight.to_dict(),
@@ -190,9 +200,12 @@ class RunoutEstimate:
 
 
 def _problem(scenario: Scenario, side: str, friction: float) -> RunoutProblem:
-    return RunoutProblem(vehicle=scenario.vehicles[side].with_friction(friction),
-                         start=scenario.at_impact[side], rest=scenario.measured_rest[side],
-                         label=side)  # fmt: skip
+    return RunoutProblem(
+        vehicle=scenario.vehicles[side].with_friction(friction),
+        start=scenario.at_impact[side],
+        rest=scenario.measured_rest[side],
+        label=side,
+    )
 
 
 def _straight_starts(scenario: Scenario, side: str, friction: float) -> np.ndarray:
@@ -206,17 +219,28 @@ def _straight_starts(scenario: Scenario, side: str, friction: float) -> np.ndarr
     guesses = []
     other = base.yaw_change - math.copysign(2.0 * math.pi, base.yaw_change or 1.0)
     for turn in (base.yaw_change, other):
-        geometry = type(base)(start=base.start, end=base.end, distance=base.distance,
-                              direction=base.direction, yaw_start=base.yaw_start,
-                              yaw_change=turn)  # fmt: skip
+        geometry = type(base)(
+            start=base.start,
+            end=base.end,
+            distance=base.distance,
+            direction=base.direction,
+            yaw_start=base.yaw_start,
+            yaw_change=turn,
+        )
         post = post_impact_velocity(scenario, side, friction, geometry)
-        guesses.append((post.speed * math.cos(base.direction),
-                        post.speed * math.sin(base.direction), post.yaw_rate))  # fmt: skip
+        guesses.append(
+            (
+                post.speed * math.cos(base.direction),
+                post.speed * math.sin(base.direction),
+                post.yaw_rate,
+            )
+        )
     return np.concatenate([np.array(guesses), default_starts(_problem(scenario, side, friction))])
 
 
-def solve_levels(scenario: Scenario, friction: Mapping[str, Range], *,
-                 kernel: str = "auto") -> dict[str, dict[str, InverseRunout]]:  # fmt: skip
+def solve_levels(
+    scenario: Scenario, friction: Mapping[str, Range], *, kernel: str = "auto"
+) -> dict[str, dict[str, InverseRunout]]:
     """Inverse run-outs of both vehicles at the nominal friction, then at low and high.
 
     Two batch solves: the nominal one from the straight-method and crude
@@ -227,8 +251,9 @@ def solve_levels(scenario: Scenario, friction: Mapping[str, Range], *,
     nominal_problems = [_problem(scenario, s, friction[s].nominal) for s in SIDES]
     starts = [_straight_starts(scenario, s, friction[s].nominal) for s in SIDES]
     nominal = solve_runouts(nominal_problems, settings, starts=starts, kernel=kernel)
-    levels: dict[str, dict[str, InverseRunout]] = {s: {"nominal": r}
-                                                   for s, r in zip(SIDES, nominal, strict=True)}  # fmt: skip
+    levels: dict[str, dict[str, InverseRunout]] = {
+        s: {"nominal": r} for s, r in zip(SIDES, nominal, strict=True)
+    }
     problems, seeds, keys = [], [], []
     for s, r in zip(SIDES, nominal, strict=True):
         found = r.solutions or (r.closest,)
@@ -244,8 +269,9 @@ def solve_levels(scenario: Scenario, friction: Mapping[str, Range], *,
             # low-speed ramp), so that is where the solution at mu' nearly is
             seeds.append(seed * math.sqrt(value / friction[s].nominal))
             keys.append((s, level))
-    for (s, level), result in zip(keys, solve_runouts(problems, settings, starts=seeds,
-                                                      kernel=kernel), strict=True):  # fmt: skip
+    for (s, level), result in zip(
+        keys, solve_runouts(problems, settings, starts=seeds, kernel=kernel), strict=True
+    ):
         levels[s][level] = result
     return levels
 
@@ -256,14 +282,17 @@ def _candidates(result: InverseRunout) -> tuple[RunoutSolution, ...]:
 
 def _nearest(result: InverseRunout, like: RunoutSolution) -> RunoutSolution:
     """The solution at another friction that continues ``like``: the same spin sense, nearest."""
+
     def distance(s: RunoutSolution) -> tuple[bool, float]:
-        return (math.copysign(1.0, s.turn) != math.copysign(1.0, like.turn),
-                math.dist((*s.velocity, s.yaw_rate), (*like.velocity, like.yaw_rate)))
+        return (
+            math.copysign(1.0, s.turn) != math.copysign(1.0, like.turn),
+            math.dist((*s.velocity, s.yaw_rate), (*like.velocity, like.yaw_rate)),
+        )
 
     return min(_candidates(result), key=distance)
 
 
-# ---- momentum, angular momentum, the impulse ------------------------------------------------------
+# ---- momentum, angular momentum, the impulse ---------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -277,23 +306,39 @@ class _Pair:
     condition: float
 
 
-def _pair(scenario: Scenario, directions: Mapping[str, float],
-          solutions: dict[str, RunoutSolution], max_condition: float) -> _Pair:  # fmt: skip
+def _pair(
+    scenario: Scenario,
+    directions: Mapping[str, float],
+    solutions: dict[str, RunoutSolution],
+    max_condition: float,
+) -> _Pair:
     masses = {s: scenario.vehicles[s].pre.mass for s in SIDES}
-    post = {s: intact_velocity(scenario.vehicles[s], scenario.at_impact[s].yaw,
-                               solutions[s].velocity, solutions[s].yaw_rate) for s in SIDES}  # fmt: skip
-    momentum = (sum(masses[s] * post[s][0] for s in SIDES),
-                sum(masses[s] * post[s][1] for s in SIDES))  # fmt: skip
-    speeds, cond = solve_momentum(masses, directions, momentum, max_condition=max_condition,
-                                  source=scenario.path)  # paper eq. (A1)
+    post = {
+        s: intact_velocity(
+            scenario.vehicles[s],
+            scenario.at_impact[s].yaw,
+            solutions[s].velocity,
+            solutions[s].yaw_rate,
+        )
+        for s in SIDES
+    }
+    momentum = (
+        sum(masses[s] * post[s][0] for s in SIDES),
+        sum(masses[s] * post[s][1] for s in SIDES),
+    )
+    speeds, cond = solve_momentum(
+        masses, directions, momentum, max_condition=max_condition, source=scenario.path
+    )  # paper eq. (A1)
     implied = {}
     for s in SIDES:
         props, lever = scenario.vehicles[s].pre, _lever(scenario, s)
         before = (speeds[s] * math.cos(directions[s]), speeds[s] * math.sin(directions[s]))
-        implied[s] = implied_yaw_rate(props.mass, props.yaw_inertia, lever, before, post[s],
-                                      solutions[s].yaw_rate)  # fmt: skip
-    return _Pair(solutions=solutions, post_velocity=post, speeds=speeds, implied=implied,
-                 condition=cond)  # fmt: skip
+        implied[s] = implied_yaw_rate(
+            props.mass, props.yaw_inertia, lever, before, post[s], solutions[s].yaw_rate
+        )
+    return _Pair(
+        solutions=solutions, post_velocity=post, speeds=speeds, implied=implied, condition=cond
+    )
 
 
 def _lever(scenario: Scenario, side: str) -> tuple[float, float]:
@@ -306,30 +351,51 @@ def _lever(scenario: Scenario, side: str) -> tuple[float, float]:
 def _choose(pairs: list[_Pair]) -> _Pair:
     """Less than a full turn each, positive speeds, then the least pre-impact yaw (module
     docstring)."""
+
     def key(p: _Pair) -> tuple[bool, bool, float]:
-        return (any(abs(s.turn) > 2.0 * math.pi for s in p.solutions.values()),
-                min(p.speeds.values()) <= 0.0, max(abs(w) for w in p.implied.values()))
+        return (
+            any(abs(s.turn) > 2.0 * math.pi for s in p.solutions.values()),
+            min(p.speeds.values()) <= 0.0,
+            max(abs(w) for w in p.implied.values()),
+        )
 
     return min(pairs, key=key)
 
 
-def _impact_implied(scenario: Scenario, pair: _Pair, directions: Mapping[str, float],
-                    angle: float) -> ImpactImplied:  # fmt: skip
+def _why_not(pair: _Pair) -> str:
+    if any(abs(s.turn) > 2.0 * math.pi for s in pair.solutions.values()):
+        return "more than a full turn"
+    if min(pair.speeds.values()) <= 0.0:
+        return "a speed not positive"
+    return "more yaw before impact"
+
+
+def _impact_implied(
+    scenario: Scenario, pair: _Pair, directions: Mapping[str, float], angle: float
+) -> ImpactImplied:
     """Restitution and impulse ratio of the impulse on the surface at ``angle`` (MODEL.md)."""
     n = np.array([math.cos(angle), math.sin(angle)])
     t = np.array([-math.sin(angle), math.cos(angle)])
     w_before, w_after = {}, {}
     for s in SIDES:
         gx, gy = _lever(scenario, s)  # G - O, so r = O - G = (-gx, -gy)
-        v1 = np.array([pair.speeds[s] * math.cos(directions[s]),
-                       pair.speeds[s] * math.sin(directions[s])])  # fmt: skip
+        v1 = np.array(
+            [pair.speeds[s] * math.cos(directions[s]), pair.speeds[s] * math.sin(directions[s])]
+        )
         v2 = np.array(pair.post_velocity[s])
         spin = np.array([gy, -gx])  # z x r with r = O - G
         w_before[s] = v1 + pair.implied[s] * spin  # MODEL.md: w = v + omega (-r_y, r_x)
         w_after[s] = v2 + pair.solutions[s].yaw_rate * spin
     mass_b = scenario.vehicles["B"].pre.mass
-    impulse = mass_b * (np.array(pair.post_velocity["B"]) - np.array(
-        [pair.speeds["B"] * math.cos(directions["B"]), pair.speeds["B"] * math.sin(directions["B"])]))
+    impulse = mass_b * (
+        np.array(pair.post_velocity["B"])
+        - np.array(
+            [
+                pair.speeds["B"] * math.cos(directions["B"]),
+                pair.speeds["B"] * math.sin(directions["B"]),
+            ]
+        )
+    )
     g_n = float((w_before["A"] - w_before["B"]) @ n)
     g_n_after = float((w_after["A"] - w_after["B"]) @ n)
     sliding = float((w_before["A"] - w_before["B"]) @ t)
@@ -358,13 +424,17 @@ def _zero_yaw_approach(scenario: Scenario, pair: _Pair) -> dict[str, tuple[float
         matrix[0, 2 * k], matrix[1, 2 * k + 1] = props.mass, props.mass
         rhs[0] += props.mass * vx
         rhs[1] += props.mass * vy
-        matrix[2 + k, 2 * k: 2 * k + 2] = (-props.mass * ry, props.mass * rx)
-        rhs[2 + k] = props.yaw_inertia * pair.solutions[s].yaw_rate + props.mass * (rx * vy - ry * vx)
+        matrix[2 + k, 2 * k : 2 * k + 2] = (-props.mass * ry, props.mass * rx)
+        rhs[2 + k] = props.yaw_inertia * pair.solutions[s].yaw_rate + props.mass * (
+            rx * vy - ry * vx
+        )
     if not np.linalg.cond(matrix) < _MAX_SYSTEM_CONDITION:
         return None
     v = np.linalg.solve(matrix, rhs)
-    return {s: (float(math.hypot(v[2 * k], v[2 * k + 1])), float(math.atan2(v[2 * k + 1], v[2 * k])))
-            for k, s in enumerate(SIDES)}  # fmt: skip
+    return {
+        s: (float(math.hypot(v[2 * k], v[2 * k + 1])), float(math.atan2(v[2 * k + 1], v[2 * k])))
+        for k, s in enumerate(SIDES)
+    }
 
 
 # ---- the driver ---------------------------------------------------------------------------------
@@ -385,8 +455,9 @@ def estimate_runout(
     an error: the closest reach stands in for it.
     """
     if straight is None:
-        straight = estimate_momentum(scenario, directions_deg=directions_deg,
-                                     max_condition=max_condition)  # fmt: skip
+        straight = estimate_momentum(
+            scenario, directions_deg=directions_deg, max_condition=max_condition
+        )
     directions, sources = _directions(scenario, directions_deg)
     friction = _friction_ranges(scenario)
     inverse = solve_levels(scenario, friction, kernel=kernel)
@@ -396,61 +467,102 @@ def estimate_runout(
     for s in SIDES:
         for level in ("low", "high"):
             chosen[s][level] = _nearest(inverse[s][level], best.solutions[s])
-    corners = [_pair(scenario, directions, {"A": chosen["A"][a], "B": chosen["B"][b]},
-                     max_condition).speeds
-               for a in ("low", "high") for b in ("low", "high")]  # fmt: skip
+    corners = [
+        _pair(
+            scenario, directions, {"A": chosen["A"][a], "B": chosen["B"][b]}, max_condition
+        ).speeds
+        for a in ("low", "high")
+        for b in ("low", "high")
+    ]
     everything = [*corners, best.speeds]
-    speed = {s: Range(min(c[s] for c in everything), best.speeds[s],
-                      max(c[s] for c in everything)) for s in SIDES}  # fmt: skip
+    speed = {
+        s: Range(min(c[s] for c in everything), best.speeds[s], max(c[s] for c in everything))
+        for s in SIDES
+    }
     a_lo, a_hi = scenario.bounds["a_deg"]
     angles = {"low": a_lo, "nominal": 0.5 * (a_lo + a_hi), "high": a_hi}
-    impact = {k: _impact_implied(scenario, best, directions, math.radians(v))
-              for k, v in angles.items()}  # fmt: skip
+    impact = {
+        k: _impact_implied(scenario, best, directions, math.radians(v)) for k, v in angles.items()
+    }
     before = after = 0.0
     for s in SIDES:
         props = scenario.vehicles[s].pre
         vx, vy = best.post_velocity[s]
-        before += 0.5 * props.mass * best.speeds[s] ** 2 + 0.5 * props.yaw_inertia * best.implied[s] ** 2
-        after += 0.5 * props.mass * (vx * vx + vy * vy) + 0.5 * props.yaw_inertia * best.solutions[s].yaw_rate ** 2
+        before += (
+            0.5 * props.mass * best.speeds[s] ** 2 + 0.5 * props.yaw_inertia * best.implied[s] ** 2
+        )
+        after += (
+            0.5 * props.mass * (vx * vx + vy * vy)
+            + 0.5 * props.yaw_inertia * best.solutions[s].yaw_rate ** 2
+        )
     crush: tuple[float, float] | None = None
     if scenario.has_crush_data():
         k_a, k_b = scenario.bounds["K_A"], scenario.bounds["K_B"]
         s_a, s_b = scenario.crush["A"], scenario.crush["B"]
-        crush = (float(crush_energy(k_a[0], s_a) + crush_energy(k_b[0], s_b)),
-                 float(crush_energy(k_a[1], s_a) + crush_energy(k_b[1], s_b)))  # fmt: skip
+        crush = (
+            float(crush_energy(k_a[0], s_a) + crush_energy(k_b[0], s_b)),
+            float(crush_energy(k_a[1], s_a) + crush_energy(k_b[1], s_b)),
+        )
     alternatives = tuple(
-        {"turn_deg": {s: math.degrees(p.solutions[s].turn) for s in SIDES},
-         "post_yaw_rate_radps": {s: p.solutions[s].yaw_rate for s in SIDES},
-         "pre_impact_speed_mps": dict(p.speeds),
-         "implied_pre_impact_yaw_rate_radps": dict(p.implied)}
-        for p in nominal if p is not best
-    )  # fmt: skip
+        {
+            "turn_deg": {s: math.degrees(p.solutions[s].turn) for s in SIDES},
+            "post_yaw_rate_radps": {s: p.solutions[s].yaw_rate for s in SIDES},
+            "pre_impact_speed_mps": dict(p.speeds),
+            "implied_pre_impact_yaw_rate_radps": dict(p.implied),
+            "not_chosen": _why_not(p),
+        }
+        for p in nominal
+        if p is not best
+    )
     estimate = RunoutEstimate(
-        scenario=scenario.path, name=scenario.name, straight=straight, directions=directions,
-        direction_sources=sources, condition_number=best.condition, friction=friction,
-        inverse=inverse, chosen=chosen, speed=speed,
+        scenario=scenario.path,
+        name=scenario.name,
+        straight=straight,
+        directions=directions,
+        direction_sources=sources,
+        condition_number=best.condition,
+        friction=friction,
+        inverse=inverse,
+        chosen=chosen,
+        speed=speed,
         post_speed={s: Range(*(chosen[s][k].speed for k in LEVELS)) for s in SIDES},
         post_yaw_rate={s: Range(*(chosen[s][k].yaw_rate for k in LEVELS)) for s in SIDES},
-        post_velocity=dict(best.post_velocity), implied_yaw_rate=dict(best.implied),
-        impulse_on_b=_impulse_on_b(scenario, best, directions), impact=impact,
-        zero_yaw_approach=_zero_yaw_approach(scenario, best), energy_before=before,
-        energy_after=after, crush_energy=crush, alternatives=alternatives,
-    )  # fmt: skip
+        post_velocity=dict(best.post_velocity),
+        implied_yaw_rate=dict(best.implied),
+        impulse_on_b=_impulse_on_b(scenario, best, directions),
+        impact=impact,
+        zero_yaw_approach=_zero_yaw_approach(scenario, best),
+        energy_before=before,
+        energy_after=after,
+        crush_energy=crush,
+        alternatives=alternatives,
+    )
     return _with_flags(scenario, estimate)
 
 
-def inverse_pairs(scenario: Scenario, directions: Mapping[str, float],
-                  inverse: Mapping[str, Mapping[str, InverseRunout]],
-                  max_condition: float) -> list[_Pair]:  # fmt: skip
+def inverse_pairs(
+    scenario: Scenario,
+    directions: Mapping[str, float],
+    inverse: Mapping[str, Mapping[str, InverseRunout]],
+    max_condition: float,
+) -> list[_Pair]:
     """Every combination of the nominal solutions of A and B, through momentum."""
-    return [_pair(scenario, directions, {"A": a, "B": b}, max_condition)
-            for a, b in itertools.product(_candidates(inverse["A"]["nominal"]),
-                                          _candidates(inverse["B"]["nominal"]))]  # fmt: skip
+    return [
+        _pair(scenario, directions, {"A": a, "B": b}, max_condition)
+        for a, b in itertools.product(
+            _candidates(inverse["A"]["nominal"]), _candidates(inverse["B"]["nominal"])
+        )
+    ]
 
 
-def _impulse_on_b(scenario: Scenario, pair: _Pair, directions: Mapping[str, float]) -> tuple[float, float]:
+def _impulse_on_b(
+    scenario: Scenario, pair: _Pair, directions: Mapping[str, float]
+) -> tuple[float, float]:
     mass = scenario.vehicles["B"].pre.mass
-    v1 = (pair.speeds["B"] * math.cos(directions["B"]), pair.speeds["B"] * math.sin(directions["B"]))
+    v1 = (
+        pair.speeds["B"] * math.cos(directions["B"]),
+        pair.speeds["B"] * math.sin(directions["B"]),
+    )
     v2 = pair.post_velocity["B"]
     return mass * (v2[0] - v1[0]), mass * (v2[1] - v1[1])
 
@@ -478,47 +590,74 @@ def flags(scenario: Scenario, e: RunoutEstimate) -> list[str]:
             if e.zero_yaw_approach is not None:
                 speed, direction = e.zero_yaw_approach[s]
                 off = math.degrees(wrap_angle(direction - scenario.at_impact[s].yaw))
-                alt = (f", or its velocity to point {off:+.0f} deg off its heading "
-                       f"{heading:.0f} deg (at {speed:.1f} m/s, with no yaw before impact)")
-            outside = "" if lo <= omega <= hi else (
-                f"; that is outside the scenario's omega_{s} bounds [{lo:g}, {hi:g}]")
-            notes.append(f"the rest poses need {s} to yaw at {omega:+.2f} rad/s before impact"
-                         f"{alt}: a straight approach (yaw rate near zero, velocity along the "
-                         f"heading +/-{DIRECTION_SPREAD_DEG:g} deg) does not fit{outside}")  # fmt: skip
+                alt = (
+                    f", or its velocity to point {off:+.0f} deg off its heading "
+                    f"{heading:.0f} deg (at {speed:.1f} m/s, with no yaw before impact)"
+                )
+            outside = (
+                ""
+                if lo <= omega <= hi
+                else (f"; that is outside the scenario's omega_{s} bounds [{lo:g}, {hi:g}]")
+            )
+            notes.append(
+                f"the rest poses need {s} to yaw at {omega:+.2f} rad/s before impact"
+                f"{alt}: a straight approach (yaw rate near zero, velocity along the "
+                f"heading +/-{DIRECTION_SPREAD_DEG:g} deg) does not fit{outside}"
+            )
     for s in SIDES:
         mine, other = e.speed[s].nominal, e.straight.speed[s].nominal
         if mine > 0.0 and abs(other - mine) > SPEED_SPREAD * mine:
-            notes.append(f"the straight run-out puts V_{s} at {other:.2f} m/s, "
-                         f"{100 * (other - mine) / mine:+.0f} % off this estimate's {mine:.2f}: "
-                         f"a +/-{100 * SPEED_SPREAD:g} % box around either excludes the other")  # fmt: skip
+            notes.append(
+                f"the straight run-out puts V_{s} at {other:.2f} m/s, "
+                f"{100 * (other - mine) / mine:+.0f} % off this estimate's {mine:.2f}: "
+                f"a +/-{100 * SPEED_SPREAD:g} % box around either excludes the other"
+            )
         if e.speed[s].low <= 0.0:
-            notes.append(f"V_{s} comes out negative or zero (low {e.speed[s].low:.2f} m/s): "
-                         f"momentum needs {s} moving against its approach direction")  # fmt: skip
+            notes.append(
+                f"V_{s} comes out negative or zero (low {e.speed[s].low:.2f} m/s): "
+                f"momentum needs {s} moving against its approach direction"
+            )
     mid = e.impact["nominal"]
     a = math.degrees(mid.angle)
     if mid.impulse_normal <= 0.0:
-        notes.append(f"on the impact surface at a = {a:.0f} deg the impulse would pull the "
-                     "vehicles together (P . n <= 0): the impact model cannot produce it")
+        notes.append(
+            f"on the impact surface at a = {a:.0f} deg the impulse would pull the "
+            "vehicles together (P . n <= 0): the impact model cannot produce it"
+        )
     else:
         e_lo, e_hi = scenario.bounds["e"]
         l_lo, l_hi = scenario.bounds["lambda"]
         if not e_lo <= mid.restitution <= e_hi:
-            notes.append(f"the implied restitution at a = {a:.0f} deg is {mid.restitution:.2f}, "
-                         f"outside the scenario's e bounds [{e_lo:g}, {e_hi:g}]")
+            notes.append(
+                f"the implied restitution at a = {a:.0f} deg is {mid.restitution:.2f}, "
+                f"outside the scenario's e bounds [{e_lo:g}, {e_hi:g}]"
+            )
         if not l_lo <= mid.impulse_ratio <= l_hi:
-            notes.append(f"the implied impulse ratio at a = {a:.0f} deg is {mid.impulse_ratio:.2f}, "
-                         f"outside the scenario's lambda bounds [{l_lo:g}, {l_hi:g}]")
+            notes.append(
+                f"the implied impulse ratio at a = {a:.0f} deg is {mid.impulse_ratio:.2f}, "
+                f"outside the scenario's lambda bounds [{l_lo:g}, {l_hi:g}]"
+            )
         if not mid.opposes_sliding:
-            notes.append(f"at a = {a:.0f} deg the tangential impulse helps B slide past A "
-                         "instead of opposing it (MODEL.md's friction-like lambda cannot)")
+            notes.append(
+                f"at a = {a:.0f} deg the tangential impulse helps B slide past A "
+                "instead of opposing it (MODEL.md's friction-like lambda cannot)"
+            )
     if not e.energy_consistent:
         least = 0.0 if e.crush_energy is None else e.crush_energy[0]
-        notes.append(f"the impact would lose {e.energy_lost / 1e3:.1f} kJ, less than the "
-                     f"{least / 1e3:.1f} kJ the crush needs (paper eq. (4))")
-    for alt in e.alternatives:
-        turns = ", ".join(f"{s} turning {alt['turn_deg'][s]:+.0f} deg" for s in SIDES)
-        speeds = ", ".join(f"V_{s} {alt['pre_impact_speed_mps'][s]:.2f}" for s in SIDES)
-        yaws = ", ".join(f"{alt['implied_pre_impact_yaw_rate_radps'][s]:+.2f}" for s in SIDES)
-        notes.append(f"the rest poses are also reached with {turns}: {speeds} m/s, pre-impact "
-                     f"yaw rates {yaws} rad/s (not chosen: more yaw before impact)")
+        notes.append(
+            f"the impact would lose {e.energy_lost / 1e3:.1f} kJ, less than the "
+            f"{least / 1e3:.1f} kJ the crush needs (paper eq. (4))"
+        )
+    for alt_pair in e.alternatives:
+        turn, speed, yaw = (
+            alt_pair[k]
+            for k in ("turn_deg", "pre_impact_speed_mps", "implied_pre_impact_yaw_rate_radps")
+        )
+        turns = ", ".join(f"{s} turning {turn[s]:+.0f} deg" for s in SIDES)
+        speeds = ", ".join(f"V_{s} {speed[s]:.2f}" for s in SIDES)
+        yaws = ", ".join(f"{yaw[s]:+.2f}" for s in SIDES)
+        notes.append(
+            f"the rest poses are also reached with {turns}: {speeds} m/s, pre-impact "
+            f"yaw rates {yaws} rad/s (not chosen: {alt_pair['not_chosen']})"
+        )
     return notes

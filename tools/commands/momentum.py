@@ -152,8 +152,9 @@ def runout_table(estimate: RunoutEstimate) -> str:
     px, py = e.impulse_on_b
     mid = e.impact["nominal"]
     lines.append(f"impulse on B: ({px:.0f}, {py:.0f}) N s, |P| {math.hypot(px, py):.0f} N s; "
-                 f"on the surface at a = {math.degrees(mid.angle):.0f} deg: P_n {mid.impulse_normal:.0f},"
-                 f" P_t {mid.impulse_tangential:.0f} N s, restitution {mid.restitution:.2f}, "
+                 f"on the surface at a = {math.degrees(mid.angle):.0f} deg: P_n "
+                 f"{mid.impulse_normal:.0f}, P_t {mid.impulse_tangential:.0f} N s, "
+                 f"restitution {mid.restitution:.2f}, "
                  f"impulse ratio {mid.impulse_ratio:.2f}")  # fmt: skip
     lo, hi = e.impact["low"], e.impact["high"]
     lines.append(f"  over a = {math.degrees(lo.angle):.0f}..{math.degrees(hi.angle):.0f} deg: "
@@ -192,7 +193,8 @@ def run(args: argparse.Namespace) -> int:
         runout = None
         if args.method == "runout":
             runout = estimate_runout(scenario, directions_deg=given,
-                                     max_condition=args.max_condition, straight=estimate)  # fmt: skip
+                                     max_condition=args.max_condition,
+                                     straight=estimate)  # fmt: skip
     except MomentumError as exc:
         raise UsageError(str(exc)) from None
     for note in estimate.warnings:
