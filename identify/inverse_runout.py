@@ -73,6 +73,7 @@ MAX_ITERATIONS = 100  # [-] Levenberg-Marquardt iterations (batch calls) at most
 _DAMPING_START = 1e-3  # [-] Marquardt's lambda, relative to diag(J^T J)
 _DAMPING_MAX = 1e10  # [-] a start whose damping grows past this has stalled
 _SAME_SOLUTION = 1e-4  # [-] relative distance under which two converged velocities are one
+_BACKTRACKS = 8  # [-] halvings of a start that does not stop before the time cap
 _MERGE = 1e-2  # [-] relative distance under which a worse live start is dropped
 _LINE_OFFSETS = (
     0.0,
@@ -368,6 +369,15 @@ def solve_runouts(
 
     x = np.concatenate(guesses)
     first = run(np.repeat(owner, 4), _with_columns(x))
+    for _ in range(_BACKTRACKS):  # a start still moving at the time cap: slower until it stops
+        moving = np.flatnonzero(~first["at_rest"][::4])
+        if moving.size == 0:
+            break
+        x[moving] *= 0.5
+        again = run(np.repeat(owner[moving], 4), _with_columns(x[moving]))
+        rows = (4 * moving[:, None] + np.arange(4)[None, :]).ravel()
+        for key, value in again.items():
+            first[key][rows] = value
     residual, jacobian = _split(first["residual"], k)
     state = _Starts(
         problem=owner,
