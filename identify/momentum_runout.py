@@ -24,7 +24,9 @@ stops at the measured rest pose.  Then, as the straight method:
    linear momentum and each vehicle's angular momentum about O with both
    pre-impact yaw rates zero), a straight estimate outside +/-20 % of this
    one, an impulse the impact model cannot produce, a rest pose the run-out
-   cannot reach, a second spin sense.
+   cannot reach.  The other spin senses are listed apart (``alternatives``,
+   ``describe_alternatives``): they are other readings of the evidence, not a
+   disagreement with the straight approach.
 
 Which solution when a rest pose is reached spinning either way: the pair
 (one per vehicle) whose implied pre-impact yaw rates are smallest (the
@@ -74,7 +76,14 @@ from sim.impact import crush_energy
 from sim.scenario import SIDES, Scenario
 from sim.vehicle import cg_world
 
-__all__ = ["LEVELS", "ImpactImplied", "RunoutEstimate", "estimate_runout"]
+__all__ = [
+    "LEVELS",
+    "ImpactImplied",
+    "RunoutEstimate",
+    "describe_alternatives",
+    "estimate_runout",
+    "flags",
+]
 
 LEVELS = ("low", "nominal", "high")
 _MAX_SYSTEM_CONDITION = 1e8  # [-] the zero-yaw-rate approach system is refused above this
@@ -93,15 +102,20 @@ class ImpactImplied:
     approach_speed: float  # [m/s] g_n before the impact (> 0: the bodies approach)
 
     def to_dict(self) -> dict:
+        """JSON-ready; a ratio that does not exist (no approach, no push) is None."""
         return {
             "a_deg": math.degrees(self.angle),
             "impulse_normal_Ns": self.impulse_normal,
             "impulse_tangential_Ns": self.impulse_tangential,
-            "restitution": self.restitution,
-            "impulse_ratio": self.impulse_ratio,
+            "restitution": _finite(self.restitution),
+            "impulse_ratio": _finite(self.impulse_ratio),
             "opposes_sliding": self.opposes_sliding,
             "approach_speed_mps": self.approach_speed,
         }
+
+
+def _finite(value: float) -> float | None:
+    return value if math.isfinite(value) else None
 
 
 @dataclass(frozen=True)
@@ -648,6 +662,12 @@ def flags(scenario: Scenario, e: RunoutEstimate) -> list[str]:
             f"the impact would lose {e.energy_lost / 1e3:.1f} kJ, less than the "
             f"{least / 1e3:.1f} kJ the crush needs (paper eq. (4))"
         )
+    return notes
+
+
+def describe_alternatives(e: RunoutEstimate) -> list[str]:
+    """One sentence per other pair of spin senses that also reaches both rest poses."""
+    lines = []
     for alt_pair in e.alternatives:
         turn, speed, yaw = (
             alt_pair[k]
@@ -656,8 +676,8 @@ def flags(scenario: Scenario, e: RunoutEstimate) -> list[str]:
         turns = ", ".join(f"{s} turning {turn[s]:+.0f} deg" for s in SIDES)
         speeds = ", ".join(f"V_{s} {speed[s]:.2f}" for s in SIDES)
         yaws = ", ".join(f"{yaw[s]:+.2f}" for s in SIDES)
-        notes.append(
-            f"the rest poses are also reached with {turns}: {speeds} m/s, pre-impact "
-            f"yaw rates {yaws} rad/s (not chosen: {alt_pair['not_chosen']})"
+        lines.append(
+            f"{turns}: {speeds} m/s, pre-impact yaw rates {yaws} rad/s "
+            f"(not chosen: {alt_pair['not_chosen']})"
         )
-    return notes
+    return lines

@@ -5,11 +5,10 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
+from twins import TWIN, TWIN_CASES, replay_twin
 
 from identify.inverse_runout import (
     POSITION_TOLERANCE,
@@ -20,42 +19,12 @@ from identify.inverse_runout import (
     solve_runouts,
 )
 from sim import engine_pymunk
-from sim.case import CaseRecord, simulate_case
+from sim.case import CaseRecord
 from sim.impact import BodyState
 from sim.scenario import SIDES, Pose, Scenario, load_scenario
 from sim.settings import RunoutSettings
 from sim.tyres import TyreSetup
 from sim.vehicle import WHEELS, G
-
-TWIN = Path(__file__).parent / "data" / "twin.yaml"
-
-# Twins: the straight approach of tests/data/twin.yaml (A along +x, B along -y, no yaw rate)
-# at known friction, replayed with pymunk exactly as `crashrecon replay` does; the rest poses
-# are the replay's.  (V_A, V_B, a_deg, e, lambda, f_A, f_B)
-TWIN_CASES = {
-    "T-bone, both spin past 180 deg": (15.5, 8.5, 0.0, 0.2, 0.4, 0.8, 0.8),
-    "slow, oblique surface": (12.0, 7.0, 10.0, 0.15, 0.3, 0.75, 0.85),
-    "B faster, low friction": (10.0, 9.0, -10.0, 0.25, 0.5, 0.7, 0.7),
-}
-
-
-def replay_twin(tmp_path: Path, case: tuple, name: str = "twin_case.yaml"):
-    """The twin scenario (rest poses from the replay, friction fixed) and the replay."""
-    speed_a, speed_b, angle, restitution, ratio, f_a, f_b = case
-    scenario = load_scenario(TWIN)
-    parameters = scenario.middle()  # directions: the middle of the bounds, the yaw at impact
-    parameters.update(V_A=speed_a, V_B=speed_b, a_deg=angle, e=restitution, f_A=f_a, f_B=f_b,
-                      omega_A=0.0, omega_B=0.0, **{"lambda": ratio})  # fmt: skip
-    record = simulate_case(scenario, parameters, engine="pymunk")
-    assert record.consistent
-    doc = yaml.safe_load(TWIN.read_text())
-    for s in SIDES:
-        rest = record.rest[s]
-        doc["rest"][s] = {"x_m": rest["x"], "y_m": rest["y"], "yaw_deg": rest["yaw_deg"]}
-    doc["parameters"]["f_A"], doc["parameters"]["f_B"] = f_a, f_b  # known friction
-    path = tmp_path / name
-    path.write_text(yaml.safe_dump(doc, sort_keys=False))
-    return load_scenario(path), record
 
 
 def problem(scenario: Scenario, side: str) -> RunoutProblem:

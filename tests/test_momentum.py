@@ -1,4 +1,5 @@
-"""The linear-momentum first estimate (identify.momentum) and ``crashrecon momentum``."""
+"""The linear-momentum first estimates (identify.momentum: straight; identify.momentum_runout:
+runout) and ``crashrecon momentum``."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from twins import TWIN_CASES, replay_twin
 
 from identify.momentum import (
     DIRECTION_SPREAD_DEG,
@@ -28,6 +30,7 @@ from identify.momentum import (
     solve_momentum,
     wrap_angle,
 )
+from identify.momentum_runout import estimate_runout
 from sim.case import PreImpact, post_impact, simulate_case
 from sim.conditions import PARAMETER_NAMES
 from sim.impact import ImpactArrays, collide
@@ -375,6 +378,74 @@ def test_estimate_is_close_to_the_forward_model(tmp_path, speed_a, speed_b, angl
         assert estimate.speed[s].nominal == pytest.approx(parameters[f"V_{s}"], rel=0.30)
 
 
+# --- the runout method on twins made by replay ---------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def replayed(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("replayed")
+    return {k: replay_twin(folder, case, f"twin{i}.yaml")
+            for i, (k, case) in enumerate(TWIN_CASES.items())}  # fmt: skip
+
+
+@pytest.mark.parametrize("name", list(TWIN_CASES))
+def test_runout_method_recovers_the_replayed_pre_impact_speeds(replayed, name):
+    """Known friction and a straight approach: the run-out method gives the pre-impact speeds
+    within 1 % (in fact to round-off: the inverse run-out is exact, momentum linear), no
+    pre-impact yaw, and at the true surface angle the true restitution and impulse ratio."""
+    scenario, record = replayed[name]
+    speed_a, speed_b, angle, restitution, ratio, _, _ = TWIN_CASES[name]
+    estimate = estimate_runout(scenario)
+    for s, speed in (("A", speed_a), ("B", speed_b)):
+        assert estimate.speed[s].nominal == pytest.approx(speed, rel=0.01)
+        assert estimate.speed[s].nominal == pytest.approx(speed, rel=1e-6)
+        assert estimate.implied_yaw_rate[s] == pytest.approx(0.0, abs=1e-6)
+        post = record.impact["post"][s]
+        assert estimate.post_yaw_rate[s].nominal == pytest.approx(post["omega"], rel=1e-6)
+    assert estimate.impulse_on_b == pytest.approx(tuple(record.impact["impulse_on_B"]), rel=1e-6)
+    if angle == 0.0:  # the middle of the twin's a_deg bounds
+        implied = estimate.impact["nominal"]
+        assert implied.restitution == pytest.approx(restitution, rel=1e-6)
+        assert implied.impulse_ratio == pytest.approx(ratio, rel=1e-6)
+        assert implied.opposes_sliding
+    assert not any("yaw at" in f for f in estimate.flags)  # nothing says the approach is off
+    assert estimate.energy_lost == pytest.approx(float(record.impact["energy_lost"]), rel=1e-6)
+
+
+def test_runout_flags_where_the_straight_run_out_disagrees(replayed):
+    scenario, _ = replayed["slow, oblique surface"]  # the straight run-out: V_B 9.1, true 7.0
+    estimate = estimate_runout(scenario)
+    off = (estimate.straight.speed["B"].nominal - 7.0) / 7.0
+    assert off > SPEED_SPREAD
+    assert any(f.startswith("the straight run-out puts V_B at") and f"{100 * off:+.0f} %" in f
+               for f in estimate.flags)  # fmt: skip
+
+
+def test_runout_flags_a_pre_impact_yaw_rate(tmp_path):
+    """B yawing at 0.8 rad/s before impact: the run-out method finds that yaw rate from
+    angular momentum about O and says a straight approach does not fit."""
+    scenario, _ = replay_twin(tmp_path, (12.0, 7.0, 0.0, 0.2, 0.4, 0.8, 0.8), omega_b=0.8)
+    estimate = estimate_runout(scenario)
+    assert estimate.implied_yaw_rate["B"] == pytest.approx(0.8, rel=1e-6)
+    assert estimate.speed["B"].nominal == pytest.approx(7.0, rel=1e-6)
+    flag = next(f for f in estimate.flags if f.startswith("the rest poses need B to yaw"))
+    assert "+0.80 rad/s before impact" in flag and "deg off its heading" in flag
+    assert not any(f.startswith("the rest poses need A") for f in estimate.flags)
+    # with no yaw before impact B's velocity would have to point off its heading instead
+    speed, direction = estimate.zero_yaw_approach["B"]
+    assert abs(math.degrees(direction) + 90.0) > 1.0
+
+
+def test_runout_of_the_exact_skid_matches_the_closed_form(tmp_path):
+    """Central impact, all wheels locked, no spin (the straight method's exact case): the run-out
+    method agrees with v^2 = 2 mu g d up to the low-speed ramp and rest thresholds."""
+    doc, impact = exact_document()
+    estimate = estimate_runout(write_scenario(tmp_path, doc))
+    for s, v in (("A", impact.v_a), ("B", impact.v_b)):
+        assert estimate.post_velocity[s] == pytest.approx(tuple(v), rel=2e-3, abs=1e-4)
+        assert estimate.speed[s].nominal == pytest.approx(PRE[s][0], rel=2e-3)
+
+
 # --- plausibility ---------------------------------------------------------------------------------
 
 
@@ -456,8 +527,19 @@ def test_auto_bounds_centre_on_the_estimate():
         assert origin[f"omega_{s}"].startswith("near zero")
     for name in ("a_deg", "e", "lambda", "K_A", "K_B", "f_A", "f_B"):
         assert bounds[name] == scenario.bounds[name] and origin[name] == "scenario"
-    assert estimate_momentum(scenario) == estimate  # auto_bounds(scenario) recomputes the same
-    assert auto_bounds(scenario) == (bounds, origin)
+    assert estimate_momentum(scenario) == estimate
+
+
+def test_auto_bounds_centre_on_the_runout_estimate_by_default():
+    scenario = load_scenario(TWIN)
+    runout = estimate_runout(scenario)
+    bounds, origin = auto_bounds(scenario)
+    assert (bounds, origin) == auto_bounds(scenario, runout)
+    for s in SIDES:
+        r = runout.speed[s]
+        assert bounds[f"V_{s}"] == pytest.approx((min(r.low, 0.8 * r.nominal),
+                                                  max(r.high, 1.2 * r.nominal)))  # fmt: skip
+        assert origin[f"V_{s}"].startswith(f"momentum estimate (run-out) {r.nominal:.3f} m/s")
 
 
 def test_auto_bounds_widen_to_a_wide_friction_range(tmp_path):
@@ -508,7 +590,7 @@ def test_auto_bounds_keep_what_the_scenario_fixes(tmp_path):
 
 
 def test_command_prints_a_table(capsys):
-    assert main(["momentum", str(TWIN)]) == 0
+    assert main(["momentum", str(TWIN), "--method", "straight"]) == 0
     out = capsys.readouterr().out
     estimate = estimate_momentum(load_scenario(TWIN))
     assert "condition number 1" in out
@@ -519,17 +601,46 @@ def test_command_prints_a_table(capsys):
     assert "plausible" in out
 
 
-def test_command_json_has_the_same_fields(capsys):
-    assert main(["momentum", str(TWIN), "--json"]) == 0
+@pytest.mark.parametrize("method", ["straight", "runout"])
+def test_command_json_has_the_same_fields(capsys, method):
+    assert main(["momentum", str(TWIN), "--json", "--method", method]) == 0
     record = json.loads(capsys.readouterr().out)
     scenario = load_scenario(TWIN)
-    expected = estimate_momentum(scenario).to_dict()
+    straight = estimate_momentum(scenario)
+    expected = (straight if method == "straight" else estimate_runout(scenario)).to_dict()
     assert record.pop("scenario_sha256") == scenario.sha256
     # the provenance block every JSON output carries (tools.output.provenance)
-    assert record.pop("command_line") == ["crashrecon", "momentum", str(TWIN), "--json"]
+    assert record.pop("command_line") == ["crashrecon", "momentum", str(TWIN), "--json",
+                                          "--method", method]  # fmt: skip
     for key in ("version", "versions", "seed"):
         record.pop(key)
     assert record == json.loads(json.dumps(expected))
+    if method == "runout":  # both side by side
+        assert record["straight"] == json.loads(json.dumps(straight.to_dict()))
+
+
+def test_command_prints_both_methods_and_the_flags(capsys):
+    assert main(["momentum", str(TWIN)]) == 0
+    out = capsys.readouterr().out
+    runout = estimate_runout(load_scenario(TWIN))
+    assert "method runout (straight beside it)" in out
+    for s in SIDES:
+        line = next(x for x in out.splitlines() if x.startswith(f"V_{s} [m/s]"))
+        values = [float(v) for v in line.split()[2:]]
+        assert values == pytest.approx([*runout.speed[s].to_dict().values(),
+                                        *runout.straight.speed[s].to_dict().values()],
+                                       abs=0.006)  # fmt: skip
+    assert "impulse on B" in out and "restitution" in out
+    assert ("flags (where the evidence" in out) == bool(runout.flags)
+    for flag in runout.flags:
+        assert flag in out
+
+
+def test_command_rejects_an_unknown_method(capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["momentum", str(TWIN), "--method", "curved"])
+    assert stop.value.code == 2
+    assert "--method" in capsys.readouterr().err
 
 
 def test_command_refuses_collinear_directions_with_exit_2(capsys):

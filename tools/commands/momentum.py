@@ -14,7 +14,7 @@ import math
 import sys
 
 from identify.momentum import MAX_CONDITION, MomentumError, MomentumEstimate, estimate_momentum
-from identify.momentum_runout import RunoutEstimate, estimate_runout
+from identify.momentum_runout import RunoutEstimate, describe_alternatives, estimate_runout
 from sim.scenario import SIDES, load_scenario
 from tools.output import UsageError, provenance
 
@@ -154,12 +154,13 @@ def runout_table(estimate: RunoutEstimate) -> str:
     lines.append(f"impulse on B: ({px:.0f}, {py:.0f}) N s, |P| {math.hypot(px, py):.0f} N s; "
                  f"on the surface at a = {math.degrees(mid.angle):.0f} deg: P_n "
                  f"{mid.impulse_normal:.0f}, P_t {mid.impulse_tangential:.0f} N s, "
-                 f"restitution {mid.restitution:.2f}, "
-                 f"impulse ratio {mid.impulse_ratio:.2f}")  # fmt: skip
+                 f"restitution {_num(mid.restitution)}, "
+                 f"impulse ratio {_num(mid.impulse_ratio)}")  # fmt: skip
     lo, hi = e.impact["low"], e.impact["high"]
     lines.append(f"  over a = {math.degrees(lo.angle):.0f}..{math.degrees(hi.angle):.0f} deg: "
-                 f"restitution {lo.restitution:.2f}..{hi.restitution:.2f}, impulse ratio "
-                 f"{lo.impulse_ratio:.2f}..{hi.impulse_ratio:.2f}")  # fmt: skip
+                 f"restitution {_num(lo.restitution)}..{_num(hi.restitution)}, impulse ratio "
+                 f"{_num(lo.impulse_ratio)}..{_num(hi.impulse_ratio)} (n/a: the impulse would "
+                 "pull the vehicles together on that surface)")  # fmt: skip
     crush = ""
     if e.crush_energy is not None:
         crush = f", crush needs {e.crush_energy[0] / 1e3:.1f}-{e.crush_energy[1] / 1e3:.1f} kJ"
@@ -173,7 +174,15 @@ def runout_table(estimate: RunoutEstimate) -> str:
         lines += [f"  - {flag}" for flag in e.flags]
     else:
         lines.append("flags: none (the rest poses agree with a straight approach)")
+    others = describe_alternatives(e)
+    if others:
+        lines.append("other spin senses that also reach both rest poses (nominal friction):")
+        lines += [f"  - {line}" for line in others]
     return "\n".join(lines)
+
+
+def _num(value: float) -> str:
+    return f"{value:.2f}" if math.isfinite(value) else "n/a"
 
 
 def _kmh(r):
