@@ -6,7 +6,7 @@ Each case is identified twice, with the very ``crashrecon identify`` command a
 user would type (printed in the document, so every number can be reproduced):
 
 * the paper's protocol: ``--bounds auto`` — speed bounds from the linear-
-  momentum estimate +/-20 %, directions from the yaw at impact +/-10 deg, yaw
+  momentum estimate (runout method) +/-20 %, directions from the yaw at impact +/-10 deg, yaw
   rates near zero; the nominal values come from the scenario's geometry and
   rest positions alone, never from the measured speeds;
 * the wide protocol: the scenario's own bounds (speeds 5-35 m/s, directions
@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from identify.momentum import MomentumError, estimate_momentum
+from identify.momentum_runout import RunoutEstimate, describe_alternatives, estimate_runout
 from sim.scenario import load_scenario
 from tools.cli import main as crashrecon
 from tools.output import write_atomic
@@ -125,11 +126,87 @@ def summary_row(case: str, runs: dict[str, dict], momentum: dict) -> str:
 
 
 def momentum_row(path: str) -> dict:
+    """The runout estimate's speeds (``crashrecon momentum``'s default, what ``--bounds auto``
+    centres on) and, under ``"estimates"``, both estimates for ``momentum_section``."""
     try:
-        estimate = estimate_momentum(load_scenario(path))
+        estimates = first_estimates(load_scenario(path))
     except MomentumError as exc:
         return {"error": str(exc)}
-    return {side: estimate.speed[side] for side in ("A", "B")}
+    runout = estimates["runout"]
+    return {**{side: runout.speed[side] for side in ("A", "B")}, "estimates": estimates}
+
+
+# ---- the two first estimates (crashrecon momentum --method runout | straight) ------------------
+
+
+def first_estimates(scenario) -> dict[str, Any]:
+    """Both momentum estimates of one scenario: ``straight`` and ``runout``."""
+    straight = estimate_momentum(scenario)
+    return {"straight": straight, "runout": estimate_runout(scenario, straight=straight)}
+
+
+def momentum_section(case: str, momentum: dict, reference: dict[str, float]) -> list[str]:
+    """Both first estimates beside the measured speed, and what the runout flags say."""
+    if "error" in momentum:
+        return [f"Momentum estimates: refused — {momentum['error']}"]
+    runout: RunoutEstimate = momentum["estimates"]["runout"]
+    straight = momentum["estimates"]["straight"]
+    lines = [f"First estimates (`crashrecon momentum scenarios/{case}.yaml`, both methods; "
+             "low-high over the friction range):", "",
+             "| method | V_A [m/s] | err A | V_B [m/s] | err B | pre-impact yaw A, B [rad/s] "
+             "(angular momentum about O) |", "|---|---|---|---|---|---|"]  # fmt: skip
+    for label, e in (("runout", runout), ("straight", straight)):
+        a, b = e.speed["A"], e.speed["B"]
+        lines.append(
+            f"| {label} | {a.nominal:.2f} ({a.low:.2f}-{a.high:.2f}) | "
+            f"{percent(a.nominal, reference.get('V_A'))} | {b.nominal:.2f} "
+            f"({b.low:.2f}-{b.high:.2f}) | {percent(b.nominal, reference.get('V_B'))} | "
+            f"{e.implied_yaw_rate['A']:+.2f}, {e.implied_yaw_rate['B']:+.2f} |"
+        )
+    lines += [f"| measured | {fmt(reference.get('V_A'))} | | {fmt(reference.get('V_B'))} "
+              "| | |", ""]  # fmt: skip
+    turns = ", ".join(f"{s} turns {math.degrees(runout.chosen[s]['nominal'].turn):+.0f} deg"
+                      for s in ("A", "B"))  # fmt: skip
+    mid = runout.impact["nominal"]
+    lines.append(f"Run-out estimate: {turns} after the impact; impulse on B "
+                 f"({runout.impulse_on_b[0]:.0f}, {runout.impulse_on_b[1]:.0f}) N s, which at "
+                 f"a = {math.degrees(mid.angle):.0f} deg implies restitution "
+                 f"{fmt(mid.restitution)} and impulse ratio {fmt(mid.impulse_ratio)}.")  # fmt: skip
+    if runout.flags:
+        lines += ["", "What the flags say (where the rest poses and a straight approach "
+                  "disagree):", ""]  # fmt: skip
+        lines += [f"- {flag}." for flag in runout.flags]
+    else:
+        lines += ["", "Flags: none — the rest poses agree with a straight approach."]
+    others = describe_alternatives(runout)
+    if others:
+        lines += ["", f"Other spin senses that also reach both rest poses: {len(others)} "
+                  "(`crashrecon momentum` lists them)."]  # fmt: skip
+    lines.append("")
+    return lines
+
+
+def momentum_summary(cases: dict[str, dict]) -> list[str]:
+    """One line per case: both estimates of V_A beside the measured speed, and the flag count."""
+    lines = ["First estimates (m/s; error against the measured V_A):", "",
+             "| case | measured V_A | runout V_A | straight V_A | runout V_B | straight V_B | "
+             "flags |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for case, momentum in cases.items():
+        measured = load_scenario(f"scenarios/{case}.yaml").reference.get("V_A")
+        if "error" in momentum:
+            lines.append(f"| {case} | {fmt(measured)} | refused | refused | | | |")
+            continue
+        r, s = momentum["estimates"]["runout"], momentum["estimates"]["straight"]
+        lines.append(
+            f"| {case} | {fmt(measured)} | {r.speed['A'].nominal:.2f} "
+            f"({percent(r.speed['A'].nominal, measured)}) | {s.speed['A'].nominal:.2f} "
+            f"({percent(s.speed['A'].nominal, measured)}) | {r.speed['B'].nominal:.2f} | "
+            f"{s.speed['B'].nominal:.2f} | {len(r.flags)} |"
+        )
+    return [*lines, ""]
+
+
+# ---- the per-case sections ------------------------------------------------------------------
 
 
 def case_section(case: str, runs: dict[str, dict], momentum: dict) -> list[str]:
@@ -145,14 +222,7 @@ def case_section(case: str, runs: dict[str, dict], momentum: dict) -> list[str]:
                   "reconstruction.", ""]  # fmt: skip
     lines.append(f"Measured (scenario `reference`): V_A = {fmt(ref.get('V_A'))} m/s, "
                  f"V_B = {fmt(ref.get('V_B'))} m/s.")  # fmt: skip
-    if "error" in momentum:
-        lines.append(f"Momentum estimate: refused — {momentum['error']}")
-    else:
-        a, b = momentum["A"], momentum["B"]
-        lines.append(f"Momentum estimate (`crashrecon momentum scenarios/{case}.yaml`): "
-                     f"V_A = {a.nominal:.2f} m/s ({a.low:.2f}-{a.high:.2f}), "
-                     f"V_B = {b.nominal:.2f} m/s ({b.low:.2f}-{b.high:.2f}); error against "
-                     f"measured V_A {percent(a.nominal, ref.get('V_A'))}.")  # fmt: skip
+    lines += ["", *momentum_section(case, momentum, ref)]
     lines += ["", "| protocol | V_A [m/s] | err A | V_B [m/s] | err B | cost | evidence V_A | "
               "evidence V_B | admissible cases | wall [s] |",
               "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
@@ -203,12 +273,15 @@ def main() -> None:
     args = parser.parse_args()
     out = Path(args.out)
     sections: list[str] = []
-    summary = ["| case | measured V_A | momentum V_A | paper protocol V_A | wide V_A | published "
-               "V_A | momentum V_B | paper protocol V_B | wide V_B | published V_B |",
+    estimates: dict[str, dict] = {}
+    summary = ["| case | measured V_A | momentum (runout) V_A | paper protocol V_A | wide V_A | "
+               "published V_A | momentum (runout) V_B | paper protocol V_B | wide V_B | "
+               "published V_B |",
                "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for case in args.cases.split(","):
         runs = {protocol: run_case(case, protocol, out, args.seed) for protocol in PROTOCOLS}
         momentum = momentum_row(f"scenarios/{case}.yaml")
+        estimates[case] = momentum
         sections += case_section(case, runs, momentum)
         summary.append(summary_row(case, runs, momentum))
         print(f"{case}: done")
@@ -222,7 +295,9 @@ def main() -> None:
         "Two protocols. *paper*: the paper's Step 3, bounds about +/-20 % around nominal "
         "values a reconstructionist would choose without knowing the answer — here the "
         "linear-momentum estimate of `crashrecon momentum` (geometry and rest positions "
-        "only), directions the yaw at impact +/-10 deg, yaw rates near zero. *wide*: the "
+        "only; its default *runout* method, which solves each vehicle's post-impact velocity "
+        "from its rest pose with the run-out model), directions the yaw at impact +/-10 deg, "
+        "yaw rates near zero. *wide*: the "
         "scenario's own bounds, speeds 5-35 m/s, directions +/-30 deg around the yaw, yaw "
         "rates +/-1.5 rad/s. The measured speeds (`reference`) are read by this script only, "
         "to compare.",
@@ -234,6 +309,7 @@ def main() -> None:
     ]
     head += ["Summary (m/s; the percentage is the error against the measured speed, the paper "
              "gives no measured V_B):", "", *summary, ""]  # fmt: skip
+    head += momentum_summary(estimates)
     write_atomic(Path(args.doc), ("\n".join(head + sections) + "\n").encode())
     print(f"wrote {args.doc}")
 
