@@ -239,6 +239,8 @@ def default_starts(problem: RunoutProblem) -> np.ndarray:
             guesses.append(
                 (speed * math.cos(line + offset), speed * math.sin(line + offset), omega)
             )
+    if not guesses:  # rest pose = pose at impact: the vehicle never moved
+        guesses.append((0.0, 0.0, 0.0))
     return np.array(guesses, float).reshape(-1, 3)
 
 

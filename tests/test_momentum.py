@@ -446,6 +446,28 @@ def test_runout_of_the_exact_skid_matches_the_closed_form(tmp_path):
         assert estimate.speed[s].nominal == pytest.approx(PRE[s][0], rel=2e-3)
 
 
+def test_runout_reports_an_unreachable_rest_pose_and_still_estimates(tmp_path, capsys):
+    """A's rest pose 150 m away with a 3 s time cap: no run-out of A stops there (A, with two
+    wheels locked, cannot even get that far in 3 s), so the command says so and goes on with
+    the closest reach; exit 0, no traceback."""
+    doc = twin_document()
+    doc["rest"]["A"] = {"x_m": 150.0, "y_m": 0.3, "yaw_deg": 0.0}
+    doc["settings"] = {"max_time_s": 3.0}
+    path = tmp_path / "far.yaml"
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    estimate = estimate_runout(load_scenario(path))
+    assert not estimate.reachable["A"]
+    flag = estimate.flags[0]
+    assert flag.startswith("A: the rest pose cannot be reached by this run-out")
+    assert "closest reach" in flag
+    assert main(["momentum", str(path)]) == 0
+    captured = capsys.readouterr()
+    assert "cannot be reached" in captured.out and "Traceback" not in captured.err
+    assert main(["momentum", str(path), "--json"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert record["inverse_runout"]["A"]["nominal"]["reachable"] is False
+
+
 # --- plausibility ---------------------------------------------------------------------------------
 
 
