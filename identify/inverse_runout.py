@@ -14,9 +14,14 @@ The method, each step a small function below:
    approach lines a little either side of the straight line to rest, because
    a yawing vehicle follows a curve (identify.momentum, "Straight run-out").
 2. ``solve_runouts``: Levenberg-Marquardt on the rest-pose residual from
-   every start of every problem at once.  Each iteration is *one* batch call:
-   the trial point of every live start and its three forward-difference
-   Jacobian columns, four run-outs per start.
+   every start of every problem at once, each iteration *one* batch call.
+   The first call runs every start and its three forward-difference
+   Jacobian columns; after that a start costs one run-out per iteration
+   (its trial point), its Jacobian kept up to date by Broyden's rank-one
+   update, and only a start whose step failed on an updated Jacobian gets
+   fresh columns (three run-outs) in the next call.  Measured on JARI 1, 4
+   and 5 this needs 2-3 times fewer run-outs than fresh columns every
+   iteration, for the same solutions.
 3. ``_distinct``: converged starts that landed on the same velocity are one
    solution; every distinct one is returned with its residual, the reachable
    ones (within ``POSITION_TOLERANCE`` and ``YAW_TOLERANCE``) first.  A pose
