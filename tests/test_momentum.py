@@ -631,6 +631,7 @@ def test_command_json_has_the_same_fields(capsys, method):
     straight = estimate_momentum(scenario)
     expected = (straight if method == "straight" else estimate_runout(scenario)).to_dict()
     assert record.pop("scenario_sha256") == scenario.sha256
+    assert record.pop("scenario_document") == json.loads(json.dumps(scenario.document))
     # the provenance block every JSON output carries (tools.output.provenance)
     assert record.pop("command_line") == ["crashrecon", "momentum", str(TWIN), "--json",
                                           "--method", method]  # fmt: skip

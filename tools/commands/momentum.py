@@ -211,7 +211,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         record = estimate.to_dict() if runout is None else runout.to_dict()
         record = {**record,
-                  **provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256)}
+                  **provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256),
+                  "scenario_document": scenario.document}  # fmt: skip
         print(json.dumps(record, indent=2, allow_nan=False))  # every value is finite
     else:
         print(table(estimate) if runout is None else runout_table(runout))
