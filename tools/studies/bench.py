@@ -8,8 +8,8 @@ vehicle-step of the batch kernel (all kernel threads, and one), their ratio;
 ``sim.case.simulate_cases`` on 64 rows and on one; the full default
 identification (4096 samples, 10 starts) with all cores and with one worker;
 ``posterior_wall_s`` (the default posterior of crashrecon posterior, converged or not:
-its diagnostics are printed beside it); the largest rest-pose shift of the default dt against 0.25 ms (tools/studies/dt_budget.py, 200 cases
-per scenario with ``--quick``, else 1000); without ``--quick`` also the
+its diagnostics are printed beside it); the largest rest-pose shift of the default dt
+against 0.25 ms (tools/studies/dt_budget.py, 200 cases per scenario with ``--quick``, else 1000); without ``--quick`` also the
 pymunk-engine identification (many minutes) and the sampling stage alone for
 1024, 4096 and 16384 samples.
 """
