@@ -9,7 +9,8 @@ vehicle-step of the batch kernel (all kernel threads, and one), their ratio;
 identification (4096 samples, 10 starts) with all cores and with one worker;
 ``posterior_wall_s`` (the default posterior of crashrecon posterior, converged or not:
 its diagnostics are printed beside it); the largest rest-pose shift of the default dt
-against 0.25 ms (tools/studies/dt_budget.py, 200 cases per scenario with ``--quick``, else 1000); without ``--quick`` also the
+against 0.25 ms (tools/studies/dt_budget.py, 200 cases per scenario with ``--quick``,
+else 1000); the whole ``crashrecon momentum`` (runout method); without ``--quick`` also the
 pymunk-engine identification (many minutes) and the sampling stage alone for
 1024, 4096 and 16384 samples.
 """
@@ -41,6 +42,7 @@ from sim.scenario import load_scenario
 from sim.settings import RunoutSettings
 from sim.tyres import TyreSetup
 from tools.studies.bench_identify import bench_identification
+from tools.studies.bench_momentum import bench_momentum
 
 
 def runout_cases(path: str, count: int):
@@ -173,6 +175,7 @@ def main() -> None:
     print(f"identify_batch_1_worker_cost: {one['cost']:.9g}")
     for name, value in posterior_figures(args.scenario).items():
         print(f"{name}: {value:.6g}" if isinstance(value, float) else f"{name}: {value}")
+    bench_momentum(args.scenario)  # prints momentum_runout_wall_s
     for name, value in dt_budget_figures(200 if args.quick else 1000).items():
         print(f"{name}: {value:.4g}" if isinstance(value, float) else f"{name}: {value}")
     if not args.quick:
