@@ -175,7 +175,8 @@ def main() -> None:
     print(f"identify_batch_1_worker_cost: {one['cost']:.9g}")
     for name, value in posterior_figures(args.scenario).items():
         print(f"{name}: {value:.6g}" if isinstance(value, float) else f"{name}: {value}")
-    bench_momentum(args.scenario)  # prints momentum_runout_wall_s
+    for name, value in bench_momentum(args.scenario).items():
+        print(f"{name}: {value:.4g}")
     for name, value in dt_budget_figures(200 if args.quick else 1000).items():
         print(f"{name}: {value:.4g}" if isinstance(value, float) else f"{name}: {value}")
     if not args.quick:
