@@ -22,6 +22,7 @@ import contextlib
 import io
 import json
 import math
+import statistics
 from pathlib import Path
 from typing import Any
 
@@ -49,17 +50,74 @@ PROTOCOLS = {
 
 def identify_command(case: str, protocol: str, out: Path, seed: int) -> list[str]:
     return ["identify", f"scenarios/{case}.yaml", *PROTOCOLS[protocol], "--seed", str(seed),
-            "--out", str(out / f"{case}-{protocol}"), "--quiet"]  # fmt: skip
+            "--out", str(out / f"{case}-{protocol}-seed{seed}"), "--restart", "--quiet"]
+
+
+def run_command(args: list[str], result: Path) -> dict:
+    captured = io.StringIO()
+    with contextlib.redirect_stdout(captured), contextlib.redirect_stderr(captured):
+        code = crashrecon(args)
+    record = json.loads(result.read_text()) if result.exists() else {}
+    return {"args": args, "code": code, "log": captured.getvalue(), "result": record}
 
 
 def run_case(case: str, protocol: str, out: Path, seed: int) -> dict:
     args = identify_command(case, protocol, out, seed)
-    captured = io.StringIO()
-    with contextlib.redirect_stdout(captured), contextlib.redirect_stderr(captured):
-        code = crashrecon(args)
-    result_path = out / f"{case}-{protocol}" / "result.json"
-    record = json.loads(result_path.read_text()) if result_path.exists() else {}
-    return {"args": args, "code": code, "log": captured.getvalue(), "result": record}
+    return run_command(args, out / f"{case}-{protocol}-seed{seed}" / "result.json")
+
+
+def run_posterior(case: str, out: Path, seed: int, max_steps: int | None) -> dict:
+    """``crashrecon posterior`` at its defaults (or a stated step budget), asking P(V_A >
+    measured): the share of the posterior above the truth."""
+    measured = load_scenario(f"scenarios/{case}.yaml").reference.get("V_A")
+    folder = out / f"{case}-posterior-seed{seed}"
+    args = ["posterior", f"scenarios/{case}.yaml", "--seed", str(seed), "--out", str(folder),
+            "--restart", "--quiet"]  # fmt: skip
+    if measured is not None:
+        args += ["--exceed", f"V_A={measured:g}"]
+    if max_steps is not None:
+        args += ["--max-steps", str(max_steps)]
+    return run_command(args, folder / "posterior.json")
+
+
+def spread(runs: list[dict], name: str) -> str:
+    """Median and range of an identified speed over the seeds' runs."""
+    values = [r["result"]["parameters"][name] for r in runs
+              if (r["result"].get("parameters") or {}).get(name) is not None]  # fmt: skip
+    if not values:
+        return "n/a"
+    return f"{statistics.median(values):.2f} ({min(values):.2f}-{max(values):.2f})"
+
+
+def posterior_cell(run: dict, name: str) -> str:
+    p = (run["result"].get("parameters") or {}).get(name) or {}
+    if "median" not in p:
+        return "n/a"
+    low, high = p["interval_90"]
+    return f"{p['median']:.2f} [{low:.2f}, {high:.2f}]"
+
+
+def posterior_verdict(run: dict) -> str:
+    record = run["result"]
+    if not record:
+        return "failed"
+    fit, diag = record["fit"], record["diagnostics"]
+    verdict = "misfit" if fit["misfit"] else f"fits ({100 * fit['fraction_admissible']:.0f} %)"
+    return f"{verdict}; {'converged' if diag['converged'] else 'NOT converged'}"
+
+
+def seed_stability(first: dict, second: dict) -> list[str]:
+    """Medians of two seeds' posteriors against 3 Monte Carlo standard errors."""
+    lines = []
+    for name in ("V_A", "V_B"):
+        a = first["result"]["parameters"][name]
+        b = second["result"]["parameters"][name]
+        gap = abs(a["median"] - b["median"])
+        allowed = 3.0 * math.hypot(a["mc_se_median"], b["mc_se_median"])
+        lines.append(f"| {name} | {a['median']:.3f} | {b['median']:.3f} | {gap:.3f} | "
+                     f"{a['mc_se_median']:.3f}, {b['mc_se_median']:.3f} | {allowed:.3f} | "
+                     f"{'yes' if gap <= allowed else 'NO'} |")  # fmt: skip
+    return lines
 
 
 def percent(value: float | None, reference: float | None) -> str:
@@ -104,25 +162,16 @@ def findings(protocol: str, record: dict, reference: dict[str, float]) -> list[s
     return notes
 
 
-def summary_row(case: str, runs: dict[str, dict], momentum: dict) -> str:
-    measured = load_scenario(f"scenarios/{case}.yaml").reference.get("V_A")
+def summary_row(case: str, runs: dict[str, list[dict]], momentum: dict, posterior: dict,
+                side: str) -> str:  # fmt: skip
+    """One case's row of the speed of ``side``: the first estimate, the identification's
+    spread over the seeds in both protocols, the posterior, the published value."""
+    measured = load_scenario(f"scenarios/{case}.yaml").reference.get(f"V_{side}")
     pub = PUBLISHED.get(case, {})
-
-    def speed(value: float | None, side: str) -> str:
-        if value is None:
-            return "n/a"
-        error = percent(value, measured) if side == "A" else ""
-        return f"{value:.2f}" + (f" ({error})" if error and error != "n/a" else "")
-
-    def identified(protocol: str, side: str) -> str:
-        return speed((runs[protocol]["result"].get("parameters") or {}).get(f"V_{side}"), side)
-
-    def estimated(side: str) -> str:
-        return "refused" if "error" in momentum else speed(momentum[side].nominal, side)
-
-    return (f"| {case} | {fmt(measured)} | {estimated('A')} | {identified('paper', 'A')} | "
-            f"{identified('wide', 'A')} | {fmt(pub.get('V_A'))} | {estimated('B')} | "
-            f"{identified('paper', 'B')} | {identified('wide', 'B')} | {fmt(pub.get('V_B'))} |")
+    estimate = "refused" if "error" in momentum else f"{momentum[side].nominal:.2f}"
+    return (f"| {case} | {fmt(measured)} | {estimate} | {spread(runs['paper'], f'V_{side}')} | "
+            f"{spread(runs['wide'], f'V_{side}')} | {posterior_cell(posterior, f'V_{side}')} | "
+            f"{posterior_verdict(posterior)} | {fmt(pub.get(f'V_{side}'))} |")
 
 
 def momentum_row(path: str) -> dict:
@@ -209,7 +258,8 @@ def momentum_summary(cases: dict[str, dict]) -> list[str]:
 # ---- the per-case sections ------------------------------------------------------------------
 
 
-def case_section(case: str, runs: dict[str, dict], momentum: dict) -> list[str]:
+def case_section(case: str, runs: dict[str, list[dict]], momentum: dict,
+                 posterior: dict) -> list[str]:  # fmt: skip
     scenario = load_scenario(f"scenarios/{case}.yaml")
     ref = scenario.reference
     pub = PUBLISHED.get(case, {})
@@ -226,7 +276,8 @@ def case_section(case: str, runs: dict[str, dict], momentum: dict) -> list[str]:
     lines += ["", "| protocol | V_A [m/s] | err A | V_B [m/s] | err B | cost | evidence V_A | "
               "evidence V_B | admissible cases | wall [s] |",
               "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
-    for protocol, run in runs.items():
+    for protocol, run in ((f"{p}, seed {r['args'][r['args'].index('--seed') + 1]}", r)
+                          for p, seeds in runs.items() for r in seeds):
         record = run["result"]
         params = record.get("parameters") or {}
         va, vb = params.get("V_A"), params.get("V_B")
@@ -239,12 +290,13 @@ def case_section(case: str, runs: dict[str, dict], momentum: dict) -> list[str]:
         )
     lines.append(f"| paper (published) | {fmt(pub.get('V_A'))} | {pub.get('err_A', 'n/a')} | "
                  f"{fmt(pub.get('V_B'))} | {pub.get('err_B', 'n/a')} | | | | | |")  # fmt: skip
-    lines += ["", f"Paper, other published values: {pub.get('other', 'none')}.", "",
-              "Commands:", ""]  # fmt: skip
-    for run in runs.values():
+    lines += ["", f"Paper, other published values: {pub.get('other', 'none')}.", ""]
+    lines += posterior_section(posterior, ref)
+    lines += ["Commands:", ""]
+    for run in [r for seeds in runs.values() for r in seeds] + [posterior]:
         lines.append(f"    crashrecon {' '.join(run['args'])}")
     lines.append("")
-    for protocol, run in runs.items():
+    for protocol, run in ((p, seeds[0]) for p, seeds in runs.items()):
         record = run["result"]
         if record.get("bounds"):
             b = record["bounds"]
@@ -264,33 +316,86 @@ def case_section(case: str, runs: dict[str, dict], momentum: dict) -> list[str]:
     return lines
 
 
+def posterior_section(run: dict, reference: dict[str, float]) -> list[str]:
+    record = run["result"]
+    if not record:
+        return [f"Posterior: the command failed (exit {run['code']}).", ""]
+    d, fit = record["diagnostics"], record["fit"]
+    lines = ["Posterior (`crashrecon posterior`, the scenario's priors and error model): "
+             "median and central intervals:", "",
+             "| unknown | median | 50 % | 90 % | 95 % | ESS | R-hat |",
+             "|---|---|---|---|---|---|---|"]
+    for name, p in record["parameters"].items():
+        if "median" not in p:
+            continue
+        lines.append(f"| {name} | {p['median']:.3g} | {p['interval_50'][0]:.3g}-"
+                     f"{p['interval_50'][1]:.3g} | {p['interval_90'][0]:.3g}-"
+                     f"{p['interval_90'][1]:.3g} | {p['interval_95'][0]:.3g}-"
+                     f"{p['interval_95'][1]:.3g} | {p['ess']:.0f} | {p['r_hat']:.3f} |")
+    lines += ["", f"- fit: {fit['message']} (best cost {fit['best_cost']:.3g}, median "
+              f"{fit['median_cost']:.3g})", f"- clusters: {record['clusters']['message']}",
+              f"- diagnostics: {d['steps']} steps x {d['walkers']} walkers, {d['evaluations']} "
+              f"simulated cases, R-hat max {d['r_hat_max']:.3f}, ESS min {d['ess_min']:.0f}: "
+              f"{'converged' if d['converged'] else 'NOT converged'}; {record['wall_s']:.0f} s"]
+    for question, probability in record.get("exceedance", {}).items():
+        lines.append(f"- P({question}) = {probability:.3f} (the measured speed's place in the "
+                     "posterior)")
+    lines.append("")
+    return lines
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", default="jari1,jari4,jari5")
     parser.add_argument("--out", default="out/validation")
     parser.add_argument("--doc", default="docs/validation.md")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seeds", default="0,1,2,3,4",
+                        help="seeds of the identification (its answer moves with the seed)")
+    parser.add_argument("--stability-case", default="jari1",
+                        help="case whose posterior is run with a second seed")  # fmt: skip
+    parser.add_argument("--posterior-max-steps", type=int, default=None,
+                        help="step budget of the posteriors (default: the command's)")
     args = parser.parse_args()
+    seeds = [int(s) for s in args.seeds.split(",")]
     out = Path(args.out)
     sections: list[str] = []
     estimates: dict[str, dict] = {}
-    summary = ["| case | measured V_A | momentum (runout) V_A | paper protocol V_A | wide V_A | "
-               "published V_A | momentum (runout) V_B | paper protocol V_B | wide V_B | "
-               "published V_B |",
-               "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    columns = ("| case | measured | first estimate (runout) | identify, paper protocol: median "
+               f"(range) over seeds {args.seeds} | identify, wide: median (range) | posterior: "
+               "median [90 %] | posterior verdict | published |")
+    rule = "|---|---|---|---|---|---|---|---|"
+    summary = {"A": [columns, rule], "B": [columns, rule]}
+    stability: list[str] = []
     for case in args.cases.split(","):
-        runs = {protocol: run_case(case, protocol, out, args.seed) for protocol in PROTOCOLS}
+        runs = {protocol: [run_case(case, protocol, out, seed) for seed in seeds]
+                for protocol in PROTOCOLS}  # fmt: skip
+        posterior = run_posterior(case, out, seeds[0], args.posterior_max_steps)
         momentum = momentum_row(f"scenarios/{case}.yaml")
         estimates[case] = momentum
-        sections += case_section(case, runs, momentum)
-        summary.append(summary_row(case, runs, momentum))
-        print(f"{case}: done")
+        sections += case_section(case, runs, momentum, posterior)
+        for side in ("A", "B"):
+            summary[side].append(summary_row(case, runs, momentum, posterior, side))
+        if case == args.stability_case and len(seeds) > 1 and posterior["result"]:
+            second = run_posterior(case, out, seeds[1], args.posterior_max_steps)
+            if second["result"]:
+                stability = [f"Seed stability ({case}): the posterior with seeds {seeds[0]} and "
+                             f"{seeds[1]}; their medians must agree within 3 Monte Carlo "
+                             "standard errors (3 sqrt(se_1^2 + se_2^2)).", "",
+                             f"| speed | median, seed {seeds[0]} | median, seed {seeds[1]} | "
+                             "gap | MC se | 3 se | within |", "|---|---|---|---|---|---|---|",
+                             *seed_stability(posterior, second), "",
+                             f"    crashrecon {' '.join(second['args'])}", ""]  # fmt: skip
+        print(f"{case}: done", flush=True)
     head = [
         "# Validation on the JARI crash tests",
         "",
         "Produced by `python tools/studies/validate.py`; every number below comes from the "
-        "`crashrecon identify` command printed with it (defaults: 4096 Sobol' samples, "
-        "10 Nelder-Mead starts, batch engine, winner re-simulated with pymunk).",
+        "`crashrecon identify` or `crashrecon posterior` command printed with it (identify "
+        "at its defaults: 4096 Sobol' samples, 10 Nelder-Mead starts, batch engine, winner "
+        "re-simulated with pymunk; posterior at its defaults unless a step budget is stated). "
+        "The identification's single best point moves with its seed, so no headline figure "
+        "below comes from one seed: the identification is given as the median and range over "
+        "the seeds, the posterior as its median and 90 % interval.",
         "",
         "Two protocols. *paper*: the paper's Step 3, bounds about +/-20 % around nominal "
         "values a reconstructionist would choose without knowing the answer — here the "
@@ -307,8 +412,10 @@ def main() -> None:
         "identified value's error means the rest positions alone do not pin that speed down.",
         "",
     ]
-    head += ["Summary (m/s; the percentage is the error against the measured speed, the paper "
-             "gives no measured V_B):", "", *summary, ""]  # fmt: skip
+    budget = ("" if args.posterior_max_steps is None else
+              f" Posteriors ran with --max-steps {args.posterior_max_steps}.")  # fmt: skip
+    head += ["Summary, V_A (m/s; the paper gives no measured V_B):" + budget, "", *summary["A"],
+             "", "Summary, V_B (m/s):", "", *summary["B"], "", *stability]  # fmt: skip
     head += momentum_summary(estimates)
     write_atomic(Path(args.doc), ("\n".join(head + sections) + "\n").encode())
     print(f"wrote {args.doc}")
