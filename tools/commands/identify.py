@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import signal
 import sys
 from pathlib import Path
 
@@ -15,6 +14,8 @@ from sim.case import row_to_named, simulate_case, simulate_cases
 from sim.conditions import PARAMETER_NAMES
 from sim.scenario import Scenario, load_scenario
 from tools.checkpoint import FileCheckpoint
+from tools.interrupt import StopFlag, stop_on_signals
+from tools.outdir import claim_output_folder
 from tools.output import UsageError, provenance, save_figure, write_json
 from tools.progress import ProgressBar
 from tools.records import case_record
@@ -80,36 +81,6 @@ def choose_bounds(scenario: Scenario, mode: str) -> tuple[dict, dict]:
         raise UsageError(f"--bounds auto: {exc}") from None
 
 
-class StopFlag:
-    """SIGINT / SIGTERM ask the run to stop and write what it has; a second one aborts."""
-
-    def __init__(self) -> None:
-        self.requested = False
-        self.signal_name = ""
-        self.pid = os.getpid()
-
-    def __call__(self) -> bool:
-        return self.requested
-
-    def handle(self, signum, frame) -> None:
-        if os.getpid() != self.pid:
-            # a worker forked before its initializer ran: the default action, quietly
-            signal.signal(signum, signal.SIG_DFL)
-            os.kill(os.getpid(), signum)
-            return
-        if self.requested:
-            signal.signal(signum, signal.SIG_DFL)
-            raise KeyboardInterrupt
-        self.requested = True
-        self.signal_name = signal.Signals(signum).name
-        print(f"\n{self.signal_name}: stopping; writing the best result so far "
-              "(send it again to abort)", file=sys.stderr)  # fmt: skip
-
-    def install(self) -> None:
-        signal.signal(signal.SIGINT, self.handle)
-        signal.signal(signal.SIGTERM, self.handle)
-
-
 def run(args: argparse.Namespace) -> int:
     check_options(args)
     scenario = load_scenario(args.scenario)
@@ -130,9 +101,16 @@ def run(args: argparse.Namespace) -> int:
         "max_evaluations": options.max_evaluations,
         "settings": scenario.settings.to_dict(),
     }
-    checkpoint = FileCheckpoint(out, manifest, resume=args.resume, restart=args.restart)
-    stop = StopFlag()
-    stop.install()
+    with claim_output_folder(out, NAME), stop_on_signals() as stop:
+        checkpoint = FileCheckpoint(out, manifest, resume=args.resume, restart=args.restart)
+        return identify_into(out, args, scenario, bounds, bounds_source, options, checkpoint,
+                             stop)  # fmt: skip
+
+
+def identify_into(out: Path, args: argparse.Namespace, scenario: Scenario, bounds: dict,
+                  bounds_source: dict, options: IdentifyOptions, checkpoint: FileCheckpoint,
+                  stop: StopFlag) -> int:  # fmt: skip
+    """The work of ``run`` once the folder is held: search, confirm, write; the exit code."""
     bar = ProgressBar(enabled=False if args.quiet else None)
     try:
         found = identify(scenario, bounds, options, should_stop=stop, progress=bar,

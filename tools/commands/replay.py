@@ -10,6 +10,7 @@ from pathlib import Path
 from sim.case import simulate_case
 from sim.conditions import PARAMETER_NAMES
 from sim.scenario import load_scenario
+from tools.outdir import claim_output_folder
 from tools.output import (
     UsageError,
     finite_number,
@@ -86,25 +87,27 @@ def run(args: argparse.Namespace) -> int:
             print(f"warning: {name} = {value} lies outside the scenario bounds [{lo}, {hi}]",
                   file=sys.stderr)  # fmt: skip
 
-    case = simulate_case(scenario, parameters, engine=args.engine)
-    record = case_record(scenario, case)
-    record["engine"] = args.engine
-    record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256))
-    if not case.consistent:
-        print("warning: this case is not physically consistent (approach speed <= 0 or energy "
-              "created); it is simulated anyway", file=sys.stderr)  # fmt: skip
-
     out = Path(args.out)
-    fig = plot.case_figure(
-        scenario,
-        [(case.traces, case.rest, f"cost (eq. 6) = {case.cost:.3g}")],
-        suptitle=f"{scenario.name}: replay, V_A = {parameters['V_A']:.2f} m/s, "
-        f"V_B = {parameters['V_B']:.2f} m/s",
-    )
-    save_figure(fig, out / "replay.png", dpi=110)
-    plot.close(fig)
-    write_json(out / "replay.json", record)
-    print(f"cost {case.cost:.4g}; rest A ({case.rest['A']['x']:.2f}, {case.rest['A']['y']:.2f}) m, "
-          f"B ({case.rest['B']['x']:.2f}, {case.rest['B']['y']:.2f}) m; wrote {out}/replay.json "
-          f"and {out}/replay.png")  # fmt: skip
-    return 0
+    with claim_output_folder(out, NAME):
+        case = simulate_case(scenario, parameters, engine=args.engine)
+        record = case_record(scenario, case)
+        record["engine"] = args.engine
+        record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256))
+        if not case.consistent:
+            print("warning: this case is not physically consistent (approach speed <= 0 or energy "
+                  "created); it is simulated anyway", file=sys.stderr)  # fmt: skip
+
+        fig = plot.case_figure(
+            scenario,
+            [(case.traces, case.rest, f"cost (eq. 6) = {case.cost:.3g}")],
+            suptitle=f"{scenario.name}: replay, V_A = {parameters['V_A']:.2f} m/s, "
+            f"V_B = {parameters['V_B']:.2f} m/s",
+        )
+        save_figure(fig, out / "replay.png", dpi=110)
+        plot.close(fig)
+        write_json(out / "replay.json", record)
+        rest = case.rest
+        print(f"cost {case.cost:.4g}; rest A ({rest['A']['x']:.2f}, {rest['A']['y']:.2f}) m, "
+              f"B ({rest['B']['x']:.2f}, {rest['B']['y']:.2f}) m; wrote {out}/replay.json "
+              f"and {out}/replay.png")  # fmt: skip
+        return 0

@@ -26,7 +26,6 @@ import io
 import math
 import os
 import re
-import signal
 import sys
 from pathlib import Path
 
@@ -46,6 +45,8 @@ from sim.case import row_to_named
 from sim.conditions import PARAMETER_NAMES
 from sim.scenario import SIDES, Scenario, load_scenario
 from sim.variation import PARAMETERS, PHASES, format_variation, vary_mass_property
+from tools.interrupt import stop_on_signals
+from tools.outdir import claim_output_folder
 from tools.output import (
     UsageError,
     finite_number,
@@ -364,17 +365,7 @@ def write_pictures(study: CostStudy | ReidentifyStudy, scenario: Scenario, out: 
 
 
 def run(args: argparse.Namespace) -> int:
-    """The command; the SIGINT / SIGTERM handlers it installs are removed when it returns."""
-    handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        return _run(args)
-    finally:
-        for sig, handler in handlers.items():
-            signal.signal(sig, handler)
-
-
-def _run(args: argparse.Namespace) -> int:
-    from tools.commands.identify import StopFlag, choose_bounds
+    from tools.commands.identify import choose_bounds
     from tools.progress import ProgressBar
 
     values = check_arguments(args)
@@ -393,54 +384,55 @@ def _run(args: argparse.Namespace) -> int:
     else:
         bounds = recorded["bounds"]
         bounds_source = {name: args.from_result for name in PARAMETER_NAMES}
-    stop = StopFlag()
-    stop.install()
-    bar = ProgressBar(enabled=False if args.quiet else None)
-    if args.from_result:
-        parameters, source = recorded["parameters"], f"`{args.from_result}`"
-    else:
-        parameters = identify_reference(scenario, args, bounds, bounds_source, options, out,
-                                        stop, bar)  # fmt: skip
-        source = f"identified first, `{out / 'reference' / 'result.json'}`"
-        if stop():
-            print(f"stopped during the reference identification; wrote its partial result to "
-                  f"{out}/reference/result.json", file=sys.stderr)  # fmt: skip
-            return 130
+    with claim_output_folder(out, NAME), stop_on_signals() as stop:
+        bar = ProgressBar(enabled=False if args.quiet else None)
+        if args.from_result:
+            parameters, source = recorded["parameters"], f"`{args.from_result}`"
+        else:
+            parameters = identify_reference(scenario, args, bounds, bounds_source, options, out,
+                                            stop, bar)  # fmt: skip
+            source = f"identified first, `{out / 'reference' / 'result.json'}`"
+            if stop():
+                print(f"stopped during the reference identification; wrote its partial result to "
+                      f"{out}/reference/result.json", file=sys.stderr)  # fmt: skip
+                return 130
 
-    study: CostStudy | ReidentifyStudy
-    if args.reidentify:
-        def announce(index: int, count: int, value: float) -> None:
-            bar.close()
-            if not args.quiet:
-                print(f"re-identifying at {format_variation(args.param, value)} "
-                      f"({index}/{count})", file=sys.stderr)  # fmt: skip
+        study: CostStudy | ReidentifyStudy
+        if args.reidentify:
+            def announce(index: int, count: int, value: float) -> None:
+                bar.close()
+                if not args.quiet:
+                    print(f"re-identifying at {format_variation(args.param, value)} "
+                          f"({index}/{count})", file=sys.stderr)  # fmt: skip
 
-        reference = reference_case(scenario, parameters, engine=args.engine)
-        try:
-            study = reidentify_study(scenario, reference, param=args.param, vehicle=args.vehicle,
-                                     values=values, bounds=bounds, options=options,
-                                     phase=args.phase, engine=args.engine, should_stop=stop,
-                                     on_variation=announce, progress=bar)  # fmt: skip
-        finally:
-            bar.close()
-    else:
-        study = cost_study(scenario, parameters, param=args.param, vehicle=args.vehicle,
-                           values=values, phase=args.phase, engine=args.engine)  # fmt: skip
+            reference = reference_case(scenario, parameters, engine=args.engine)
+            try:
+                study = reidentify_study(scenario, reference, param=args.param,
+                                         vehicle=args.vehicle, values=values, bounds=bounds,
+                                         options=options, phase=args.phase, engine=args.engine,
+                                         should_stop=stop, on_variation=announce,
+                                         progress=bar)  # fmt: skip
+            finally:
+                bar.close()
+        else:
+            study = cost_study(scenario, parameters, param=args.param, vehicle=args.vehicle,
+                               values=values, phase=args.phase, engine=args.engine)  # fmt: skip
 
-    record = study.to_dict()
-    record["scenario_name"] = scenario.name
-    record["reference_source"] = args.from_result or str(out / "reference" / "result.json")
-    record["interrupted_by"] = stop.signal_name or None
-    record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
-                             seed=options.seed if args.reidentify or not args.from_result
-                             else None))  # fmt: skip
-    write_json(out / "sensitivity.json", record)
-    write_atomic(out / "sensitivity.csv", csv_text(study).encode())
-    write_atomic(out / "sensitivity.md", markdown_text(study, scenario, source).encode())
-    write_pictures(study, scenario, out)
-    ratios = ", ".join(f"{row.label} {_num(row.ratio, 3)}" for row in study.rows[1:])
-    print(f"{scenario.name}: {args.param} of {args.vehicle}, reference cost "
-          f"{study.reference.cost:.4g}; cost / reference: {ratios}; wrote {out}/sensitivity.csv, "
-          "sensitivity.md, sensitivity.json, rest_positions.png, cost.png")  # fmt: skip
-    return 130 if stop() else 0
+        record = study.to_dict()
+        record["scenario_name"] = scenario.name
+        record["reference_source"] = args.from_result or str(out / "reference" / "result.json")
+        record["interrupted_by"] = stop.signal_name or None
+        record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
+                                 seed=options.seed if args.reidentify or not args.from_result
+                                 else None))  # fmt: skip
+        write_json(out / "sensitivity.json", record)
+        write_atomic(out / "sensitivity.csv", csv_text(study).encode())
+        write_atomic(out / "sensitivity.md", markdown_text(study, scenario, source).encode())
+        write_pictures(study, scenario, out)
+        ratios = ", ".join(f"{row.label} {_num(row.ratio, 3)}" for row in study.rows[1:])
+        print(f"{scenario.name}: {args.param} of {args.vehicle}, reference cost "
+              f"{study.reference.cost:.4g}; cost / reference: {ratios}; wrote "
+              f"{out}/sensitivity.csv, sensitivity.md, sensitivity.json, rest_positions.png, "
+              "cost.png")  # fmt: skip
+        return 130 if stop() else 0
 
