@@ -125,7 +125,7 @@ def identify_into(out: Path, args: argparse.Namespace, scenario: Scenario, bound
                                  seed=args.seed))  # fmt: skip
         write_json(out / "result.json", record)
         print(f"{record['message']}; wrote {out}/result.json", file=sys.stderr)
-        return 1
+        return 130 if stop() else 1
     record, panels = confirm_and_record(scenario, found, bounds, bounds_source)
     record["interrupted_by"] = stop.signal_name or None
     record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
