@@ -7,6 +7,11 @@
   returns its path, for the loader's error-message tests.
 * ``make_vehicle``: builds a ``Vehicle`` with plain, JARI-like defaults
   (1000 kg, 2.5 m wheelbase) and keyword overrides, for the run-out tests.
+
+Every JSON output a test writes is checked against its schema in docs/schema/
+(``tests/schemas.py``): after each test that uses ``tmp_path``, the files under it;
+at the end of the session, everything under pytest's temporary folder (what
+``tmp_path_factory`` made too).  A new output is covered once its schema file exists.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from schemas import check_outputs_under
 
 from sim.scenario import Scenario, load_scenario
 from sim.vehicle import MassProperties, Vehicle
@@ -96,3 +102,32 @@ def make_vehicle() -> Callable[..., Vehicle]:
         return Vehicle(**values)
 
     return build
+
+
+# ---- every output against its schema -----------------------------------------------------------
+
+
+@pytest.fixture(autouse=True)
+def _outputs_match_their_schemas(request):
+    """After a test: each crashrecon JSON output under its ``tmp_path`` validates."""
+    folder = request.getfixturevalue("tmp_path") if "tmp_path" in request.fixturenames else None
+    yield
+    if folder is not None:
+        found = check_outputs_under(folder)
+        if found:
+            pytest.fail("\n".join(found), pytrace=False)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """The whole temporary tree once more: outputs made through ``tmp_path_factory``."""
+    factory = getattr(session.config, "_tmp_path_factory", None)
+    if factory is None or session.testscollected == 0:
+        return
+    try:
+        base = factory.getbasetemp()
+    except (OSError, ValueError):
+        return
+    found = check_outputs_under(Path(base))
+    if found:
+        print("\noutputs that break their schema (docs/schema/):\n" + "\n".join(found))
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED

@@ -288,7 +288,7 @@ def test_command_refuses_bad_options_with_exit_2(tmp_path, result_file, capsys, 
 
 
 def test_command_refuses_a_result_without_parameters(tmp_path, capsys):
-    bad = tmp_path / "result.json"
+    bad = tmp_path / "incomplete.json"
     bad.write_text(json.dumps({"parameters": {k: v for k, v in CASE.items() if k != "omega_B"}}))
     code = main(["sensitivity", TWIN, "--param", "cg_x", "--vehicle", "A", "--values", "50",
                  "--from", str(bad), "--out", str(tmp_path / "x")])  # fmt: skip

@@ -43,10 +43,49 @@ def set_command_line(argv: list[str]) -> None:
     _command_line = list(argv)
 
 
+# The format of every JSON output: ``"kind"`` and ``"schema": "crashrecon/<kind>/<version>"``,
+# described by docs/schema/<kind>.schema.json.  Raise a version when a change would make an
+# older reader misread a file (a key renamed, removed or given another meaning); new keys
+# alone keep it.
+SCHEMA_VERSIONS = {"result": 1, "replay": 1, "sensitivity": 1, "posterior": 1, "calibration": 1}
+
+
+def schema_tag(kind: str) -> dict:
+    """``{"kind": kind, "schema": "crashrecon/<kind>/<version>"}``, first keys of an output."""
+    return {"kind": kind, "schema": f"crashrecon/{kind}/{SCHEMA_VERSIONS[kind]}"}
+
+
+def check_schema(data: dict, path: str | Path, accepted: tuple[str, ...]) -> None:
+    """Refuse a JSON file of another kind, or of a newer version than this crashrecon reads.
+
+    A file without a ``schema`` (written before it existed) is read as it is.
+    """
+    tag = data.get("schema")
+    if tag is None:
+        return
+    parts = tag.split("/") if isinstance(tag, str) else []
+    if len(parts) != 3 or parts[0] != "crashrecon" or not parts[2].isdigit():
+        raise UsageError(f"{path}: schema = {tag!r}: not a crashrecon schema name "
+                         "(crashrecon/<kind>/<version>)")  # fmt: skip
+    kind, version = parts[1], int(parts[2])
+    wanted = " or ".join(accepted)
+    if kind not in accepted:
+        raise UsageError(f"{path}: a {kind} file ({tag}); expected a {wanted} file")
+    if version > SCHEMA_VERSIONS.get(kind, 0):
+        raise UsageError(f"{path}: {tag} was written by a newer crashrecon; this one "
+                         f"({crashrecon_version()}) reads {kind} files up to version "
+                         f"{SCHEMA_VERSIONS[kind]}")  # fmt: skip
+
+
 def provenance(
-    *, scenario_path: str | None, scenario_sha256: str | None, seed: int | None = None
+    *, scenario_path: str | None, scenario_sha256: str | None, seed: int | None = None,
+    kind: str | None = None,
 ) -> dict:
-    """What a third party needs to re-run a result: versions, command line, inputs."""
+    """What a third party needs to re-run a result: versions, command line, inputs.
+
+    With ``kind`` ("result", "posterior", ...) the record also names its schema
+    (``schema_tag``); ``write_json`` puts those two keys first.
+    """
 
     def version_of(name: str) -> str | None:
         try:
@@ -55,6 +94,7 @@ def provenance(
             return None
 
     return {
+        **(schema_tag(kind) if kind is not None else {}),
         "version": crashrecon_version(),
         "versions": {
             "python": sys.version.split()[0],
@@ -125,6 +165,8 @@ def _sync_folder(folder: Path) -> None:
 
 
 def write_json(path: Path, record: dict) -> None:
+    """``record`` as indented JSON, atomically; ``kind`` and ``schema`` first when present."""
+    record = {**{k: record[k] for k in ("kind", "schema") if k in record}, **record}
     # default=str: a YAML value JSON has no type for (a date in a note) stays readable
     text = json.dumps(_clean(record), indent=2, allow_nan=False, default=str) + "\n"
     write_atomic(path, text.encode())
@@ -147,6 +189,10 @@ def read_json(path: str | Path, what: str = "result") -> dict:
         raise UsageError(f"{path}: cannot read the {what} file: {exc.strerror or exc}") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise UsageError(f"{path}: not a valid JSON {what} file: {exc}") from None
+    except ValueError as exc:  # an integer of more digits than Python converts
+        raise UsageError(f"{path}: not a usable JSON {what} file: {exc}") from None
+    except RecursionError:
+        raise UsageError(f"{path}: not a usable JSON {what} file: nested too deeply") from None
     if not isinstance(data, dict):
         raise UsageError(f"{path}: a {what} file must hold a JSON object")
     return data

@@ -122,14 +122,14 @@ def identify_into(out: Path, args: argparse.Namespace, scenario: Scenario, bound
                   "was evaluated"} if stop() else {"partial": False, "parameters": None,
                   "message": "no physically consistent sample: widen the bounds"}  # fmt: skip
         record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
-                                 seed=args.seed))  # fmt: skip
+                                 seed=args.seed, kind="result"))  # fmt: skip
         write_json(out / "result.json", record)
         print(f"{record['message']}; wrote {out}/result.json", file=sys.stderr)
         return 130 if stop() else 1
     record, panels = confirm_and_record(scenario, found, bounds, bounds_source)
     record["interrupted_by"] = stop.signal_name or None
     record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
-                             seed=args.seed))  # fmt: skip
+                             seed=args.seed, kind="result"))  # fmt: skip
     fig = plot.case_figure(scenario, panels, suptitle=f"{scenario.name}: reconstruction"
                            + (" (partial)" if found.partial else ""))  # fmt: skip
     save_figure(fig, out / "reconstruction.png", dpi=110)

@@ -13,6 +13,7 @@ from sim.scenario import load_scenario
 from tools.outdir import claim_output_folder
 from tools.output import (
     UsageError,
+    check_schema,
     finite_number,
     provenance,
     read_json,
@@ -55,8 +56,9 @@ def parse_assignments(assignments: list[str]) -> dict[str, float]:
 
 def parameters_from_result(path: str, scenario_sha256: str | None = None) -> dict[str, float]:
     data = read_json(path)
+    check_schema(data, path, ("result", "replay"))
     recorded = data.get("scenario_sha256")
-    if scenario_sha256 and recorded and recorded != scenario_sha256:
+    if scenario_sha256 and isinstance(recorded, str) and recorded and recorded != scenario_sha256:
         print(f"warning: {path} was computed from a different scenario file (SHA-256 "
               f"{recorded[:12]}..., this one {scenario_sha256[:12]}...)", file=sys.stderr)
     params = data.get("parameters")
@@ -92,7 +94,8 @@ def run(args: argparse.Namespace) -> int:
         case = simulate_case(scenario, parameters, engine=args.engine)
         record = case_record(scenario, case)
         record["engine"] = args.engine
-        record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256))
+        record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
+                                 kind="replay"))  # fmt: skip
         if not case.consistent:
             print("warning: this case is not physically consistent (approach speed <= 0 or energy "
                   "created); it is simulated anyway", file=sys.stderr)  # fmt: skip

@@ -221,7 +221,7 @@ def identify_reference(scenario: Scenario, args: argparse.Namespace, bounds: dic
                          "widen the bounds, or give a reference with --from")  # fmt: skip
     record, panels = confirm_and_record(scenario, found, bounds, bounds_source)
     record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
-                             seed=options.seed))  # fmt: skip
+                             seed=options.seed, kind="result"))  # fmt: skip
     fig = plot.case_figure(scenario, panels, suptitle=f"{scenario.name}: reference reconstruction")
     save_figure(fig, out / "reference" / "reconstruction.png", dpi=110)
     plot.close(fig)
@@ -424,7 +424,7 @@ def run(args: argparse.Namespace) -> int:
         record["interrupted_by"] = stop.signal_name or None
         record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
                                  seed=options.seed if args.reidentify or not args.from_result
-                                 else None))  # fmt: skip
+                                 else None, kind="sensitivity"))  # fmt: skip
         write_json(out / "sensitivity.json", record)
         write_atomic(out / "sensitivity.csv", csv_text(study).encode())
         write_atomic(out / "sensitivity.md", markdown_text(study, scenario, source).encode())
