@@ -23,6 +23,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from fuzzing import OUTCOMES, PROFILE, TALLY
 from schemas import check_outputs_under
 
 from sim.scenario import Scenario, load_scenario
@@ -131,3 +132,17 @@ def pytest_sessionfinish(session, exitstatus):
     if found:
         print("\noutputs that break their schema (docs/schema/):\n" + "\n".join(found))
         session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+def pytest_terminal_summary(terminalreporter):
+    """The fuzzed inputs by kind (tests/fuzzing.py tally)."""
+    if not TALLY:
+        return
+    total = sum(TALLY.values())
+    terminalreporter.write_line(f"fuzzed inputs ({PROFILE} profile): {total}")
+    for kind, count in sorted(TALLY.items()):
+        terminalreporter.write_line(f"  {kind}: {count}")
+    if OUTCOMES:
+        terminalreporter.write_line("command lines by exit code:")
+        for kind, count in sorted(OUTCOMES.items()):
+            terminalreporter.write_line(f"  {kind}: {count}")

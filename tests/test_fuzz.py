@@ -11,8 +11,12 @@ message for each problem: no other exception, ever.  What it accepts, the
 forward model runs to finite rest positions.  The CLI answers a refused file
 with exit code 2 and no traceback.
 
-The run is bounded and reproducible: derandomized hypothesis, no example
-database, a fixed number of examples per test (about 1400 in all, under 30 s).
+Every document the loader accepts also validates against docs/schema/scenario.schema.json
+(the schema is never stricter than the loader).
+
+The run is bounded and reproducible: derandomized hypothesis, no example database, a
+fixed number of examples per test (the profiles of tests/fuzzing.py: about 1,400 in all,
+under 30 s, in .ci/run; about 8,000 with CRASHRECON_FUZZ=long).
 """
 
 from __future__ import annotations
@@ -27,9 +31,11 @@ from pathlib import Path
 
 import pytest
 import yaml
-from hypothesis import HealthCheck, event, given, settings
+from fuzzing import fuzz_settings, tally
+from hypothesis import event, given
 from hypothesis import strategies as st
 from hypothesis.control import currently_in_test_context
+from schemas import assert_valid_scenario
 
 from sim.case import simulate_case
 from sim.scenario import Scenario, ScenarioError, load_scenario, parse_scenario
@@ -42,13 +48,9 @@ SEED_FILES = [p for p in sorted((ROOT / "scenarios").glob("jari*.yaml"))] + [
 SEED_TEXTS = {p.name: p.read_text(encoding="utf-8") for p in SEED_FILES}
 SEED_DOCUMENTS = {name: yaml.safe_load(text) for name, text in SEED_TEXTS.items()}
 
-FUZZ = settings(
-    derandomize=True,  # the same examples on every run and machine: CI is reproducible
-    database=None,
-    deadline=None,
-    max_examples=250,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-)
+pytestmark = pytest.mark.fuzz
+
+FUZZ = fuzz_settings(ci=250, long=1500)
 
 
 # ---- the property ------------------------------------------------------------------------------
@@ -80,6 +82,7 @@ def assert_accepts_or_refuses(load) -> Scenario | None:
         return None
     assert isinstance(scenario, Scenario)
     _note("accepted" + (" with warnings" if scenario.warnings else ""))
+    assert_valid_scenario(scenario.document)  # the schema is never stricter than the loader
     for vehicle in scenario.vehicles.values():
         for props in (vehicle.pre, vehicle.post):
             assert _finite(props.mass) and props.mass > 0
@@ -176,6 +179,7 @@ def mutated_documents(draw) -> tuple[str, object]:
 @FUZZ
 @given(mutated_documents(), st.booleans())
 def test_loader_on_mutated_documents(case, unicode):
+    tally("scenario document (mutated tree)")
     name, document = case
     text = yaml.safe_dump(document, sort_keys=False, allow_unicode=unicode)
     assert_accepts_or_refuses(lambda: parse_scenario(text, source=f"mutated-{name}"))
@@ -190,10 +194,11 @@ def numeric_paths(document) -> list[tuple]:
     ]
 
 
-@settings(FUZZ, max_examples=150)
+@fuzz_settings(ci=150, long=800)
 @given(st.sampled_from(sorted(SEED_DOCUMENTS)), st.data())
 def test_accepted_odd_scenarios_simulate_to_finite_rest(name, data):
     """What the loader accepts, the forward model runs: numbers scaled, negated, zeroed."""
+    tally("scenario document (numbers scaled, simulated)")
     document = copy.deepcopy(SEED_DOCUMENTS[name])
     paths = numeric_paths(document)
     for _ in range(data.draw(st.integers(min_value=1, max_value=4))):
@@ -237,6 +242,7 @@ def _nodes(root: yaml.Node) -> list[yaml.Node]:
 @given(st.sampled_from(sorted(SEED_TEXTS)), st.data())
 def test_loader_on_aliased_documents(name, data):
     """Shared subtrees: yaml.serialize writes anchors and aliases, loops included."""
+    tally("scenario text (anchors and aliases)")
     root = yaml.compose(SEED_TEXTS[name])
     nodes = _nodes(root)
     containers = [n for n in nodes if isinstance(n, yaml.MappingNode | yaml.SequenceNode)]
@@ -291,6 +297,7 @@ HOSTILE_TEXTS = [
 @FUZZ
 @given(st.sampled_from(sorted(SEED_TEXTS)), st.data())
 def test_loader_on_mutated_text(name, data):
+    tally("scenario text (mutated)")
     text = SEED_TEXTS[name]
     kind = data.draw(st.sampled_from(["truncate", "splice", "delete", "hostile", "prefix",
                                       "lines"]))  # fmt: skip
@@ -325,6 +332,7 @@ def test_loader_on_each_hostile_text(index):
        st.sampled_from(["utf-8", "utf-16", "latin-1", "utf-8-sig"]))  # fmt: skip
 def test_loader_on_bytes(tmp_path_factory, name, junk, data, encoding):
     """Files as bytes: other encodings, junk bytes spliced in."""
+    tally("scenario file (bytes, encodings)")
     raw = SEED_TEXTS[name].replace("name: ", "name: Café ", 1).encode(encoding)
     at = data.draw(st.integers(min_value=0, max_value=len(raw)))
     path = tmp_path_factory.mktemp("bytes") / "scenario.yaml"
@@ -342,9 +350,10 @@ def run_cli(argv: list[str]) -> tuple[int, str]:
     return code, out.getvalue() + err.getvalue()
 
 
-@settings(FUZZ, max_examples=120)
+@fuzz_settings(ci=120, long=500)
 @given(mutated_documents())
 def test_cli_check_and_replay_on_mutated_files(tmp_path_factory, case):
+    tally("scenario file (check and replay)")
     name, document = case
     folder = tmp_path_factory.mktemp("cli")
     path = folder / "mutated.yaml"
@@ -392,3 +401,82 @@ def test_cli_subprocess_exit_code_2_without_traceback(tmp_path, command):
         for p in paths:
             assert f"{p}: " in done.stdout  # every file has its problems and its summary
     assert not (tmp_path / "out").exists()
+
+
+# ---- priors: and uncertainty: (the posterior's inputs) -----------------------------------------
+
+PARAMETER_KEYS = ["a_deg", "e", "lambda", "K_A", "K_B", "f_A", "f_B", "V_A", "V_B", "dir_A_deg",
+                  "dir_B_deg", "omega_A", "omega_B"]  # fmt: skip
+GOOD_SD = [0.1, 1, 2.5, 1e-6, 300]
+BAD_SD = [0, -1, "1", None, True]
+# YAML's .nan and .inf are numbers to a JSON Schema, which has no way to refuse them (JSON
+# has neither); the loader refuses them, the schema takes them
+NONFINITE_SD = [float("nan"), float("inf")]
+
+
+@st.composite
+def prior_sections(draw) -> tuple[dict, bool, dict, bool]:
+    """``priors:`` and ``uncertainty:`` of the posterior, each with whether it is well-formed."""
+    good = True
+    priors: dict = {}
+    for name in draw(st.lists(st.sampled_from([*PARAMETER_KEYS, "notes", "speed", "V_a"]),
+                              max_size=5, unique=True)):  # fmt: skip
+        if name == "notes":
+            priors[name] = draw(st.sampled_from(["staged test: driven straight", ""]))
+            continue
+        good &= name in PARAMETER_KEYS
+        form = draw(st.sampled_from(["uniform", "normal", "normal", "bad sd", "malformed"]))
+        if form == "uniform":
+            priors[name] = "uniform"
+        elif form == "normal":
+            priors[name] = {"normal": [draw(st.sampled_from([0, -1.5, 13.9, 0.8])),
+                                       draw(st.sampled_from(GOOD_SD))]}  # fmt: skip
+            if draw(st.booleans()):
+                priors[name]["notes"] = "why this prior"
+        elif form == "bad sd":
+            sd = draw(st.sampled_from(BAD_SD + NONFINITE_SD))
+            priors[name] = {"normal": [0.0, sd]}
+            good &= sd in NONFINITE_SD
+        else:
+            priors[name] = draw(st.sampled_from(["normal", "Uniform", {"normal": 3},
+                                                 {"normal": [1]}, {"normal": [1, 2, 3]},
+                                                 {"beta": [1, 2]}, None, 5, []]))  # fmt: skip
+            good = False
+    priors_good, good = good, True
+    uncertainty: dict = {}
+    for key in draw(st.lists(st.sampled_from(["position_sd_m", "yaw_sd_deg", "notes", "sd"]),
+                             max_size=3, unique=True)):  # fmt: skip
+        if key == "notes":
+            uncertainty[key] = "half the admissible errors"
+        elif key == "sd":
+            uncertainty[key] = 1.0
+            good = False
+        elif draw(st.integers(0, 3)):
+            uncertainty[key] = draw(st.sampled_from(GOOD_SD))
+        else:
+            uncertainty[key] = draw(st.sampled_from(BAD_SD + NONFINITE_SD))
+            good &= uncertainty[key] in NONFINITE_SD
+    return priors, priors_good, uncertainty, good
+
+
+@FUZZ
+@given(st.sampled_from(sorted(SEED_DOCUMENTS)), prior_sections(), st.booleans(), st.booleans())
+def test_documents_with_priors_and_uncertainty(name, sections, with_priors, with_uncertainty):
+    """The loader accepts or refuses them; the schema takes exactly the well-formed ones.
+
+    The loader of this branch does not know the keys yet (refuses them as unknown); once
+    it does, what it accepts must also pass the schema (assert_accepts_or_refuses).
+    """
+    tally("scenario document (priors and uncertainty)")
+    priors, priors_good, uncertainty, uncertainty_good = sections
+    document = copy.deepcopy(SEED_DOCUMENTS[name])
+    if with_priors:
+        document["priors"] = priors
+    if with_uncertainty:
+        document["uncertainty"] = uncertainty
+    good = (priors_good or not with_priors) and (uncertainty_good or not with_uncertainty)
+    text = yaml.safe_dump(document, sort_keys=False)
+    assert_accepts_or_refuses(lambda: parse_scenario(text, source=f"priors-{name}"))
+    from schemas import problems
+
+    assert (problems("scenario", yaml.safe_load(text)) == []) == good

@@ -132,11 +132,27 @@ def table(record: dict) -> str:
     return "\n".join(lines)
 
 
+_TOO_LARGE = ("the values are too large: the estimate leaves the range of floating-point "
+              "numbers (check the units: kg and m)")
+
+
+def _numbers(value) -> list[float]:
+    if isinstance(value, dict):
+        return [x for v in value.values() for x in _numbers(v)]
+    if isinstance(value, list):
+        return [x for v in value for x in _numbers(v)]
+    return [float(value)] if isinstance(value, int | float) and not isinstance(value, bool) else []
+
+
 def run(args: argparse.Namespace) -> int:
     try:
         record = estimate(args)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+    except OverflowError:  # e.g. --length 1e300: L^2 leaves the float range
+        raise UsageError(_TOO_LARGE) from None
+    if not all(math.isfinite(v) for v in _numbers(record)):
+        raise UsageError(_TOO_LARGE)
     if args.json:
         record.update(provenance(scenario_path=None, scenario_sha256=None))
         print(json.dumps(record, indent=2, allow_nan=False))  # every number checked finite
