@@ -51,8 +51,8 @@ def assert_valid_output(source: Path | dict, name: str = "") -> str:
         data = source
     assert isinstance(data, dict), f"{name}: not a JSON object"
     kind, tag = data.get("kind"), data.get("schema")
-    assert isinstance(kind, str) and tag == f"crashrecon/{kind}/{tag.rsplit('/', 1)[-1]}", (
-        f"{name}: names no schema (kind = {kind!r}, schema = {tag!r})")
+    named = isinstance(kind, str) and isinstance(tag, str) and tag.startswith(f"crashrecon/{kind}/")
+    assert named, f"{name}: names no schema (kind = {kind!r}, schema = {tag!r})"
     found = problems(kind, data)
     assert not found, f"{name} breaks docs/schema/{kind}.schema.json:\n" + "\n".join(found[:20])
     return kind
