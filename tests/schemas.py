@@ -55,7 +55,7 @@ def assert_valid_output(source: Path | dict, name: str = "") -> str:
     assert named, f"{name}: names no schema (kind = {kind!r}, schema = {tag!r})"
     found = problems(kind, data)
     assert not found, f"{name} breaks docs/schema/{kind}.schema.json:\n" + "\n".join(found[:20])
-    return kind
+    return str(kind)
 
 
 def assert_valid_scenario(document: Any, name: str = "scenario") -> None:
