@@ -53,7 +53,7 @@ def assert_valid_output(source: Path | dict, name: str = "") -> str:
     kind, tag = data.get("kind"), data.get("schema")
     named = isinstance(kind, str) and isinstance(tag, str) and tag.startswith(f"crashrecon/{kind}/")
     assert named, f"{name}: names no schema (kind = {kind!r}, schema = {tag!r})"
-    found = problems(kind, data)
+    found = problems(str(kind), data)
     assert not found, f"{name} breaks docs/schema/{kind}.schema.json:\n" + "\n".join(found[:20])
     return str(kind)
 
