@@ -140,7 +140,7 @@ def test_resume_without_a_checkpoint_is_a_usage_error(tmp_path, capsys):
 
 
 def test_interrupted_write_keeps_the_old_file_and_leaves_no_temporary(tmp_path, monkeypatch):
-    path = tmp_path / "result.json"
+    path = tmp_path / "record.json"  # not a command's output: no schema to meet
     output.write_json(path, {"cost": 1.0})
 
     def interrupted_rename(src, dst):
@@ -150,7 +150,7 @@ def test_interrupted_write_keeps_the_old_file_and_leaves_no_temporary(tmp_path, 
     with pytest.raises(KeyboardInterrupt):
         output.write_json(path, {"cost": 2.0})
     assert json.loads(path.read_text()) == {"cost": 1.0}
-    assert [p.name for p in tmp_path.iterdir()] == ["result.json"]
+    assert [p.name for p in tmp_path.iterdir()] == ["record.json"]
 
 
 def test_written_files_get_the_usual_permissions(tmp_path):
