@@ -7,6 +7,11 @@
   returns its path, for the loader's error-message tests.
 * ``make_vehicle``: builds a ``Vehicle`` with plain, JARI-like defaults
   (1000 kg, 2.5 m wheelbase) and keyword overrides, for the run-out tests.
+
+Every JSON output a test writes is checked against its schema in docs/schema/
+(``tests/schemas.py``): after each test that uses ``tmp_path``, the files under it;
+at the end of the session, everything under pytest's temporary folder (what
+``tmp_path_factory`` made too).  A new output is covered once its schema file exists.
 """
 
 from __future__ import annotations
@@ -18,6 +23,8 @@ from pathlib import Path
 
 import pytest
 import yaml
+from fuzzing import OUTCOMES, PROFILE, TALLY
+from schemas import check_outputs_under
 
 from sim.scenario import Scenario, load_scenario
 from sim.vehicle import MassProperties, Vehicle
@@ -124,6 +131,9 @@ def posterior_record(identified: dict, *, converged: bool = True, misfit: bool =
                       "ess": 812.0 if converged else 41.0,
                       "r_hat": 1.003 if converged else 1.21, "mc_se_median": 1.25 * sd / 28.5}
     record = {
+        "kind": "posterior",
+        "schema": "crashrecon/posterior/1",
+        "partial": False,
         "parameters": {**free, **fixed},
         "exceedance": {"V_A>13.89": 0.31, "V_B>8.33": 0.07},
         "fit": {"best_cost": 3.1 if misfit else 0.4, "median_cost": 5.2 if misfit else 0.9,
@@ -171,3 +181,53 @@ def report_inputs(tmp_path_factory) -> dict[str, Path]:
         fig.savefig(folders["posterior"] / name, dpi=40)
         plt.close(fig)
     return folders
+
+
+# ---- every output against its schema -----------------------------------------------------------
+
+
+_EXEMPT: set[str] = set()  # tmp_path folders of tests marked broken_outputs
+
+
+@pytest.fixture(autouse=True)
+def _outputs_match_their_schemas(request):
+    """After a test: each crashrecon JSON output under its ``tmp_path`` validates."""
+    folder = request.getfixturevalue("tmp_path") if "tmp_path" in request.fixturenames else None
+    if folder is not None and request.node.get_closest_marker("broken_outputs"):
+        _EXEMPT.add(str(folder))  # the test writes malformed records on purpose
+        folder = None
+    yield
+    if folder is not None:
+        found = check_outputs_under(folder)
+        if found:
+            pytest.fail("\n".join(found), pytrace=False)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """The whole temporary tree once more: outputs made through ``tmp_path_factory``."""
+    factory = getattr(session.config, "_tmp_path_factory", None)
+    if factory is None or session.testscollected == 0:
+        return
+    try:
+        base = factory.getbasetemp()
+    except (OSError, ValueError):
+        return
+    found = [f for f in check_outputs_under(Path(base))
+             if not any(f.startswith(exempt) for exempt in _EXEMPT)]
+    if found:
+        print("\noutputs that break their schema (docs/schema/):\n" + "\n".join(found))
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+def pytest_terminal_summary(terminalreporter):
+    """The fuzzed inputs by kind (tests/fuzzing.py tally)."""
+    if not TALLY:
+        return
+    total = sum(TALLY.values())
+    terminalreporter.write_line(f"fuzzed inputs ({PROFILE} profile): {total}")
+    for kind, count in sorted(TALLY.items()):
+        terminalreporter.write_line(f"  {kind}: {count}")
+    if OUTCOMES:
+        terminalreporter.write_line("command lines by exit code:")
+        for kind, count in sorted(OUTCOMES.items()):
+            terminalreporter.write_line(f"  {kind}: {count}")

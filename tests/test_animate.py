@@ -213,6 +213,7 @@ def test_bad_options_exit_2(replay_record, capsys, options, message):
     assert message in capsys.readouterr().err
 
 
+@pytest.mark.broken_outputs
 def test_records_without_a_case_exit_2(replay_record, tmp_path, capsys):
     record = json.loads(replay_record.read_text())
     del record["scenario_document"]

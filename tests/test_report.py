@@ -166,13 +166,14 @@ def test_kinds_by_keys_and_declared_kind(report_inputs):
     assert kind_of({"study": "cost", "rows": []}, Path("x.json")) == "sensitivity"
 
 
+@pytest.mark.broken_outputs
 @pytest.mark.parametrize(("content", "message"), [
     ({"kind": "calibration", "coverage": 0.9}, r"kind 'calibration' is not one"),
     ({"coverage": {"V_A": 0.9}, "ranks": []}, r"not a record 'crashrecon report' knows"),
     ([1, 2, 3], r"must hold a JSON object"),
 ])  # fmt: skip
 def test_unknown_records_exit_2_naming_the_file(tmp_path, capsys, content, message):
-    path = tmp_path / "calibration.json"
+    path = tmp_path / "input-calibration.json"
     path.write_text(json.dumps(content))
     assert main(["report", str(path), "--out", str(tmp_path / "r.html")]) == 2
     err = capsys.readouterr().err
@@ -180,11 +181,12 @@ def test_unknown_records_exit_2_naming_the_file(tmp_path, capsys, content, messa
     assert not (tmp_path / "r.html").exists()
 
 
+@pytest.mark.broken_outputs
 def test_a_record_of_an_unexpected_shape_exits_2(report_inputs, tmp_path, capsys):
     record = json.loads((report_inputs["posterior"] / "posterior.json").read_text())
     record["parameters"]["V_A"]["interval_90"] = 3.0  # not a pair: shown as blank
     record["exceedance"] = ["V_A>13.89"]  # not an object
-    path = tmp_path / "posterior.json"
+    path = tmp_path / "input-posterior.json"  # a broken input on purpose: no schema check
     path.write_text(json.dumps(record))
     assert main(["report", str(path), "--out", str(tmp_path / "r.html")]) == 2
     err = capsys.readouterr().err
@@ -192,10 +194,11 @@ def test_a_record_of_an_unexpected_shape_exits_2(report_inputs, tmp_path, capsys
     assert not (tmp_path / "r.html").exists()
 
 
+@pytest.mark.broken_outputs
 def test_bad_paths_exit_2(tmp_path, capsys):
     assert main(["report", str(tmp_path / "missing")]) == 2
     assert "no such file or folder" in capsys.readouterr().err
-    (tmp_path / "calibration.json").write_text("{}")
+    (tmp_path / "input-calibration.json").write_text("{}")
     assert main(["report", str(tmp_path)]) == 2
     assert "no record 'crashrecon report' knows in this folder" in capsys.readouterr().err
     broken = tmp_path / "result.json"

@@ -34,7 +34,9 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
             if exc.name == f"tools.commands.{name}":
                 continue  # a command not built yet is absent, not broken
             raise
-        command = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
+        # help strings are %-formatted by argparse, descriptions are not: escape only the former
+        command = sub.add_parser(module.NAME, help=module.HELP.replace("%", "%%"),
+                                 description=module.HELP)
         module.add_arguments(command)
         command.set_defaults(run=module.run)
     return parser

@@ -16,7 +16,9 @@ from identify.sample import check_sample_count
 from sim.conditions import PARAMETER_NAMES, PARAMETER_UNITS
 from sim.scenario import Scenario, load_scenario
 from tools.checkpoint import FileCheckpoint
-from tools.commands.identify import StopFlag, choose_bounds
+from tools.commands.identify import choose_bounds
+from tools.interrupt import stop_on_signals
+from tools.outdir import claim_output_folder
 from tools.output import (
     UsageError,
     finite_number,
@@ -120,13 +122,7 @@ def seed_rows_from(path: str, scenario: Scenario) -> np.ndarray:
 
 
 def run(args: argparse.Namespace) -> int:
-    from identify.posterior import (
-        PosteriorError,
-        PosteriorOptions,
-        impact_summary,
-        sample_posterior,
-        summarise,
-    )
+    from identify.posterior import PosteriorOptions
 
     check_options(args)
     scenario = load_scenario(args.scenario)
@@ -146,9 +142,21 @@ def run(args: argparse.Namespace) -> int:
                 "sobol_points": options.sobol_points,
                 "seed_rows": None if seed_rows is None else seed_rows.tolist(),
                 "settings": scenario.settings.to_dict()}  # fmt: skip
+    with claim_output_folder(out, NAME), stop_on_signals() as stop:
+        return sample_and_write(args, scenario, options, bounds, bounds_source, seed_rows,
+                                questions, manifest, out, stop)
+
+
+def sample_and_write(args, scenario, options, bounds, bounds_source, seed_rows, questions,
+                     manifest, out: Path, stop) -> int:  # fmt: skip
+    from identify.posterior import (
+        PosteriorError,
+        impact_summary,
+        sample_posterior,
+        summarise,
+    )
+
     checkpoint = FileCheckpoint(out, manifest, resume=args.resume, restart=args.restart)
-    stop = StopFlag()
-    stop.install()
     bar = ProgressBar(enabled=False if args.quiet else None)
     try:
         posterior = sample_posterior(scenario, options, bounds=bounds, seed_rows=seed_rows,
@@ -161,7 +169,6 @@ def run(args: argparse.Namespace) -> int:
     summary = summarise(posterior, questions)
     representative, findings = representative_case(scenario, posterior, bounds, summary)
     record = {
-        "kind": "posterior",
         "scenario_name": scenario.name,
         "partial": posterior.partial,
         "interrupted_by": stop.signal_name or None,
@@ -181,7 +188,7 @@ def run(args: argparse.Namespace) -> int:
         "settings": scenario.settings.to_dict(),
         "wall_s": posterior.wall_s,
         **provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
-                     seed=args.seed),  # fmt: skip
+                     seed=args.seed, kind="posterior"),  # fmt: skip
         "scenario_document": scenario.document,
     }
     write_outputs(out, scenario, posterior, record)

@@ -11,8 +11,10 @@ from identify.findings import findings_for, outside_bounds, scenario_findings
 from sim.case import simulate_case
 from sim.conditions import PARAMETER_NAMES
 from sim.scenario import load_scenario
+from tools.outdir import claim_output_folder
 from tools.output import (
     UsageError,
+    check_schema,
     finite_number,
     provenance,
     read_json,
@@ -56,8 +58,9 @@ def parse_assignments(assignments: list[str]) -> dict[str, float]:
 
 def parameters_from_result(path: str, scenario_sha256: str | None = None) -> dict[str, float]:
     data = read_json(path)
+    check_schema(data, path, ("result", "replay"))
     recorded = data.get("scenario_sha256")
-    if scenario_sha256 and recorded and recorded != scenario_sha256:
+    if scenario_sha256 and isinstance(recorded, str) and recorded and recorded != scenario_sha256:
         print(f"warning: {path} was computed from a different scenario file (SHA-256 "
               f"{recorded[:12]}..., this one {scenario_sha256[:12]}...)", file=sys.stderr)
     params = data.get("parameters")
@@ -85,27 +88,30 @@ def run(args: argparse.Namespace) -> int:
     given = outside_bounds(parameters, scenario.bounds)
     print_findings(given)
 
-    case = simulate_case(scenario, parameters, engine=args.engine)
-    # no bound check: a replay's values are the user's choice, not a search's answer
-    found = findings_for(scenario, parameters, None, case)
-    record = case_record(scenario, case)
-    record["engine"] = args.engine
-    record["warnings"] = warnings_record([*scenario_findings(scenario), *given, *found])
-    record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256))
-
     out = Path(args.out)
-    fig = plot.case_figure(
-        scenario,
-        [(case.traces, case.rest, f"cost (eq. 6) = {case.cost:.3g}")],
-        suptitle=f"{scenario.name}: replay, V_A = {parameters['V_A']:.2f} m/s, "
-        f"V_B = {parameters['V_B']:.2f} m/s",
-    )
-    save_figure(fig, out / "replay.png", dpi=110)
-    plot.close(fig)
-    write_json(out / "replay.json", record)
-    print(impact_table(case.impact["quantities"]))
-    print(f"cost {case.cost:.4g}; rest A ({case.rest['A']['x']:.2f}, {case.rest['A']['y']:.2f}) m, "
-          f"B ({case.rest['B']['x']:.2f}, {case.rest['B']['y']:.2f}) m; wrote {out}/replay.json "
-          f"and {out}/replay.png")  # fmt: skip
-    print_findings(found)
-    return 0
+    with claim_output_folder(out, NAME):
+        case = simulate_case(scenario, parameters, engine=args.engine)
+        # no bound check: a replay's values are the user's choice, not a search's answer
+        found = findings_for(scenario, parameters, None, case)
+        record = case_record(scenario, case)
+        record["engine"] = args.engine
+        record["warnings"] = warnings_record([*scenario_findings(scenario), *given, *found])
+        record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
+                                 kind="replay"))  # fmt: skip
+
+        fig = plot.case_figure(
+            scenario,
+            [(case.traces, case.rest, f"cost (eq. 6) = {case.cost:.3g}")],
+            suptitle=f"{scenario.name}: replay, V_A = {parameters['V_A']:.2f} m/s, "
+            f"V_B = {parameters['V_B']:.2f} m/s",
+        )
+        save_figure(fig, out / "replay.png", dpi=110)
+        plot.close(fig)
+        write_json(out / "replay.json", record)
+        print(impact_table(case.impact["quantities"]))
+        rest = case.rest
+        print(f"cost {case.cost:.4g}; rest A ({rest['A']['x']:.2f}, {rest['A']['y']:.2f}) m, "
+              f"B ({rest['B']['x']:.2f}, {rest['B']['y']:.2f}) m; wrote {out}/replay.json "
+              f"and {out}/replay.png")  # fmt: skip
+        print_findings(found)
+        return 0
