@@ -14,7 +14,8 @@ from sim.scenario import ScenarioError
 from tools.output import UsageError, set_command_line
 
 # each module defines NAME, HELP, add_arguments(parser) and run(args) -> int
-COMMANDS = ("replay", "identify", "posterior", "momentum", "massprops", "sensitivity", "check")
+COMMANDS = ("replay", "identify", "posterior", "calibrate", "momentum", "massprops", "sensitivity",
+            "check")
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:

@@ -1,0 +1,273 @@
+"""Simulation-based calibration of the posterior (shared/POSTERIOR.md, "Calibration").
+
+Talts, Betancourt, Simpson, Vehtari & Gelman (2018), "Validating Bayesian
+inference algorithms with simulation-based calibration": draw a true theta from
+the prior, simulate the data it gives, add noise from the likelihood's error
+model, compute the posterior of that "twin" and note the rank of the true value
+among L roughly independent posterior draws.  If prior, simulator, likelihood
+and sampler agree, each rank is uniform on 0..L and each central interval of
+level p covers the truth with probability p.
+
+The same twins measure the paper's point method: the identification's answer
+(``identify.driver.identify``) against the truth.
+
+Pieces, pure (no file or terminal I/O):
+
+* ``make_twin``: the twin of index ``i`` (randomness from ``(seed, i)`` alone);
+* ``run_twin``: its posterior, ranks, interval coverage, fit verdict,
+  convergence and the point identification's error, as a JSON-ready dict;
+* ``summarise_calibration``: coverage per parameter and interval with the
+  binomial band, rank-histogram counts and the error comparison.
+
+The truth of a twin is drawn from the prior *conditioned on the physics*: a
+draw the physics rejects (no approach at O, energy created, a vehicle that
+never stops) has likelihood 0 for every data set, so the posterior never puts
+mass there; redrawing it keeps the twins and the posterior on the same prior.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.stats import binom, chisquare
+
+from identify.driver import IdentifyOptions, identify
+from identify.posterior import INTERVALS, PosteriorOptions, fit_check, sample_posterior
+from identify.priors import JointPrior
+from identify.space import ParameterSpace
+from sim.case import simulate_cases
+from sim.conditions import PARAMETER_NAMES
+from sim.scenario import SIDES, Pose, Scenario
+
+# L: the rank of the truth is taken among this many posterior draws, spread evenly over the
+# post-warm-up chain (Talts et al. 2018, section 4: thin to roughly independent draws).  99
+# gives 100 possible ranks, 10 bins of 10; the draws are roughly independent when the chain's
+# bulk ESS is at least L, which each twin records (ess_min).
+RANK_DRAWS = 99
+RANK_BINS = 10
+BAND_LEVEL = 0.95  # the binomial band of the coverage count (POSTERIOR.md)
+MAX_REDRAWS = 10_000  # give up on a prior that (almost) never gives a consistent crash
+ERROR_QUANTILES = (0.05, 0.5, 0.95)
+
+
+class CalibrationError(ValueError):
+    """The scenario cannot be calibrated (no error model, no consistent truth)."""
+
+
+@dataclass(frozen=True)
+class Twin:
+    """A synthetic crash of known truth: the scenario with simulated, noisy rest poses."""
+
+    index: int
+    truth: np.ndarray  # (13,) parameter row, named units
+    scenario: Scenario  # the original with measured_rest replaced
+    exact_rest: dict[str, Pose]  # the simulated rest before the noise
+    redraws: int  # truths drawn and rejected (inconsistent or not at rest) before this one
+
+
+def twin_rng(seed: int, i: int, stream: int) -> np.random.Generator:
+    """The generator of twin ``i``'s stream ``stream``: a function of (seed, i) alone."""
+    return np.random.default_rng([seed, i, stream])
+
+
+def derived_seed(seed: int, i: int) -> int:
+    """The posterior's seed of twin ``i`` (any worker, any order: the same number)."""
+    return int(np.random.SeedSequence([seed, i, 2]).generate_state(1, dtype=np.uint32)[0])
+
+
+def make_twin(scenario: Scenario, i: int, seed: int) -> Twin:
+    """Twin ``i``: truth from the prior on the scenario's bounds, rest simulated, noise added.
+
+    Noise from the scenario's error model (POSTERIOR.md): x, y ~ N(0, position_sd),
+    yaw ~ N(0, yaw_sd), independent, on each vehicle's rest pose.
+    """
+    if scenario.uncertainty is None:
+        raise CalibrationError(f"{scenario.path}: the scenario has no error model (uncertainty)")
+    space = ParameterSpace.from_bounds(scenario.bounds)
+    prior = JointPrior.from_specs(space, scenario.priors)
+    rng = twin_rng(seed, i, 0)
+    for redraws in range(MAX_REDRAWS):
+        truth = prior.draw(rng, 1)
+        batch = simulate_cases(scenario, truth)
+        if not batch.consistent[0] or batch.rest is None:
+            continue
+        rest = batch.rest
+        if not (rest.at_rest["A"][0] and rest.at_rest["B"][0]):
+            continue
+        exact = {s: Pose(float(rest.x[s][0]), float(rest.y[s][0]), float(rest.yaw[s][0]))
+                 for s in SIDES}  # fmt: skip
+        break
+    else:
+        raise CalibrationError(f"{scenario.path}: {MAX_REDRAWS} draws of the prior gave no "
+                               "physically consistent crash that comes to rest")  # fmt: skip
+    noise = twin_rng(seed, i, 1)
+    sd_p, sd_yaw = scenario.uncertainty.position_sd, scenario.uncertainty.yaw_sd
+    measured = {}
+    for s in SIDES:
+        dx, dy = noise.normal(0.0, sd_p, 2)
+        dyaw = noise.normal(0.0, sd_yaw)
+        measured[s] = Pose(exact[s].x + dx, exact[s].y + dy, exact[s].yaw + dyaw)
+    twin_scenario = dataclasses.replace(scenario, measured_rest=measured)
+    return Twin(index=i, truth=truth[0], scenario=twin_scenario, exact_rest=exact,
+                redraws=redraws)  # fmt: skip
+
+
+def thinned(draws: np.ndarray, count: int = RANK_DRAWS) -> np.ndarray:
+    """``count`` draws spread evenly over the kept draws (all of them if fewer)."""
+    if draws.shape[0] <= count:
+        return draws
+    idx = np.floor(np.arange(count) * (draws.shape[0] / count)).astype(int)
+    return draws[idx]
+
+
+def ranks_of(truth: np.ndarray, draws: np.ndarray, free: Sequence[int]) -> dict[str, int]:
+    """Rank of each free true value among ``draws``: the count of draws below it (0..L)."""
+    return {PARAMETER_NAMES[k]: int(np.sum(draws[:, k] < truth[k])) for k in free}
+
+
+def pose_dict(pose: Pose) -> dict[str, float]:
+    return {"x_m": pose.x, "y_m": pose.y, "yaw_deg": math.degrees(pose.yaw)}
+
+
+def run_twin(
+    scenario: Scenario,
+    i: int,
+    seed: int,
+    options: PosteriorOptions,
+    identify_options: IdentifyOptions = IdentifyOptions(workers=1),
+    *,
+    rank_draws: int = RANK_DRAWS,
+    should_stop: Callable[[], bool] = lambda: False,
+) -> dict[str, Any]:
+    """Everything calibration.json keeps of twin ``i`` (JSON-ready; timings under "timings")."""
+    started = time.perf_counter()
+    twin = make_twin(scenario, i, seed)
+    twin_options = dataclasses.replace(options, seed=derived_seed(seed, i))
+    posterior = sample_posterior(twin.scenario, twin_options, bounds=scenario.bounds,
+                                 should_stop=should_stop)  # fmt: skip
+    posterior_s = time.perf_counter() - started
+    free = list(posterior.space.free)
+    truth = twin.truth
+    rank_sample = thinned(posterior.draws, rank_draws)
+    summary: dict[str, Any] = {}
+    covered: dict[str, dict[str, bool]] = {}
+    for k in free:
+        name = PARAMETER_NAMES[k]
+        x = posterior.draws[:, k]
+        entry = {"median": float(np.median(x))}
+        covered[name] = {}
+        for level in INTERVALS:
+            low, high = np.quantile(x, [(1 - level) / 2, (1 + level) / 2])
+            label = str(round(level * 100))
+            if level == 0.90:
+                entry["interval_90"] = [float(low), float(high)]
+            covered[name][label] = bool(low <= truth[k] <= high)
+        summary[name] = entry
+    fit = fit_check(posterior)
+    conv = posterior.convergence
+    identified_started = time.perf_counter()
+    point = identify(twin.scenario, scenario.bounds, identify_options, should_stop=should_stop)
+    identify_s = time.perf_counter() - identified_started
+    return {
+        "index": i,
+        "redraws": twin.redraws,
+        "truth": {PARAMETER_NAMES[k]: float(truth[k]) for k in range(len(PARAMETER_NAMES))},
+        "exact_rest": {s: pose_dict(twin.exact_rest[s]) for s in SIDES},
+        "measured_rest": {s: pose_dict(twin.scenario.measured_rest[s]) for s in SIDES},
+        "posterior": summary,
+        "ranks": ranks_of(truth, rank_sample, free),
+        "rank_draws": int(rank_sample.shape[0]),
+        "covered": covered,
+        "fit": {"misfit": fit["misfit"], "fraction_admissible": fit["fraction_admissible"],
+                "best_cost": fit["best_cost"]},  # fmt: skip
+        "convergence": {
+            "converged": bool(conv.converged) if conv else False,
+            "ess_min": conv.ess_min if conv else None,
+            "r_hat_max": conv.r_hat_max if conv else None,
+            "steps": posterior.chain.steps,
+            "evaluations": posterior.evaluations,
+        },
+        "posterior_partial": posterior.partial,
+        "identification": {
+            "parameters": {PARAMETER_NAMES[k]: float(point.best_row[k]) for k in free},
+            "cost": point.best_cost,
+            "partial": point.partial,
+        },
+        "timings": {"posterior_s": posterior_s, "identify_s": identify_s,
+                    "total_s": time.perf_counter() - started},  # fmt: skip
+    }
+
+
+# ---- the summary ------------------------------------------------------------------------------
+
+
+def coverage_band(n: int, level: float) -> list[int]:
+    """The central ``BAND_LEVEL`` range of the count of n twins covered at ``level``."""
+    low, high = binom.interval(BAND_LEVEL, n, level)
+    return [int(low), int(high)]
+
+
+def rank_counts(ranks: Sequence[int], draws: int, bins: int = RANK_BINS) -> list[int]:
+    """Histogram of ranks 0..draws in ``bins`` equal bins (Talts et al. 2018, Fig. 1)."""
+    edges = np.linspace(0, draws + 1, bins + 1)
+    counts, _ = np.histogram(np.asarray(ranks, float), bins=edges)
+    return [int(c) for c in counts]
+
+
+def _error_stats(error: np.ndarray) -> dict[str, Any]:
+    """Median, 90 % range (5th-95th percentiles) and median absolute value of signed errors."""
+    low, middle, high = np.quantile(error, ERROR_QUANTILES)
+    return {"median": float(middle), "range_90": [float(low), float(high)],
+            "median_abs": float(np.median(np.abs(error)))}  # fmt: skip
+
+
+def summarise_calibration(twins: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Coverage (with the binomial band), rank histograms and point-vs-posterior errors."""
+    n = len(twins)
+    if n == 0:
+        return {"twins": 0, "parameters": {}}
+    names = [name for name in PARAMETER_NAMES if name in twins[0]["ranks"]]
+    draws = min(int(t["rank_draws"]) for t in twins)
+    parameters: dict[str, Any] = {}
+    for name in names:
+        coverage = {}
+        for level in INTERVALS:
+            label = str(round(level * 100))
+            count = sum(bool(t["covered"][name][label]) for t in twins)
+            band = coverage_band(n, level)
+            verdict = ("too many truths outside: overconfident" if count < band[0]
+                       else "too few truths outside: too wide" if count > band[1]
+                       else "within the band")  # fmt: skip
+            coverage[label] = {"nominal": level, "covered": count, "fraction": count / n,
+                               "band": band, "verdict": verdict}  # fmt: skip
+        ranks = [int(t["ranks"][name]) for t in twins]
+        counts = rank_counts(ranks, draws)
+        # chi-square test of uniform ranks; valid while the expected count per bin is >= 5
+        uniform_p = float(chisquare(counts).pvalue) if n >= 5 * RANK_BINS else None
+        truth = np.array([t["truth"][name] for t in twins])
+        point = np.array([t["identification"]["parameters"][name] for t in twins]) - truth
+        median = np.array([t["posterior"][name]["median"] for t in twins]) - truth
+        parameters[name] = {
+            "coverage": coverage,
+            "rank_counts": counts,
+            "rank_uniform_p": uniform_p,
+            "point_error": _error_stats(point),  # identification's answer - truth
+            "posterior_median_error": _error_stats(median),  # posterior median - truth
+        }
+    converged = sum(bool(t["convergence"]["converged"]) for t in twins)
+    return {
+        "twins": n,
+        "rank_draws": draws,
+        "rank_bins": RANK_BINS,
+        "band_level": BAND_LEVEL,
+        "converged": converged,
+        "misfit": sum(bool(t["fit"]["misfit"]) for t in twins),
+        "redraws": sum(int(t["redraws"]) for t in twins),
+        "parameters": parameters,
+    }
