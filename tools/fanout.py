@@ -73,6 +73,13 @@ def check_scheduler_address(address: str) -> None:
                          "tcp://HOST:PORT (what `dask scheduler` prints)")  # fmt: skip
 
 
+def probe_scheduler(address: str) -> int:
+    """The number of workers of the scheduler at ``address``, or a UsageError."""
+    client, _, info = connect(workers=0, scheduler=address)
+    client.close()
+    return info.workers
+
+
 def connect(*, workers: int, scheduler: str | None) -> tuple[Any, Any, FanOutInfo]:
     """A dask Client (and the LocalCluster it owns, or None), or a UsageError."""
     try:

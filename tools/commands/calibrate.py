@@ -27,7 +27,7 @@ from tools.progress import ProgressBar
 
 NAME = "calibrate"
 HELP = ("Simulation-based calibration of the posterior: N synthetic crashes of known truth, "
-        "coverage of the 50/90/95 % intervals, rank histograms, and the point method's errors "
+        "coverage of the 50/90/95-percent intervals, rank histograms, and the point method's errors "
         "on the same crashes (one dask task per twin).")  # fmt: skip
 TWINS_FOLDER = "twins"
 DEFAULTS = {"draws": 4000, "walkers": 64, "max_steps": 12000, "target_ess": 1000.0,
@@ -130,7 +130,7 @@ class TwinStore:
                 raise UsageError(f"{path}: these twins were made with other inputs (scenario, "
                                  "seed or budget); run without --resume or choose another "
                                  "--out")  # fmt: skip
-        elif path.exists() or any(self.folder.glob("twin-*.json")):
+        elif any(self.folder.glob("twin-*.json")):
             if not restart:
                 raise UsageError(f"{self.folder}: holds the twins of an earlier run; add "
                                  "--resume to keep them or --restart to discard them")
@@ -170,9 +170,9 @@ def run(args: argparse.Namespace) -> int:
     if scenario.uncertainty is None:
         raise UsageError(f"{args.scenario}: the scenario has no error model (uncertainty)")
     if args.scheduler is not None:
-        from tools.fanout import check_scheduler_address
+        from tools.fanout import probe_scheduler
 
-        check_scheduler_address(args.scheduler)
+        probe_scheduler(args.scheduler)  # a bad address fails here, before any file is written
     workers = args.workers or os.cpu_count() or 1
     out = Path(args.out) if args.out else Path("out") / f"{Path(args.scenario).stem}-calibration"
     options = PosteriorOptions(draws=args.draws, walkers=args.walkers, seed=args.seed,

@@ -29,7 +29,7 @@ from tools.progress import ProgressBar
 
 NAME = "posterior"
 HELP = ("Sample the posterior distribution of the pre-impact conditions given the rest poses: "
-        "medians, 90 % intervals, probabilities, diagnostics and a fit check.")
+        "medians, 90-percent intervals, probabilities, diagnostics and a fit check.")
 DEFAULTS = {"draws": 4000, "walkers": 64, "max_steps": 12000, "target_ess": 1000.0}
 
 

@@ -1,0 +1,281 @@
+"""Simulation-based calibration and its fan-out (crashrecon calibrate, tools.fanout).
+
+A tiny calibration (3 twins of JARI 1, a posterior of a few dozen steps) must
+give the same calibration.json (timings and command line aside) in this
+process, on a 2-worker LocalCluster and on a real ``dask scheduler`` /
+``dask worker`` pair; an interrupted run resumed from its twin files must give
+it too.  The budget is far too small for calibrated intervals: these tests
+check the machinery, docs/calibration.md the calibration.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from identify.calibration import (
+    coverage_band,
+    make_twin,
+    rank_counts,
+    ranks_of,
+    summarise_calibration,
+    thinned,
+)
+from sim.case import simulate_cases
+from sim.conditions import PARAMETER_NAMES
+from sim.scenario import load_scenario
+from tools.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+JARI1 = ROOT / "scenarios" / "jari1.yaml"
+TINY = ["--twins", "3", "--walkers", "24", "--max-steps", "16", "--sobol-points", "256",
+        "--draws", "200", "--identify-samples", "256", "--identify-evaluations", "20",
+        "--seed", "3", "--quiet"]  # fmt: skip
+DASK = Path(sys.executable).parent / "dask"
+
+
+def comparable(path: Path) -> dict:
+    """calibration.json without what may differ between runs: timings, command line."""
+    record = json.loads(path.read_text())
+    for key in ("timings", "command_line"):
+        record.pop(key)
+    for twin in record["twins"]:
+        twin.pop("timings")
+    return record
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.fixture(autouse=True)
+def restore_signals():
+    """The command installs SIGINT/SIGTERM handlers; give pytest its own back."""
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    yield
+    for s, handler in saved.items():
+        signal.signal(s, handler)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory) -> Path:
+    """The tiny calibration, in this process (--workers 1)."""
+    out = tmp_path_factory.mktemp("calibration") / "serial"
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        assert main(["calibrate", str(JARI1), *TINY, "--workers", "1", "--out", str(out)]) == 0
+    finally:
+        for s, handler in saved.items():
+            signal.signal(s, handler)
+    return out / "calibration.json"
+
+
+# ---- the pieces -------------------------------------------------------------------------------
+
+
+def test_twin_depends_on_seed_and_index_alone_and_its_truth_reproduces_its_rest():
+    scenario = load_scenario(JARI1)
+    twin = make_twin(scenario, 5, 11)
+    again = make_twin(scenario, 5, 11)
+    np.testing.assert_array_equal(twin.truth, again.truth)
+    assert twin.scenario.measured_rest == again.scenario.measured_rest
+    assert not np.array_equal(make_twin(scenario, 6, 11).truth, twin.truth)
+    low = np.array([scenario.bounds[n][0] for n in PARAMETER_NAMES])
+    high = np.array([scenario.bounds[n][1] for n in PARAMETER_NAMES])
+    assert np.all((twin.truth >= low) & (twin.truth <= high))
+    # the truth replayed reaches the exact (noise-free) rest poses, and it is consistent
+    batch = simulate_cases(scenario, twin.truth[None, :])
+    assert batch.consistent[0] and batch.rest is not None
+    for side in ("A", "B"):
+        assert batch.rest.x[side][0] == pytest.approx(twin.exact_rest[side].x, abs=1e-12)
+        assert batch.rest.yaw[side][0] == pytest.approx(twin.exact_rest[side].yaw, abs=1e-12)
+
+
+def test_twin_noise_follows_the_error_model():
+    """Over many twins the rest-pose noise has the scenario's sd (chi-square bounds, 99.9 %)."""
+    scenario = load_scenario(JARI1)
+    u = scenario.uncertainty
+    dx, dyaw = [], []
+    for i in range(60):
+        twin = make_twin(scenario, i, 0)
+        for side in ("A", "B"):
+            dx += [twin.scenario.measured_rest[side].x - twin.exact_rest[side].x,
+                   twin.scenario.measured_rest[side].y - twin.exact_rest[side].y]  # fmt: skip
+            dyaw.append(twin.scenario.measured_rest[side].yaw - twin.exact_rest[side].yaw)
+    from scipy.stats import chi2
+
+    for values, sd in ((np.array(dx), u.position_sd), (np.array(dyaw), u.yaw_sd)):
+        n = values.size
+        statistic = float(np.sum(values**2) / sd**2)
+        assert chi2.ppf(0.0005, n) < statistic < chi2.ppf(0.9995, n)
+
+
+def test_ranks_bins_and_band_by_hand():
+    draws = np.arange(10.0)[:, None] * np.ones((1, 13))
+    truth = np.full(13, 3.5)
+    assert ranks_of(truth, draws, [0, 7]) == {"a_deg": 4, "V_A": 4}
+    # 99 ranks spread over 0..99 (100 values) fill 10 bins of 10 values each
+    assert rank_counts(list(range(100)), 99) == [10] * 10
+    assert thinned(np.arange(1000.0)[:, None], 4)[:, 0].tolist() == [0.0, 250.0, 500.0, 750.0]
+    # POSTERIOR.md: for N = 100 the 95 % band of a 90 % interval's count is "about 84-96";
+    # the exact central band: P(X <= 83) = 0.021 < 0.025 and P(X >= 96) = 0.024 < 0.025
+    assert coverage_band(100, 0.90) == [84, 95]
+    assert coverage_band(200, 0.90) == [171, 188]
+
+
+def test_summary_counts_coverage_and_errors():
+    def twin(i: int, v: float, covered: bool) -> dict:
+        return {"index": i, "redraws": 1, "rank_draws": 99, "ranks": {"V_A": 10 * i},
+                "covered": {"V_A": {"50": covered, "90": True, "95": True}},
+                "truth": {"V_A": 10.0}, "posterior": {"V_A": {"median": v}},
+                "identification": {"parameters": {"V_A": 10.0 + i}},
+                "convergence": {"converged": i % 2 == 0}, "fit": {"misfit": False}}  # fmt: skip
+
+    summary = summarise_calibration([twin(i, 10.0 - i, i < 2) for i in range(4)])
+    v = summary["parameters"]["V_A"]
+    assert v["coverage"]["50"]["covered"] == 2 and v["coverage"]["90"]["covered"] == 4
+    assert v["coverage"]["90"]["band"] == coverage_band(4, 0.9)
+    assert v["rank_counts"][:4] == [1, 1, 1, 1]
+    assert v["point_error"]["median"] == pytest.approx(1.5)
+    assert v["posterior_median_error"]["median_abs"] == pytest.approx(1.5)
+    assert summary["converged"] == 2 and summary["redraws"] == 4
+
+
+# ---- the command and its fan-out --------------------------------------------------------------
+
+
+def test_reference_run_is_complete(reference):
+    record = json.loads(reference.read_text())
+    assert record["kind"] == "calibration" and record["partial"] is False
+    assert [t["index"] for t in record["twins"]] == [0, 1, 2]
+    assert record["scenario_sha256"] and record["scenario_document"]["name"] == "JARI 1"
+    v_a = record["calibration"]["parameters"]["V_A"]
+    assert sum(v_a["rank_counts"]) == 3 and v_a["coverage"]["90"]["band"] == [2, 3]
+    for twin in record["twins"]:
+        assert 0 <= twin["ranks"]["V_A"] <= twin["rank_draws"]
+        low, high = twin["posterior"]["V_A"]["interval_90"]
+        assert twin["covered"]["V_A"]["90"] == (low <= twin["truth"]["V_A"] <= high)
+        assert math.isfinite(twin["identification"]["cost"])
+    assert (reference.parent / "calibration.png").stat().st_size > 10_000
+
+
+def test_local_cluster_gives_the_same_calibration(reference, tmp_path):
+    out = tmp_path / "cluster"
+    assert main(["calibrate", str(JARI1), *TINY, "--workers", "2", "--out", str(out)]) == 0
+    record = json.loads((out / "calibration.json").read_text())
+    assert record["timings"]["fan_out"] == "local-cluster" and record["timings"]["workers"] == 2
+    assert comparable(out / "calibration.json") == comparable(reference)
+
+
+def test_dask_scheduler_and_worker_give_the_same_calibration(reference, tmp_path):
+    port = free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    log = (tmp_path / "dask.log").open("w")
+    scheduler = subprocess.Popen([str(DASK), "scheduler", "--host", "127.0.0.1", "--port",
+                                  str(port), "--no-dashboard"], stdout=log, stderr=log)
+    worker = subprocess.Popen([str(DASK), "worker", address, "--nthreads", "1", "--nworkers",
+                               "2", "--no-dashboard"], stdout=log, stderr=log)  # fmt: skip
+    try:
+        from distributed import Client
+
+        deadline = time.monotonic() + 60
+        client = None
+        while time.monotonic() < deadline:
+            try:
+                client = client or Client(address, timeout=2)
+                if len(client.scheduler_info()["workers"]) >= 2:
+                    break
+            except OSError:
+                pass
+            time.sleep(0.5)
+        assert client is not None, "the dask scheduler did not start"
+        client.close()
+        out = tmp_path / "external"
+        assert main(["calibrate", str(JARI1), *TINY, "--scheduler", address, "--out",
+                     str(out)]) == 0  # fmt: skip
+        assert json.loads((out / "calibration.json").read_text())["timings"]["fan_out"] == \
+            "scheduler"  # fmt: skip
+        assert comparable(out / "calibration.json") == comparable(reference)
+    finally:
+        for process in (worker, scheduler):
+            process.terminate()
+        for process in (worker, scheduler):
+            try:
+                process.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+        log.close()
+
+
+def test_sigterm_stops_cleanly_and_resume_completes_the_same_calibration(reference, tmp_path):
+    out = tmp_path / "stopped"
+    command = [sys.executable, "-m", "tools.cli", "calibrate", str(JARI1), *TINY, "--workers",
+               "1", "--out", str(out)]  # fmt: skip
+    process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 120
+    while not (out / "twins" / "twin-00000.json").exists() and time.monotonic() < deadline:
+        if process.poll() is not None:
+            break
+        time.sleep(0.1)
+    process.send_signal(signal.SIGTERM)
+    _, stderr = process.communicate(timeout=120)
+    if process.returncode == 0:
+        pytest.skip("the run finished before the signal arrived")
+    assert process.returncode == 130, stderr.decode()
+    assert b"Traceback" not in stderr
+    partial = json.loads((out / "calibration.json").read_text())
+    assert partial["partial"] is True and partial["interrupted_by"] == "SIGTERM"
+    assert 1 <= partial["twins_done"] < 3
+    # a new run refuses to mix with the old twins unless told
+    assert main(["calibrate", str(JARI1), *TINY, "--workers", "1", "--out", str(out)]) == 2
+    assert main(["calibrate", str(JARI1), *TINY, "--workers", "1", "--out", str(out),
+                 "--resume"]) == 0  # fmt: skip
+    resumed = json.loads((out / "calibration.json").read_text())
+    assert resumed["timings"]["resumed_twins"] == partial["twins_done"]
+    assert comparable(out / "calibration.json") == comparable(reference)
+    # other inputs: the checkpoint is refused, not mixed
+    other = [*TINY[:-3], "--seed", "4", "--quiet"]
+    assert main(["calibrate", str(JARI1), *other, "--workers", "1", "--out", str(out),
+                 "--resume"]) == 2  # fmt: skip
+
+
+@pytest.mark.parametrize("address, message", [
+    ("tcp://127.0.0.1:{port}", "no dask scheduler answered"),
+    ("not-an-address", "expected an address like tcp://HOST:PORT"),
+])  # fmt: skip
+def test_bad_scheduler_address_is_a_clear_error(tmp_path, capsys, address, message):
+    """Exit 2 with one message naming the address, nothing written, within the connect
+    timeout (timed in this process: the start-up of a fresh interpreter on a loaded machine
+    is not the command's doing)."""
+    import distributed  # noqa: F401  (imported before the clock starts: 9 s on a loaded machine)
+
+    address = address.format(port=free_port())
+    started = time.monotonic()
+    code = main(["calibrate", str(JARI1), *TINY, "--scheduler", address, "--out",
+                 str(tmp_path / "x")])  # fmt: skip
+    elapsed = time.monotonic() - started
+    err = capsys.readouterr().err
+    assert code == 2
+    assert message in err and address in err and "Traceback" not in err
+    assert elapsed < 15  # CONNECT_TIMEOUT = 5 s, plus slack for a loaded machine
+    assert not (tmp_path / "x").exists()
+
+
+def test_bad_scheduler_through_the_real_command_has_no_traceback(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "tools.cli", "calibrate", str(JARI1), *TINY,
+                           "--scheduler", "tcp://", "--out", str(tmp_path / "x")], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert done.stderr.startswith("error: --scheduler 'tcp://'")
