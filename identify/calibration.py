@@ -54,6 +54,7 @@ RANK_BINS = 10
 BAND_LEVEL = 0.95  # the binomial band of the coverage count (POSTERIOR.md)
 MAX_REDRAWS = 10_000  # give up on a prior that (almost) never gives a consistent crash
 ERROR_QUANTILES = (0.05, 0.5, 0.95)
+POINT_OPTIONS = IdentifyOptions(workers=1)  # crashrecon identify's defaults, in one process
 
 
 class CalibrationError(ValueError):
@@ -92,13 +93,16 @@ def make_twin(scenario: Scenario, i: int, seed: int) -> Twin:
     space = ParameterSpace.from_bounds(scenario.bounds)
     prior = JointPrior.from_specs(space, scenario.priors)
     rng = twin_rng(seed, i, 0)
-    for redraws in range(MAX_REDRAWS):
+    redraws = 0
+    for _ in range(MAX_REDRAWS):
         truth = prior.draw(rng, 1)
         batch = simulate_cases(scenario, truth)
         if not batch.consistent[0] or batch.rest is None:
+            redraws += 1
             continue
         rest = batch.rest
         if not (rest.at_rest["A"][0] and rest.at_rest["B"][0]):
+            redraws += 1
             continue
         exact = {s: Pose(float(rest.x[s][0]), float(rest.y[s][0]), float(rest.yaw[s][0]))
                  for s in SIDES}  # fmt: skip
@@ -140,7 +144,7 @@ def run_twin(
     i: int,
     seed: int,
     options: PosteriorOptions,
-    identify_options: IdentifyOptions = IdentifyOptions(workers=1),
+    identify_options: IdentifyOptions = POINT_OPTIONS,
     *,
     rank_draws: int = RANK_DRAWS,
     should_stop: Callable[[], bool] = lambda: False,
@@ -160,7 +164,7 @@ def run_twin(
     for k in free:
         name = PARAMETER_NAMES[k]
         x = posterior.draws[:, k]
-        entry = {"median": float(np.median(x))}
+        entry: dict[str, Any] = {"median": float(np.median(x))}
         covered[name] = {}
         for level in INTERVALS:
             low, high = np.quantile(x, [(1 - level) / 2, (1 + level) / 2])

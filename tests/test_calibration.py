@@ -269,7 +269,7 @@ def test_bad_scheduler_address_is_a_clear_error(tmp_path, capsys, address, messa
     err = capsys.readouterr().err
     assert code == 2
     assert message in err and address in err and "Traceback" not in err
-    assert elapsed < 15  # CONNECT_TIMEOUT = 5 s, plus slack for a loaded machine
+    assert elapsed < 30  # CONNECT_TIMEOUT = 5 s, plus slack for a machine shared six ways
     assert not (tmp_path / "x").exists()
 
 

@@ -27,8 +27,8 @@ from tools.progress import ProgressBar
 
 NAME = "calibrate"
 HELP = ("Simulation-based calibration of the posterior: N synthetic crashes of known truth, "
-        "coverage of the 50/90/95-percent intervals, rank histograms, and the point method's errors "
-        "on the same crashes (one dask task per twin).")  # fmt: skip
+        "coverage of the 50/90/95-percent intervals, rank histograms, and the point method's "
+        "errors on the same crashes (one dask task per twin).")  # fmt: skip
 TWINS_FOLDER = "twins"
 DEFAULTS = {"draws": 4000, "walkers": 64, "max_steps": 12000, "target_ess": 1000.0,
             "sobol_points": 4096, "identify_samples": 4096, "identify_evaluations": 800}
@@ -235,8 +235,8 @@ def run(args: argparse.Namespace) -> int:
             "point_method": "crashrecon identify on the twin (options under 'identify'); "
                             "error = answer - truth",  # fmt: skip
         },
-        "options": {"posterior": _options_dict(options), "identify": _options_dict(identify_options),
-                    "seed": args.seed},  # fmt: skip
+        "options": {"posterior": _options_dict(options),
+                    "identify": _options_dict(identify_options), "seed": args.seed},
         "priors": {name: spec.to_dict() for name, spec in scenario.priors.items()},
         "uncertainty": scenario.uncertainty.to_dict(),
         "bounds": {k: list(v) for k, v in scenario.bounds.items()},

@@ -1,0 +1,301 @@
+"""Calibration study of the posterior on two geometries: writes docs/calibration.md.
+
+    python tools/studies/calibration.py [--twins 100] [--budget default|reduced]
+        [--workers K | --scheduler ADDRESS] [--cases jari1,tbone] [--out DIR]
+        [--doc FILE] [--report-only]
+
+For each case it runs the very ``crashrecon calibrate`` command a user would
+type (printed in the document), resuming from the twins already finished in
+its output folder, then writes the coverage table against nominal with the
+binomial band, the rank histograms (docs/calibration_<case>.png) and the point
+method's errors beside the posterior's.  ``--report-only`` writes the document
+from the calibration.json files already there (also partial ones: the
+document says so).
+
+Budgets, stated in the document beside every number:
+
+* ``default``: the posterior's and the identification's own defaults (64
+  walkers, up to 12000 steps to a bulk ESS of 1000, a 4096-point start;
+  identify with 4096 samples and 10 starts of 800 evaluations): the issue's
+  target, 100 twins in 30 minutes on 2 cores;
+* ``reduced``: 32 walkers, 400 steps, a 1024-point start, identify with 1024
+  samples and 200 evaluations per start: what fits in an hour on a 2-core
+  machine shared with other work.  Such chains are not converged (R-hat well
+  above 1.01), so the table measures that budget, not the posterior's
+  calibration at its defaults.
+
+Printed targets (issue 11): the wall time for 100 twins and the coverage of
+the 90 % intervals of V_A and V_B.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+from tools.cli import main as crashrecon
+from tools.output import write_atomic
+
+BUDGETS: dict[str, list[str]] = {
+    "default": [],
+    "reduced": ["--walkers", "32", "--max-steps", "400", "--sobol-points", "1024", "--draws",
+                "2000", "--identify-samples", "1024", "--identify-evaluations", "200"],
+}  # fmt: skip
+CASES = {"jari1": "scenarios/jari1.yaml", "tbone": "scenarios/tbone.yaml"}
+SHOWN = ("V_A", "V_B", "a_deg", "e", "lambda", "f_A", "f_B", "dir_A_deg", "dir_B_deg",
+         "omega_A", "omega_B")  # fmt: skip
+
+
+def calibrate_command(case: str, out: Path, args: argparse.Namespace) -> list[str]:
+    where = ["--scheduler", args.scheduler] if args.scheduler else (
+        ["--workers", str(args.workers)] if args.workers else [])  # fmt: skip
+    return ["calibrate", CASES[case], "--twins", str(args.twins), *BUDGETS[args.budget],
+            "--seed", str(args.seed), *where, "--out", str(out / case), "--quiet"]  # fmt: skip
+
+
+def run_case(case: str, out: Path, args: argparse.Namespace) -> int:
+    command = calibrate_command(case, out, args)
+    if (out / case / "twins" / "manifest.json").exists():
+        command.append("--resume")
+    print("crashrecon " + " ".join(command), flush=True)
+    captured = io.StringIO()
+    with contextlib.redirect_stdout(captured):
+        code = crashrecon(command)
+    print(captured.getvalue(), flush=True)
+    return code
+
+
+# ---- the document -----------------------------------------------------------------------------
+
+
+def coverage_rows(record: dict) -> list[str]:
+    cal = record["calibration"]
+    n = cal["twins"]
+    rows = ["| parameter | 50 % | 90 % | 95 % | rank uniformity p |", "|---|---|---|---|---|"]
+    for name in SHOWN:
+        p = cal["parameters"].get(name)
+        if p is None:
+            continue
+        cells = []
+        for label in ("50", "90", "95"):
+            c = p["coverage"][label]
+            flag = {"within the band": "", "too many truths outside: overconfident": " (low)",
+                    "too few truths outside: too wide": " (high)"}[c["verdict"]]
+            cells.append(f"{c['covered']}/{n}{flag}")
+        uniform = "-" if p["rank_uniform_p"] is None else f"{p['rank_uniform_p']:.3f}"
+        rows.append(f"| {name} | " + " | ".join(cells) + f" | {uniform} |")
+    any_p = next(iter(cal["parameters"].values()))["coverage"]
+    bands = ", ".join(f"{label} %: {any_p[label]['band'][0]}-{any_p[label]['band'][1]}"
+                      for label in ("50", "90", "95"))  # fmt: skip
+    rows.append("")
+    rows.append(f"Binomial 95 % band of the covered count for {n} twins: {bands}. "
+                "(low) = below the band, too many truths outside: overconfident intervals; "
+                "(high) = above it: needlessly wide ones. The rank uniformity p is a "
+                "chi-square test of the 10-bin rank histogram (shown from 50 twins on).")
+    return rows
+
+
+def error_rows(record: dict) -> list[str]:
+    cal = record["calibration"]
+    rows = ["| parameter | point method: median error (5-95 %) | median abs | posterior "
+            "median: median error (5-95 %) | median abs |", "|---|---|---|---|---|"]  # fmt: skip
+    for name in SHOWN:
+        p = cal["parameters"].get(name)
+        if p is None:
+            continue
+        a, b = p["point_error"], p["posterior_median_error"]
+        rows.append(f"| {name} | {a['median']:+.3g} ({a['range_90'][0]:+.3g} to "
+                    f"{a['range_90'][1]:+.3g}) | {a['median_abs']:.3g} | {b['median']:+.3g} "
+                    f"({b['range_90'][0]:+.3g} to {b['range_90'][1]:+.3g}) | "
+                    f"{b['median_abs']:.3g} |")  # fmt: skip
+    return rows
+
+
+def verdicts(record: dict) -> list[str]:
+    """Which way coverage misses, per parameter (the 90 % interval)."""
+    cal = record["calibration"]
+    low = [n for n, p in cal["parameters"].items()
+           if p["coverage"]["90"]["verdict"].endswith("overconfident")]  # fmt: skip
+    high = [n for n, p in cal["parameters"].items()
+            if p["coverage"]["90"]["verdict"].endswith("too wide")]  # fmt: skip
+    lines = []
+    if low:
+        lines.append(f"90 % intervals below the band (overconfident): {', '.join(low)}.")
+    if high:
+        lines.append(f"90 % intervals above the band (too wide): {', '.join(high)}.")
+    if not low and not high:
+        lines.append("Every 90 % interval's coverage lies within the binomial band.")
+    return lines
+
+
+def twin_seconds(record: dict) -> list[float]:
+    return [float(t["timings"]["total_s"]) for t in record["twins"]]
+
+
+def convergence_line(record: dict) -> str:
+    twins = record["twins"]
+    r_hat = sorted(t["convergence"]["r_hat_max"] or float("nan") for t in twins)
+    ess = sorted(t["convergence"]["ess_min"] or float("nan") for t in twins)
+    mid = len(twins) // 2
+    cal = record["calibration"]
+    return (f"converged posteriors (R-hat <= 1.01 and ESS >= 400 for every parameter): "
+            f"{cal['converged']} of {cal['twins']}; median over twins of the largest R-hat "
+            f"{r_hat[mid]:.2f} and of the smallest bulk ESS {ess[mid]:.0f} (the ranks are "
+            f"taken among {cal['rank_draws']} thinned draws); fit misfits (no draw within "
+            f"the admissible errors): {cal['misfit']}; truths redrawn (physically "
+            f"inconsistent or never at rest): {cal['redraws']}")  # fmt: skip
+
+
+def case_section(case: str, record: dict, out: Path, doc: Path, args) -> list[str]:
+    picture = doc.parent / f"calibration_{case}.png"
+    source = out / case / "calibration.png"
+    if source.exists():
+        shutil.copyfile(source, picture)
+    seconds = twin_seconds(record)
+    mean = sum(seconds) / len(seconds)
+    t = record["timings"]
+    posterior = record["options"]["posterior"]
+    ident = record["options"]["identify"]
+    state = (f"**partial: {record['twins_done']} of {record['twins_requested']} twins**"
+             if record["partial"] else f"{record['twins_done']} twins")  # fmt: skip
+    lines = [
+        f"## {record['scenario_name']} (`{CASES[case]}`)",
+        "",
+        f"`crashrecon {' '.join(calibrate_command(case, out, args))}`",
+        "",
+        f"- {state}; budget per twin: posterior {posterior['walkers']} walkers, at most "
+        f"{posterior['max_steps']} steps (target ESS {posterior['target_ess']:g}), a "
+        f"{posterior['sobol_points']}-point start, {posterior['draws']} kept draws; "
+        f"identification {ident['samples']} samples, {ident['starts']} starts of at most "
+        f"{ident['max_evaluations']} evaluations.",
+        f"- {convergence_line(record)}.",
+        f"- time: {mean:.0f} s per twin on one worker (mean of {len(seconds)}); the last "
+        f"invocation ran on {t['workers']} worker(s) ({t['fan_out']}), {t['wall_s']:.0f} s "
+        f"wall, {t['resumed_twins']} twins taken from the checkpoint.",
+        "",
+        "Coverage of the central intervals (twins whose interval holds the truth):",
+        "",
+        *coverage_rows(record),
+        "",
+        *verdicts(record),
+        "",
+        f"![rank histograms and coverage]({picture.name})",
+        "",
+        "Errors against the truth, over the same twins: the identification's point answer "
+        "and the posterior median.",
+        "",
+        *error_rows(record),
+        "",
+    ]
+    return lines
+
+
+INTRO = """# Calibration: does a 90 % interval hold the truth 90 % of the time?
+
+Made by `python tools/studies/calibration.py` (simulation-based calibration, Talts et al. 2018;
+`shared/POSTERIOR.md`, "Calibration"). For each twin i (seeded by the seed and i alone) a true
+set of conditions is drawn from the scenario's prior on its bounds (draws the physics rejects
+are redrawn and counted: the posterior gives them zero likelihood, so the twins and the
+posterior share the prior restricted to physically consistent crashes that come to rest), its
+rest poses are simulated with the batch engine, noise from the scenario's error model is added
+(x, y ~ N(0, position_sd), yaw ~ N(0, yaw_sd)), and the posterior of that twin is sampled.
+The rank of each true value is counted among 99 posterior draws spread evenly over the kept
+draws (ranks 0-99, 10 bins); the 50/90/95 % central intervals come from all kept draws. The
+same twins are identified with the paper's point method (`crashrecon identify`), whose error
+is shown beside the posterior median's. Each twin is one task of `dask.distributed`
+(`tools/fanout.py`); the results do not depend on the number or kind of workers.
+"""
+
+
+def write_doc(records: dict[str, dict], out: Path, doc: Path, args) -> None:
+    lines = [INTRO]
+    budget = "reduced" if any(r["options"]["posterior"]["max_steps"] < 12000
+                              for r in records.values()) else "default"  # fmt: skip
+    if budget == "reduced":
+        lines += ["**This is not the issue's target run.** It ran at the reduced budget "
+                  "below (the posterior's defaults need about 200 000 simulated crashes per "
+                  "twin, some minutes each on this machine), and with fewer twins than the "
+                  "100 asked for: what fitted in an hour on a 2-core machine shared with "
+                  "other work. At this budget the chains are not converged, so the tables "
+                  "measure this budget's intervals, not the posterior's at its defaults; "
+                  "rerun with `--budget default --twins 100` for the real test.", ""]
+    for case, record in records.items():
+        lines += case_section(case, record, out, doc, args)
+    lines += [WHY, ""]
+    write_atomic(doc, ("\n".join(lines).rstrip() + "\n").encode())
+
+
+WHY = """## Reading the results
+
+A rank histogram is flat when the posterior is right, U-shaped (truths in the tails) when the
+intervals are too narrow, humped when they are too wide, and tilted when the posterior is
+biased. Two things in this machinery can make the intervals too narrow even when the model is
+right, and both are visible in the twin records of calibration.json:
+
+* **Unconverged chains.** The kept draws are the second half of the chain. With a few hundred
+  steps the differential-evolution ensemble has not forgotten its start (walkers drawn from a
+  tempered Sobol' pass over the prior), so the walkers still sit in the region of the best
+  points of that pass and the spread of the draws is the spread of the walkers, not of the
+  posterior: `r_hat_max` far above 1.01 and `ess_min` below the 99 draws the rank is taken
+  among. The cure is the budget (`--max-steps`, `--target-ess`), not the table.
+* **Separate modes.** An impact that can be explained two ways gives a posterior with two
+  clusters; a chain that found one of them gives intervals around it alone.
+
+The point method's errors beside the posterior median's answer the issue's second question:
+the identification returns one member of the set of conditions that fit, chosen by its search,
+so its error spreads over the whole evidence set (for the speeds, several m/s), while the
+posterior median sits near the middle of that set."""
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--twins", type=int, default=100)
+    parser.add_argument("--budget", choices=tuple(BUDGETS), default="default")
+    parser.add_argument("--seed", type=int, default=0)
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None)
+    where.add_argument("--scheduler", default=None)
+    parser.add_argument("--cases", default=",".join(CASES))
+    parser.add_argument("--out", default="out/calibration")
+    parser.add_argument("--doc", default="docs/calibration.md")
+    parser.add_argument("--report-only", action="store_true",
+                        help="write the document from the calibration.json files in --out")
+    args = parser.parse_args(argv)
+    out, doc = Path(args.out), Path(args.doc)
+    cases = [c.strip() for c in args.cases.split(",") if c.strip()]
+    records: dict[str, dict[str, Any]] = {}
+    for case in cases:
+        if not args.report_only:
+            run_case(case, out, args)
+        path = out / case / "calibration.json"
+        if path.exists():
+            records[case] = json.loads(path.read_text())
+    records = {c: r for c, r in records.items() if r["twins_done"]}
+    if not records:
+        print("no finished twins: nothing to report")
+        return 1
+    write_doc(records, out, doc, args)
+    for case, record in records.items():
+        seconds = twin_seconds(record)
+        workers = max(1, int(record["timings"]["workers"]))
+        per_100 = 100 * (sum(seconds) / len(seconds)) / workers
+        cal = record["calibration"]["parameters"]
+        n = record["twins_done"]
+        print(f"{case}_twins_done: {n}")
+        print(f"{case}_wall_100_twins_s: {per_100:.0f} (mean twin time x 100 / {workers} "
+              "worker(s), at this run's budget)")  # fmt: skip
+        for name in ("V_A", "V_B"):
+            c = cal[name]["coverage"]["90"]
+            print(f"{case}_coverage_90_{name}: {c['covered']}/{n} (band {c['band'][0]}-"
+                  f"{c['band'][1]}: {c['verdict']})")  # fmt: skip
+    print(f"wrote {doc}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
