@@ -148,14 +148,19 @@ def run_twin(
     *,
     rank_draws: int = RANK_DRAWS,
     should_stop: Callable[[], bool] = lambda: False,
-) -> dict[str, Any]:
-    """Everything calibration.json keeps of twin ``i`` (JSON-ready; timings under "timings")."""
+) -> dict[str, Any] | None:
+    """Everything calibration.json keeps of twin ``i`` (JSON-ready; timings under "timings").
+
+    None when ``should_stop`` cut the posterior short.
+    """
     started = time.perf_counter()
     twin = make_twin(scenario, i, seed)
     twin_options = dataclasses.replace(options, seed=derived_seed(seed, i))
     posterior = sample_posterior(twin.scenario, twin_options, bounds=scenario.bounds,
                                  should_stop=should_stop)  # fmt: skip
     posterior_s = time.perf_counter() - started
+    if posterior.partial:
+        return None  # stopped: a twin cut short is no result (the caller redoes it on resume)
     free = list(posterior.space.free)
     truth = twin.truth
     rank_sample = thinned(posterior.draws, rank_draws)

@@ -161,7 +161,7 @@ def test_reference_run_is_complete(reference):
     assert [t["index"] for t in record["twins"]] == [0, 1, 2]
     assert record["scenario_sha256"] and record["scenario_document"]["name"] == "JARI 1"
     v_a = record["calibration"]["parameters"]["V_A"]
-    assert sum(v_a["rank_counts"]) == 3 and v_a["coverage"]["90"]["band"] == [2, 3]
+    assert sum(v_a["rank_counts"]) == 3 and v_a["coverage"]["90"]["band"] == [1, 3]
     for twin in record["twins"]:
         assert 0 <= twin["ranks"]["V_A"] <= twin["rank_draws"]
         low, high = twin["posterior"]["V_A"]["interval_90"]

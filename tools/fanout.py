@@ -131,7 +131,7 @@ def fan_out(
                 if should_stop():
                     break
                 result = _call(function, task)
-                if should_stop():  # a task cut short is not a result
+                if should_stop() or result is None:  # a task cut short is not a result
                     break
                 results[i] = result
                 on_result(i, result)

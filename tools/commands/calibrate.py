@@ -103,7 +103,7 @@ def check_options(args: argparse.Namespace) -> None:
 # ---- the task (runs in a worker) --------------------------------------------------------------
 
 
-def twin_task(task: tuple) -> dict[str, Any]:
+def twin_task(task: tuple) -> dict[str, Any] | None:
     """One twin, from everything it needs; a module-level function, sent by reference."""
     from identify.calibration import run_twin
     from tools.fanout import stop_requested
