@@ -52,14 +52,15 @@ def calibration_figure(summary: dict, *, title: str):
         fractions = [parameters[p]["coverage"][label]["fraction"] for p in names]
         band = parameters[names[0]]["coverage"][label]["band"]
         nominal = parameters[names[0]]["coverage"][label]["nominal"]
-        ax.axvspan(band[0] / n, band[1] / n, color=colours[label], alpha=0.12, lw=0)
+        # the band drawn on each row, so the three levels' bands do not hide each other
+        ax.hlines(y, band[0] / n, band[1] / n, color=colours[label], alpha=0.25, lw=6)
         ax.axvline(nominal, color=colours[label], lw=0.8, ls="--")
         ax.plot(fractions, y, "o", color=colours[label], ms=5, label=f"{label} % interval")
     ax.set_yticks(np.arange(len(names)), names, fontsize=8)
     ax.invert_yaxis()
     ax.set_xlim(0.0, 1.02)
     ax.set_xlabel("share of twins whose interval holds the truth", fontsize=8)
-    ax.set_title("coverage against nominal (dashed), 95 % binomial band (shaded)", fontsize=9)
+    ax.set_title("coverage vs nominal (dashed), 95 % binomial band (bars)", fontsize=9)
     ax.legend(fontsize=7, loc="lower left")
     ax.tick_params(labelsize=7)
     fig.suptitle(title, fontsize=11)

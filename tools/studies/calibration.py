@@ -34,9 +34,12 @@ import argparse
 import contextlib
 import io
 import json
+import math
 import shutil
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from tools.cli import main as crashrecon
 from tools.output import write_atomic
@@ -137,6 +140,32 @@ def twin_seconds(record: dict) -> list[float]:
     return [float(t["timings"]["total_s"]) for t in record["twins"]]
 
 
+def truth_costs(record: dict) -> list[float]:
+    """Cost (paper eq. 6) of each twin's own truth against its noisy rest poses."""
+    admissible = record["scenario_document"]["admissible"]
+    position, yaw = float(admissible["position_m"]), float(admissible["yaw_deg"])
+    costs = []
+    for twin in record["twins"]:
+        total = 0.0
+        for side in ("A", "B"):
+            exact, measured = twin["exact_rest"][side], twin["measured_rest"][side]
+            total += math.hypot(measured["x_m"] - exact["x_m"],
+                                measured["y_m"] - exact["y_m"]) / position  # fmt: skip
+            total += abs(measured["yaw_deg"] - exact["yaw_deg"]) / yaw
+        costs.append(total)
+    return costs
+
+
+def expected_truth_cost(share: float = 0.5, count: int = 200_000) -> tuple[float, float]:
+    """Mean of eq. (6) at the truth, and P(cost <= 1), when the noise sd is ``share`` of the
+    admissible errors (the default error model): Monte Carlo, seeded."""
+    rng = np.random.default_rng(0)
+    position = np.hypot(rng.normal(0, share, (count, 2)), rng.normal(0, share, (count, 2)))
+    yaw = np.abs(rng.normal(0, share, (count, 2)))
+    cost = position.sum(axis=1) + yaw.sum(axis=1)
+    return float(cost.mean()), float(np.mean(cost <= 1.0))
+
+
 def convergence_line(record: dict) -> str:
     twins = record["twins"]
     r_hat = sorted(t["convergence"]["r_hat_max"] or float("nan") for t in twins)
@@ -166,7 +195,7 @@ def case_section(case: str, record: dict, out: Path, doc: Path, args) -> list[st
     lines = [
         f"## {record['scenario_name']} (`{CASES[case]}`)",
         "",
-        f"`crashrecon {' '.join(calibrate_command(case, out, args))}`",
+        f"`{' '.join(record['command_line'])}` (the last invocation, from calibration.json)",
         "",
         f"- {state}; budget per twin: posterior {posterior['walkers']} walkers, at most "
         f"{posterior['max_steps']} steps (target ESS {posterior['target_ess']:g}), a "
@@ -174,6 +203,9 @@ def case_section(case: str, record: dict, out: Path, doc: Path, args) -> list[st
         f"identification {ident['samples']} samples, {ident['starts']} starts of at most "
         f"{ident['max_evaluations']} evaluations.",
         f"- {convergence_line(record)}.",
+        f"- the twins' own truths against their noisy rest poses: cost (eq. 6) median "
+        f"{float(np.median(truth_costs(record))):.2f}, within the admissible errors (cost <= 1) "
+        f"in {sum(c <= 1 for c in truth_costs(record))} of {record['twins_done']} twins.",
         f"- time: {mean:.0f} s per twin on one worker (mean of {len(seconds)}); the last "
         f"invocation ran on {t['workers']} worker(s) ({t['fan_out']}), {t['wall_s']:.0f} s "
         f"wall, {t['resumed_twins']} twins taken from the checkpoint.",
@@ -226,7 +258,8 @@ def write_doc(records: dict[str, dict], out: Path, doc: Path, args) -> None:
                   "rerun with `--budget default --twins 100` for the real test.", ""]
     for case, record in records.items():
         lines += case_section(case, record, out, doc, args)
-    lines += [WHY, ""]
+    mean, inside = expected_truth_cost()
+    lines += [WHY.format(mean=mean, inside=100 * inside), ""]
     write_atomic(doc, ("\n".join(lines).rstrip() + "\n").encode())
 
 
@@ -249,7 +282,16 @@ right, and both are visible in the twin records of calibration.json:
 The point method's errors beside the posterior median's answer the issue's second question:
 the identification returns one member of the set of conditions that fit, chosen by its search,
 so its error spreads over the whole evidence set (for the speeds, several m/s), while the
-posterior median sits near the middle of that set."""
+posterior median sits near the middle of that set.
+
+**The fit check and the default error model disagree.** With noise sd = half the admissible
+errors (the default `uncertainty:`), the cost of eq. (6) *at the truth itself* has mean
+{mean:.2f} and is <= 1 in only {inside:.0f} % of data sets (Monte Carlo, both vehicles: two
+Rayleigh position errors and two half-normal yaw errors). So the posterior's verdict "no draw
+within the admissible errors" (`fit.misfit`) fires for many twins whose model is exactly right:
+with this error model the fit check should compare against the noise (e.g. a chi-square of the
+six normalised errors), not against cost <= 1. Reported, not changed here
+(identify/posterior.py belongs to the posterior's owner)."""
 
 
 def main(argv: list[str] | None = None) -> int:
