@@ -267,15 +267,16 @@ WHY = """## Reading the results
 
 A rank histogram is flat when the posterior is right, U-shaped (truths in the tails) when the
 intervals are too narrow, humped when they are too wide, and tilted when the posterior is
-biased. Two things in this machinery can make the intervals too narrow even when the model is
-right, and both are visible in the twin records of calibration.json:
+biased. Two things in the machinery, rather than the model, can bend it, and both are visible in
+the twin records of calibration.json (`convergence`, `ranks`):
 
-* **Unconverged chains.** The kept draws are the second half of the chain. With a few hundred
-  steps the differential-evolution ensemble has not forgotten its start (walkers drawn from a
-  tempered Sobol' pass over the prior), so the walkers still sit in the region of the best
-  points of that pass and the spread of the draws is the spread of the walkers, not of the
-  posterior: `r_hat_max` far above 1.01 and `ess_min` below the 99 draws the rank is taken
-  among. The cure is the budget (`--max-steps`, `--target-ess`), not the table.
+* **Unconverged chains.** The kept draws are the second half of the chain. A largest R-hat far
+  above 1.01 says the walkers have not mixed: the draws are then not draws from the posterior,
+  and their intervals may be too wide (walkers still spread as they started, over a tempered
+  Sobol' pass of the prior) or too narrow (walkers that all settled in one part of the
+  posterior). With a bulk ESS below the 99 draws the rank is taken among, the ranks are
+  counted among correlated draws. The cure is the budget (`--max-steps`, `--target-ess`), not
+  the table.
 * **Separate modes.** An impact that can be explained two ways gives a posterior with two
   clusters; a chain that found one of them gives intervals around it alone.
 
