@@ -35,6 +35,7 @@ import contextlib
 import io
 import json
 import math
+import os
 import shutil
 from pathlib import Path
 from typing import Any
@@ -256,6 +257,8 @@ def write_doc(records: dict[str, dict], out: Path, doc: Path, args) -> None:
                   "other work. At this budget the chains are not converged, so the tables "
                   "measure this budget's intervals, not the posterior's at its defaults; "
                   "rerun with `--budget default --twins 100` for the real test.", ""]
+    if args.note:
+        lines += [f"How this run was made: {args.note}", ""]
     for case, record in records.items():
         lines += case_section(case, record, out, doc, args)
     mean, inside = expected_truth_cost()
@@ -306,6 +309,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cases", default=",".join(CASES))
     parser.add_argument("--out", default="out/calibration")
     parser.add_argument("--doc", default="docs/calibration.md")
+    parser.add_argument("--note", default="",
+                        help="a paragraph on how this run was made (machine, load, stops)")
     parser.add_argument("--report-only", action="store_true",
                         help="write the document from the calibration.json files in --out")
     args = parser.parse_args(argv)
@@ -330,8 +335,11 @@ def main(argv: list[str] | None = None) -> int:
         cal = record["calibration"]["parameters"]
         n = record["twins_done"]
         print(f"{case}_twins_done: {n}")
+        cores = os.cpu_count() or 1
         print(f"{case}_wall_100_twins_s: {per_100:.0f} (mean twin time x 100 / {workers} "
               "worker(s), at this run's budget)")  # fmt: skip
+        print(f"{case}_wall_100_twins_on_{cores}_workers_s: {per_100 * workers / cores:.0f} "
+              "(extrapolated: twins are independent tasks)")  # fmt: skip
         for name in ("V_A", "V_B"):
             c = cal[name]["coverage"]["90"]
             print(f"{case}_coverage_90_{name}: {c['covered']}/{n} (band {c['band'][0]}-"
