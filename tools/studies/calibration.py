@@ -134,6 +134,14 @@ def verdicts(record: dict) -> list[str]:
         lines.append(f"90 % intervals above the band (too wide): {', '.join(high)}.")
     if not low and not high:
         lines.append("Every 90 % interval's coverage lies within the binomial band.")
+    n = cal["twins"]
+    band = next(iter(cal["parameters"].values()))["coverage"]["90"]["band"]
+    if band[1] >= n:
+        share = sum(p["coverage"]["90"]["covered"] for p in cal["parameters"].values()) / (
+            n * len(cal["parameters"]))  # fmt: skip
+        lines.append(f"With {n} twins the band of the 90 % count reaches {n}: intervals that "
+                     "are too wide cannot show as such. Over all parameters the 90 % intervals "
+                     f"held the truth in {100 * share:.0f} % of the cases.")  # fmt: skip
     return lines
 
 
