@@ -39,9 +39,9 @@ def test_schema_files_are_valid_draft_2020_12(path):
     Draft202012Validator.check_schema(schema)
 
 
-def test_every_output_kind_but_calibration_has_a_schema():
+def test_every_output_kind_has_a_schema():
     present = {p.name.removesuffix(".schema.json") for p in SCHEMA_FOLDER.glob("*.schema.json")}
-    assert set(SCHEMA_VERSIONS) - present == {"calibration"}  # calibration: format not fixed yet
+    assert set(SCHEMA_VERSIONS) - present == set()
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.name)
