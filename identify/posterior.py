@@ -73,7 +73,7 @@ class PosteriorOptions:
     seed: int = 0
     workers: int = 1
     target_ess: float = 1000.0  # [-] bulk ESS every free parameter must reach
-    max_steps: int = 12000  # budget of ensemble steps
+    max_steps: int = 6000  # budget of ensemble steps
     block: int = 200  # steps between convergence checks (and checkpoints)
     sobol_points: int = 4096  # the initial pass over the prior (a power of two)
 

@@ -34,7 +34,7 @@ from tools.terminal import print_findings
 NAME = "posterior"
 HELP = ("Sample the posterior distribution of the pre-impact conditions given the rest poses: "
         "medians, 90-percent intervals, probabilities, diagnostics and a fit check.")
-DEFAULTS = {"draws": 4000, "walkers": 64, "max_steps": 12000, "target_ess": 1000.0}
+DEFAULTS = {"draws": 4000, "walkers": 64, "max_steps": 6000, "target_ess": 1000.0}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -54,7 +54,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--exceed", action="append", default=[], metavar="NAME=VALUE",
                         help="report P(NAME > VALUE), e.g. V_A=13.89 (50 km/h); repeatable")
     parser.add_argument("--max-steps", type=int, default=DEFAULTS["max_steps"],
-                        help="budget of ensemble steps (default 12000)")  # fmt: skip
+                        help="budget of ensemble steps (default 6000)")  # fmt: skip
     parser.add_argument("--target-ess", type=float, default=DEFAULTS["target_ess"],
                         help="bulk ESS every free parameter must reach (default 1000)")
     parser.add_argument("--start-points", type=int, default=4096,
