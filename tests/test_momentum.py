@@ -637,6 +637,10 @@ def test_command_json_has_the_same_fields(capsys, method):
                                           "--method", method]  # fmt: skip
     for key in ("version", "versions", "seed"):
         record.pop(key)
+    # warnings in the {code, message, value} form of every JSON output (identify.findings)
+    warnings = record.pop("warnings")
+    assert all(set(w) == {"code", "message", "value"} for w in warnings)
+    expected.pop("warnings", None)
     assert record == json.loads(json.dumps(expected))
     if method == "runout":  # both side by side
         assert record["straight"] == json.loads(json.dumps(straight.to_dict()))
