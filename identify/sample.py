@@ -13,13 +13,23 @@ from scipy.stats import qmc
 from identify.space import ParameterSpace
 
 
+# 2**24 rows of 13 float64 are 1.7 GB and days of simulation: beyond it a
+# count is a typing error, and refusing it early beats a MemoryError later.
+MAX_SAMPLES_LOG2 = 24
+
+
 def check_sample_count(samples: int) -> int:
-    """log2 of ``samples``; a ValueError unless it is a power of two >= 2."""
+    """log2 of ``samples``; a ValueError unless it is a power of two in [2, 2**24]."""
     if samples < 2 or samples & (samples - 1):
+        # Integer arithmetic: a count typed with 25 digits must not overflow a float.
+        below = 1 << max(1, min(MAX_SAMPLES_LOG2, max(samples, 2).bit_length() - 1))
+        nearest = below if below >= samples or 2 * below - samples > samples - below else 2 * below
         raise ValueError(
             f"the number of samples must be a power of two (Sobol' balance), got {samples}; "
-            f"nearest: {1 << max(1, round(np.log2(max(samples, 2))))}"
+            f"nearest: {min(nearest, 1 << MAX_SAMPLES_LOG2)}"
         )
+    if samples.bit_length() - 1 > MAX_SAMPLES_LOG2:
+        raise ValueError(f"the number of samples must be at most 2**{MAX_SAMPLES_LOG2}, got {samples}")
     return samples.bit_length() - 1
 
 

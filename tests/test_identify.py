@@ -72,6 +72,11 @@ def test_sample_count_must_be_a_power_of_two():
     assert check_sample_count(4096) == 12
     with pytest.raises(ValueError, match=r"power of two .* got 1000; nearest: 1024"):
         check_sample_count(1000)
+    # A count too large for a float (found by the CLI fuzz) is refused, not overflowed.
+    with pytest.raises(ValueError, match=r"got 9{25}; nearest: 16777216"):
+        check_sample_count(int("9" * 25))
+    with pytest.raises(ValueError, match=r"at most 2\*\*24"):
+        check_sample_count(2**30)
 
 
 def test_sobol_samples_fill_the_box_and_respect_fixed_values():
