@@ -13,7 +13,9 @@ callables and a ``Checkpoint`` store from the command layer.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -24,10 +26,10 @@ import numpy as np
 from identify.evidence import EvidenceSet
 from identify.parallel import count_evaluation, run_ordered, stop_requested
 from identify.pareto import nearest_to_utopia, pareto_front
-from identify.refine import RefineResult, penalised_costs, refine
+from identify.refine import RefineResult, penalised_costs, refine, refine_lockstep
 from identify.sample import sobol_samples
 from identify.space import ParameterSpace
-from sim.batch import warm_up
+from sim.batch import kernel_threads, set_kernel_threads, warm_up
 from sim.case import simulate_cases
 from sim.scenario import Scenario
 
@@ -209,6 +211,10 @@ def run_refinement(
     done = sum(r.nfev for r in results if r is not None)
     progress("refinement", done, budget)
 
+    if options.engine == "batch":
+        return _refine_in_lockstep(scenario, space, stage, start_indices, todo, results, options,
+                                   checkpoint, should_stop, lambda n: progress("refinement",
+                                                                               done + n, budget))
     if options.workers <= 1:
         # in-process: stop mid-start and keep its best point so far
         for k in todo:
@@ -246,6 +252,55 @@ def run_refinement(
         on_tick=lambda evaluations: progress("refinement", done + evaluations, budget),
     )
     return results
+
+
+def _refine_in_lockstep(scenario, space, stage, start_indices, todo, results, options, checkpoint,
+                        should_stop, report) -> list[RefineResult | None]:  # fmt: skip
+    """Every unfinished start at once, one batch call per round, the kernel on the workers'
+    threads: the same answer as one start after another, whatever ``options.workers``."""
+    evaluations, lock = [0], threading.Lock()
+
+    def counted() -> None:
+        with lock:  # the search threads wake together after each round
+            evaluations[0] += 1
+
+    def finished(j: int, result: RefineResult) -> None:
+        k = todo[j]
+        with lock:
+            results[k] = result
+            if not result.stopped:  # a start cut short is redone on --resume
+                checkpoint.save(f"start-{k:02d}", _result_to_saved(result, int(start_indices[k])))
+
+    previous = kernel_threads()
+    set_kernel_threads(options.workers)
+    try:
+        starts = [(stage.rows[start_indices[k]], float(stage.costs[start_indices[k]])) for k in todo]
+        with _reporting(report, evaluations):
+            refine_lockstep(scenario, space, starts, max_evaluations=options.max_evaluations,
+                            should_stop=should_stop, on_evaluation=counted,
+                            on_finished=finished)  # fmt: skip
+    finally:
+        set_kernel_threads(previous)
+    return results
+
+
+@contextlib.contextmanager
+def _reporting(report: Callable[[int], None], evaluations: list[int]):
+    """Report ``evaluations[0]`` a few times a second from a side thread while the block runs."""
+    finished = threading.Event()
+
+    def loop() -> None:
+        while not finished.wait(0.25):
+            report(evaluations[0])
+
+    reporter = threading.Thread(target=loop, daemon=True)
+    reporter.start()
+    try:
+        yield
+    finally:
+        finished.set()
+        reporter.join()
+        report(evaluations[0])
 
 
 def _result_to_saved(result: RefineResult, index: int) -> dict[str, Any]:

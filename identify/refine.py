@@ -22,6 +22,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from identify.evidence import EvidenceSet
+from identify.lockstep import run_lockstep
 from identify.space import ParameterSpace
 from sim.case import CaseBatch, deformation_energy, simulate_cases
 from sim.scenario import Scenario
@@ -86,6 +87,60 @@ def refine(
     on_evaluation: Callable[[], None] = lambda: None,
 ) -> RefineResult:
     """Minimise eq. (6) from ``start_row`` with Nelder-Mead; keep the best point seen."""
+
+    def value_of_row(row: np.ndarray) -> float:
+        batch = simulate_cases(scenario, row[None, :], engine=engine)
+        return float(penalised_costs(scenario, batch)[0])
+
+    return _nelder_mead(space, start_row, start_cost, value_of_row, max_evaluations=max_evaluations,
+                        should_stop=should_stop, on_evaluation=on_evaluation)  # fmt: skip
+
+
+def refine_lockstep(
+    scenario: Scenario,
+    space: ParameterSpace,
+    starts: list[tuple[np.ndarray, float]],
+    *,
+    max_evaluations: int,
+    should_stop: Callable[[], bool] = lambda: False,
+    on_evaluation: Callable[[], None] = lambda: None,
+    on_finished: Callable[[int, RefineResult], None] = lambda index, result: None,
+) -> list[RefineResult]:
+    """``refine`` from every ``(start_row, start_cost)`` at once, on the batch engine.
+
+    The runs advance in lockstep (``identify.lockstep``): each round evaluates
+    one point of every unfinished run in one batch call.  Every run returns what
+    ``refine`` returns for its start alone; only the wall time changes.
+    ``on_finished(index, result)`` is called (from the run's thread) as each run
+    ends, so a finished start can be checkpointed before the others end.
+    """
+
+    def search(index: int, start: tuple[np.ndarray, float]):
+        def run(value_of_row: Callable[[np.ndarray], float]) -> RefineResult:
+            result = _nelder_mead(space, start[0], start[1], value_of_row,
+                                  max_evaluations=max_evaluations, should_stop=should_stop,
+                                  on_evaluation=on_evaluation)  # fmt: skip
+            on_finished(index, result)
+            return result
+
+        return run
+
+    def values_of_rows(rows: np.ndarray) -> np.ndarray:
+        return penalised_costs(scenario, simulate_cases(scenario, rows, engine="batch"))
+
+    return run_lockstep([search(i, start) for i, start in enumerate(starts)], values_of_rows)
+
+
+def _nelder_mead(
+    space: ParameterSpace,
+    start_row: np.ndarray,
+    start_cost: float,
+    value_of_row: Callable[[np.ndarray], float],
+    *,
+    max_evaluations: int,
+    should_stop: Callable[[], bool],
+    on_evaluation: Callable[[], None],
+) -> RefineResult:
     result = RefineResult(start_row=start_row, start_cost=start_cost, row=start_row.copy(),
                           cost=start_cost, nfev=0, nit=0, message="")  # fmt: skip
 
@@ -93,8 +148,7 @@ def refine(
         if should_stop():
             raise Stopped
         row = space.from_unit(unit)
-        batch = simulate_cases(scenario, row, engine=engine)
-        value = float(penalised_costs(scenario, batch)[0])
+        value = value_of_row(row[0])
         result.nfev += 1
         result.evidence.add(row, np.array([value]))
         if value < result.cost:

@@ -15,7 +15,9 @@ import pytest
 
 from identify.driver import IdentifyOptions, identify
 from identify.evidence import EvidenceSet
+from identify.lockstep import run_lockstep
 from identify.pareto import nearest_to_utopia, pareto_front
+from identify.refine import refine, refine_lockstep
 from identify.sample import check_sample_count, sobol_samples
 from identify.space import ParameterSpace
 from sim.case import row_to_named, simulate_case
@@ -173,3 +175,38 @@ def test_result_does_not_depend_on_the_number_of_workers():
     assert one.best_cost == two.best_cost
     assert np.array_equal(one.sampling.costs, two.sampling.costs)
     assert one.evidence.to_dict() == two.evidence.to_dict()
+
+
+def test_lockstep_refinement_gives_each_start_its_own_sequential_answer():
+    scenario = load_scenario(TWIN)
+    space = ParameterSpace.from_bounds(scenario.bounds)
+    rows = sobol_samples(space, 8, seed=1)
+    starts = [(rows[i], 1e9) for i in range(3)]
+    alone = [refine(scenario, space, row, c, max_evaluations=40) for row, c in starts]
+    together = refine_lockstep(scenario, space, starts, max_evaluations=40)
+    for a, b in zip(alone, together, strict=True):
+        assert (a.nfev, a.nit, a.message, a.evidence.count) == (b.nfev, b.nit, b.message,
+                                                                b.evidence.count)  # fmt: skip
+        assert a.cost == b.cost and np.array_equal(a.row, b.row)  # bit for bit
+
+
+def test_lockstep_stops_every_search_and_hands_on_a_failed_evaluation():
+    scenario = load_scenario(TWIN)
+    space = ParameterSpace.from_bounds(scenario.bounds)
+    rows = sobol_samples(space, 4, seed=2)
+    calls = [0]
+
+    def stop_after_ten() -> bool:
+        calls[0] += 1
+        return calls[0] > 10
+
+    stopped = refine_lockstep(scenario, space, [(rows[0], 1e9), (rows[1], 1e9)],
+                              max_evaluations=500, should_stop=stop_after_ten)  # fmt: skip
+    assert all(r.stopped and r.nfev < 500 for r in stopped)
+
+    def broken(batch):
+        raise RuntimeError("engine failed")
+
+    with pytest.raises(RuntimeError, match="engine failed"):
+        run_lockstep([lambda objective: objective(rows[0]), lambda objective: objective(rows[1])],
+                     broken)  # fmt: skip

@@ -92,9 +92,9 @@ def assert_valid_partial(record: dict, sig: signal.Signals) -> None:
     "sig, after, workers",
     [
         (signal.SIGINT, "sampling-0000.npz", 1),  # stopped in the sampling stage
-        (signal.SIGINT, "start-00.npz", 1),  # stopped inside the second Nelder-Mead start
+        (signal.SIGINT, "sampling-0003.npz", 1),  # sampled: stopped in the lockstep refinement
         (signal.SIGINT, "sampling-0001.npz", 2),  # the sampling pool, tasks in flight
-        (signal.SIGTERM, "sampling-0003.npz", 2),  # the refinement pool, just forked
+        (signal.SIGTERM, "sampling-0003.npz", 2),  # sampled: the refinement on two kernel threads
     ],
     ids=["sigint-sampling", "sigint-refinement", "sigint-workers", "sigterm-workers"],
 )

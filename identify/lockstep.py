@@ -1,0 +1,121 @@
+"""Several sequential searches in lockstep, their objective calls batched into one.
+
+A Nelder-Mead run asks for one point at a time, and one case through the batch
+engine costs almost as much Python overhead as sixty.  ``run_lockstep`` runs
+each search in its own thread; a search that asks for its objective blocks
+until every live search has asked too (or ended), and the whole round is then
+evaluated by one call of ``evaluate_rows`` in the calling thread.
+
+Each search still sees exactly the values it would see alone: a row's value is
+a pure function of the row (the batch engine advances every case by itself, in
+the same arithmetic, whatever else is in the batch), so running searches in
+lockstep changes the wall time and nothing else.  The threads never run
+numerical work at the same time (each waits while the batch is evaluated), so
+the GIL costs nothing here.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+
+class _Aborted(Exception):
+    """Raised in a waiting search when the batch evaluation failed in the caller."""
+
+
+class _Rounds:
+    """The meeting point: rows asked for, values handed back, searches still running."""
+
+    def __init__(self, searches: int) -> None:
+        self.condition = threading.Condition()
+        self.asked: dict[int, np.ndarray] = {}
+        self.answers: dict[int, float] = {}
+        self.running = searches
+        self.failed = False
+
+    def ask(self, k: int, row: np.ndarray) -> float:
+        with self.condition:
+            self.asked[k] = row
+            self.condition.notify_all()
+            while k not in self.answers:
+                if self.failed:
+                    raise _Aborted
+                self.condition.wait()
+            return self.answers.pop(k)
+
+    def ended(self) -> None:
+        with self.condition:
+            self.running -= 1
+            self.condition.notify_all()
+
+    def next_round(self) -> list[tuple[int, np.ndarray]] | None:
+        """Wait until every running search has asked; None once all have ended."""
+        with self.condition:
+            while len(self.asked) < self.running:
+                self.condition.wait()
+            if self.running == 0:
+                return None
+            batch = sorted(self.asked.items())  # by search index: a fixed row order
+            self.asked.clear()
+            return batch
+
+    def answer(self, batch: list[tuple[int, np.ndarray]], values: np.ndarray) -> None:
+        with self.condition:
+            for (k, _), value in zip(batch, values, strict=True):
+                self.answers[k] = float(value)
+            self.condition.notify_all()
+
+    def fail(self) -> None:
+        with self.condition:
+            self.failed = True
+            self.condition.notify_all()
+
+
+def run_lockstep(
+    searches: Sequence[Callable[[Callable[[np.ndarray], float]], Any]],
+    evaluate_rows: Callable[[np.ndarray], np.ndarray],
+) -> list[Any]:
+    """Run every ``search(objective)`` at once; their objectives share batched rounds.
+
+    ``search`` receives ``objective(row) -> float`` (``row`` a 1-D array) and
+    returns its result; ``evaluate_rows`` maps an (n, d) array to n values.
+    Results come back in the order of ``searches``.  An exception raised by a
+    search is re-raised here after the others have ended; one raised by
+    ``evaluate_rows`` ends every search and is re-raised too.
+    """
+    if not searches:
+        return []
+    rounds = _Rounds(len(searches))
+    results: list[Any] = [None] * len(searches)
+    errors: list[BaseException | None] = [None] * len(searches)
+
+    def body(k: int) -> None:
+        try:
+            results[k] = searches[k](lambda row: rounds.ask(k, np.asarray(row, dtype=float)))
+        except _Aborted:
+            pass
+        except BaseException as error:  # handed to the caller below
+            errors[k] = error
+        finally:
+            rounds.ended()
+
+    threads = [threading.Thread(target=body, args=(k,), daemon=True) for k in range(len(searches))]
+    for thread in threads:
+        thread.start()
+    try:
+        while (batch := rounds.next_round()) is not None:
+            rounds.answer(batch, evaluate_rows(np.vstack([row for _, row in batch])))
+    except BaseException:
+        rounds.fail()
+        raise
+    finally:
+        for thread in threads:
+            thread.join()
+    for error in errors:
+        if error is not None:
+            raise error
+    return results
