@@ -274,7 +274,8 @@ def _refine_in_lockstep(scenario, space, stage, start_indices, todo, results, op
     previous = kernel_threads()
     set_kernel_threads(options.workers)
     try:
-        starts = [(stage.rows[start_indices[k]], float(stage.costs[start_indices[k]])) for k in todo]
+        starts = [(stage.rows[start_indices[k]], float(stage.costs[start_indices[k]]))
+                  for k in todo]  # fmt: skip
         with _reporting(report, evaluations):
             refine_lockstep(scenario, space, starts, max_evaluations=options.max_evaluations,
                             should_stop=should_stop, on_evaluation=counted,

@@ -17,8 +17,8 @@ shared/POSTERIOR.md states the model; here it is in small named pieces:
   moves (80 % DE, 20 % DE snooker: ter Braak & Vrugt 2008; these mix across
   separate modes, which the default stretch move does poorly here), in blocks
   of steps until every free parameter reaches the target ESS with R-hat <=
-  1.01, or the step budget runs out.  The first half of the chain is warm-up
-  and discarded (Gelman et al., BDA3 section 11.4).
+  1.01, or the step budget runs out.  The first quarter of the chain is
+  warm-up and discarded (``WARM_UP_FRACTION``).
 * ``summarise``: medians, central intervals, exceedance probabilities, the
   fit check and a check for separate clusters, from the kept draws.
 
@@ -44,6 +44,7 @@ from scipy.stats import qmc
 from identify.diagnostics import ess_bulk, mcse_median, rhat_rank
 from identify.driver import Checkpoint, NoCheckpoint
 from identify.evidence import ADMISSIBLE_COST
+from identify.posterior_options import PosteriorOptions
 from identify.priors import JointPrior
 from identify.space import ParameterSpace
 from sim.batch import kernel_threads, set_kernel_threads
@@ -54,6 +55,13 @@ from sim.scenario import Scenario
 from sim.scenario_priors import Uncertainty
 
 SAMPLER = "emcee"
+# The warm-up discarded from the start of the chain.  The walkers start in the typical set
+# (a tempered Sobol' pass), so the transient is short: on JARI 1 (24 walkers, 8000 steps)
+# the R-hat over the last three quarters is below the one over the last half at every
+# length from 1000 steps on (1.081 against 1.124 at 1000, 1.011 against 1.018 at 8000),
+# which a transient left in the kept part would reverse.  BDA3's rule, a half, is safe but
+# doubles the cost of the convergence rule.
+WARM_UP_FRACTION = 0.25
 R_HAT_MAX = 1.01  # [-] convergence rule of POSTERIOR.md (Vehtari et al. 2021)
 ESS_MIN = 400  # [-] per free parameter, before calling a posterior converged
 INTERVALS = (0.50, 0.90, 0.95)
@@ -64,18 +72,6 @@ QUANTILE_EDGE = 1e-9  # Sobol' quantiles kept this far inside (0, 1): finite log
 # are separate modes (Ashman, Bird & Zepf 1994: D > 2 for a clean separation)
 CLUSTER_SEPARATION = 2.0
 MIN_CLUSTER_SHARE = 0.05  # [-] a "cluster" of fewer draws is an outlier, not a mode
-
-
-@dataclass(frozen=True)
-class PosteriorOptions:
-    draws: int = 4000  # kept draws (draws.csv), thinned from the post-warm-up chain
-    walkers: int = 64
-    seed: int = 0
-    workers: int = 1
-    target_ess: float = 1000.0  # [-] bulk ESS every free parameter must reach
-    max_steps: int = 6000  # budget of ensemble steps
-    block: int = 200  # steps between convergence checks (and checkpoints)
-    sobol_points: int = 4096  # the initial pass over the prior (a power of two)
 
 
 # ---- the model --------------------------------------------------------------------------------
@@ -286,6 +282,11 @@ class Chain:
         return chain, state
 
 
+def warm_up_steps(steps: int) -> int:
+    """Steps discarded from the start of a chain of ``steps`` steps."""
+    return int(steps * WARM_UP_FRACTION)
+
+
 @dataclass(frozen=True)
 class Convergence:
     burn_in: int
@@ -308,13 +309,13 @@ class Convergence:
 
 
 def check_convergence(chain: Chain, transform: BoxTransform) -> Convergence:
-    """Diagnostics of every free parameter over the second half of the chain.
+    """Diagnostics of every free parameter over the chain after its warm-up.
 
     Computed on the parameters themselves (not the unbounded coordinates): the
     rank-based diagnostics do not change under a monotone map, except the
     median's Monte Carlo error, which must be in the parameter's units.
     """
-    burn_in = chain.steps // 2
+    burn_in = warm_up_steps(chain.steps)
     kept = chain.u[burn_in:]
     rows = transform.rows(kept.reshape(-1, kept.shape[2])).reshape(kept.shape[0], kept.shape[1],
                                                                    -1)  # fmt: skip
@@ -444,7 +445,7 @@ def _done(convergence: Convergence | None, options: PosteriorOptions) -> bool:
 def keep_draws(posterior: Posterior, transform: BoxTransform) -> None:
     """The post-warm-up chain, flattened step by step and thinned to about ``draws`` rows."""
     chain = posterior.chain
-    burn_in = chain.steps // 2
+    burn_in = warm_up_steps(chain.steps)
     u = chain.u[burn_in:].reshape(-1, chain.u.shape[2])
     blobs = chain.blobs[burn_in:].reshape(-1, BLOB_WIDTH)
     thin = max(1, u.shape[0] // max(posterior.options.draws, 1))
@@ -616,7 +617,7 @@ def diagnostics(posterior: Posterior) -> dict[str, Any]:
         level = autocorr_log.level
         autocorr_log.setLevel(logging.ERROR)
         try:
-            tau = emcee.autocorr.integrated_time(chain.u[steps // 2 :], quiet=True)
+            tau = emcee.autocorr.integrated_time(chain.u[warm_up_steps(steps) :], quiet=True)
         finally:
             autocorr_log.setLevel(level)
         autocorr = {PARAMETER_NAMES[i]: float(t) for i, t in zip(posterior.space.free, tau,
@@ -627,7 +628,7 @@ def diagnostics(posterior: Posterior) -> dict[str, Any]:
                    "DESnookerMove, vectorised",  # fmt: skip
         "walkers": posterior.options.walkers,
         "steps": steps,
-        "burn_in": steps // 2,
+        "burn_in": warm_up_steps(steps),
         "thin": posterior.thin,
         "kept_draws": int(posterior.draws.shape[0]),
         "evaluations": posterior.evaluations,
@@ -640,6 +641,7 @@ def diagnostics(posterior: Posterior) -> dict[str, Any]:
         "target_ess": posterior.options.target_ess,
         "converged": bool(conv.converged) if conv else False,
         "rule": f"converged when every free parameter has rank-normalised split R-hat <= "
-                f"{R_HAT_MAX} and bulk ESS >= {ESS_MIN} (walkers as chains, second half of the "
-                "chain); sampling continues to the target ESS or the step budget",
+                f"{R_HAT_MAX} and bulk ESS >= {ESS_MIN} (walkers as chains, after a warm-up of "
+                f"{WARM_UP_FRACTION:.0%} of the steps); sampling continues to the target ESS or "
+                "the step budget",
     }

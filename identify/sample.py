@@ -12,7 +12,6 @@ from scipy.stats import qmc
 
 from identify.space import ParameterSpace
 
-
 # 2**24 rows of 13 float64 are 1.7 GB and days of simulation: beyond it a
 # count is a typing error, and refusing it early beats a MemoryError later.
 MAX_SAMPLES_LOG2 = 24
@@ -29,7 +28,8 @@ def check_sample_count(samples: int) -> int:
             f"nearest: {min(nearest, 1 << MAX_SAMPLES_LOG2)}"
         )
     if samples.bit_length() - 1 > MAX_SAMPLES_LOG2:
-        raise ValueError(f"the number of samples must be at most 2**{MAX_SAMPLES_LOG2}, got {samples}")
+        raise ValueError(f"the number of samples must be at most 2**{MAX_SAMPLES_LOG2}, "
+                         f"got {samples}")  # fmt: skip
     return samples.bit_length() - 1
 
 

@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from identify.posterior_options import PosteriorOptions
 from sim.conditions import PARAMETER_NAMES
 from sim.scenario import Scenario, load_scenario
 from tools.commands.identify import StopFlag
@@ -30,8 +31,11 @@ HELP = ("Simulation-based calibration of the posterior: N synthetic crashes of k
         "coverage of the 50/90/95-percent intervals, rank histograms, and the point method's "
         "errors on the same crashes (one dask task per twin).")  # fmt: skip
 TWINS_FOLDER = "twins"
-DEFAULTS = {"draws": 4000, "walkers": 64, "max_steps": 12000, "target_ess": 1000.0,
-            "sobol_points": 4096, "identify_samples": 4096, "identify_evaluations": 800}
+_POSTERIOR = PosteriorOptions()
+DEFAULTS = {"draws": _POSTERIOR.draws, "walkers": _POSTERIOR.walkers,
+            "max_steps": _POSTERIOR.max_steps, "target_ess": _POSTERIOR.target_ess,
+            "sobol_points": _POSTERIOR.sobol_points, "identify_samples": 4096,
+            "identify_evaluations": 800}  # fmt: skip
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -58,9 +62,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     budget = parser.add_argument_group("posterior budget of each twin (crashrecon posterior's "
                                        "options; smaller is faster and less converged)")
     budget.add_argument("--walkers", type=int, default=DEFAULTS["walkers"],
-                        help="ensemble walkers (default 64)")  # fmt: skip
+                        help=f"ensemble walkers (default {_POSTERIOR.walkers})")  # fmt: skip
     budget.add_argument("--max-steps", type=int, default=DEFAULTS["max_steps"],
-                        help="budget of ensemble steps (default 12000)")  # fmt: skip
+                        help=f"budget of ensemble steps (default {_POSTERIOR.max_steps})")
     budget.add_argument("--target-ess", type=float, default=DEFAULTS["target_ess"],
                         help="bulk ESS every free parameter must reach (default 1000)")
     budget.add_argument("--sobol-points", type=int, default=DEFAULTS["sobol_points"],
@@ -160,7 +164,6 @@ class TwinStore:
 def run(args: argparse.Namespace) -> int:
     from identify.calibration import CalibrationError, summarise_calibration
     from identify.driver import IdentifyOptions
-    from identify.posterior import PosteriorOptions
     from tools.fanout import fan_out
 
     check_options(args)

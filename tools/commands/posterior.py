@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from identify.posterior_options import PosteriorOptions
 from identify.sample import check_sample_count
 from sim.conditions import PARAMETER_NAMES, PARAMETER_UNITS
 from sim.scenario import Scenario, load_scenario
@@ -34,16 +35,18 @@ from tools.terminal import print_findings
 NAME = "posterior"
 HELP = ("Sample the posterior distribution of the pre-impact conditions given the rest poses: "
         "medians, 90-percent intervals, probabilities, diagnostics and a fit check.")
-DEFAULTS = {"draws": 4000, "walkers": 64, "max_steps": 6000, "target_ess": 1000.0}
+_DEFAULT = PosteriorOptions()
+DEFAULTS = {"draws": _DEFAULT.draws, "walkers": _DEFAULT.walkers, "max_steps": _DEFAULT.max_steps,
+            "target_ess": _DEFAULT.target_ess}  # fmt: skip
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", help="scenario YAML file (priors: and uncertainty: are read)")
     parser.add_argument("--draws", type=int, default=DEFAULTS["draws"],
-                        help="kept draws written to draws.csv (default 4000)")  # fmt: skip
+                        help=f"kept draws written to draws.csv (default {_DEFAULT.draws})")
     parser.add_argument("--walkers", type=int, default=DEFAULTS["walkers"],
-                        help="ensemble walkers (default 64, at least twice the free "
-                        "parameters)")  # fmt: skip
+                        help=f"ensemble walkers (default {_DEFAULT.walkers}, at least twice "
+                        "the free parameters)")  # fmt: skip
     parser.add_argument("--seed", type=int, default=0, help="seed of every random choice")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                         help="threads of the run-out kernel (default: all cores); the draws do "
@@ -54,9 +57,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--exceed", action="append", default=[], metavar="NAME=VALUE",
                         help="report P(NAME > VALUE), e.g. V_A=13.89 (50 km/h); repeatable")
     parser.add_argument("--max-steps", type=int, default=DEFAULTS["max_steps"],
-                        help="budget of ensemble steps (default 6000)")  # fmt: skip
+                        help=f"budget of ensemble steps (default {_DEFAULT.max_steps})")
     parser.add_argument("--target-ess", type=float, default=DEFAULTS["target_ess"],
-                        help="bulk ESS every free parameter must reach (default 1000)")
+                        help="bulk ESS every free parameter must reach (default "
+                        f"{_DEFAULT.target_ess:.0f})")  # fmt: skip
     parser.add_argument("--start-points", type=int, default=4096,
                         help="Sobol' points of the starting pass over the prior, a power of two "
                         "(default 4096)")  # fmt: skip
@@ -122,7 +126,6 @@ def seed_rows_from(path: str, scenario: Scenario) -> np.ndarray:
 
 
 def run(args: argparse.Namespace) -> int:
-    from identify.posterior import PosteriorOptions
 
     check_options(args)
     scenario = load_scenario(args.scenario)

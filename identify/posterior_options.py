@@ -1,0 +1,20 @@
+"""The posterior's budget and seed, light to import (the command line reads its defaults)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class PosteriorOptions:
+    draws: int = 4000  # kept draws (draws.csv), thinned from the post-warm-up chain
+    # 24 walkers, just above the 2 x 11 an ensemble needs: R-hat (walkers as chains) needs
+    # every walker's own chain to be long, so fewer, longer walkers converge for less
+    # (JARI 1: 24 walkers reach R-hat 1.011 at 8000 steps; 64 walkers were at 1.03 at 4000)
+    walkers: int = 24
+    seed: int = 0
+    workers: int = 1
+    target_ess: float = 1000.0  # [-] bulk ESS every free parameter must reach
+    max_steps: int = 12000  # budget of ensemble steps
+    block: int = 200  # steps between convergence checks (and checkpoints)
+    sobol_points: int = 4096  # the initial pass over the prior (a power of two)
