@@ -194,7 +194,8 @@ def run_twin(
         "rank_draws": int(rank_sample.shape[0]),
         "covered": covered,
         "fit": {"misfit": fit["misfit"], "fraction_admissible": fit["fraction_admissible"],
-                "best_cost": fit["best_cost"]},  # fmt: skip
+                "best_cost": fit["best_cost"],
+                "error_model_consistent": fit["error_model_check"]["consistent"]},  # fmt: skip
         "convergence": {
             "converged": bool(conv.converged) if conv else False,
             "ess_min": conv.ess_min if conv else None,
@@ -277,6 +278,9 @@ def summarise_calibration(twins: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "band_level": BAND_LEVEL,
         "converged": converged,
         "misfit": sum(bool(t["fit"]["misfit"]) for t in twins),
+        # twins whose best draw the error model cannot explain (p < 0.01): false alarms, since
+        # every twin's model is right
+        "error_model_misfit": sum(not t["fit"].get("error_model_consistent", True) for t in twins),
         "redraws": sum(int(t["redraws"]) for t in twins),
         "parameters": parameters,
     }

@@ -39,7 +39,7 @@ from typing import Any
 import emcee
 import numpy as np
 from scipy.cluster.vq import kmeans2
-from scipy.stats import qmc
+from scipy.stats import chi2, qmc
 
 from identify.diagnostics import ess_bulk, mcse_median, rhat_rank
 from identify.driver import Checkpoint, NoCheckpoint
@@ -71,6 +71,7 @@ QUANTILE_EDGE = 1e-9  # Sobol' quantiles kept this far inside (0, 1): finite log
 # two clusters whose centres lie this many pooled sd apart along the line joining them
 # are separate modes (Ashman, Bird & Zepf 1994: D > 2 for a clean separation)
 CLUSTER_SEPARATION = 2.0
+MISFIT_P = 0.01  # [-] below it, the best fit's rest errors are not noise of the stated size
 MIN_CLUSTER_SHARE = 0.05  # [-] a "cluster" of fewer draws is an outlier, not a mode
 
 
@@ -529,10 +530,19 @@ def fit_check(posterior: Posterior) -> dict[str, Any]:
     admissible = float(np.mean(costs <= ADMISSIBLE_COST)) if costs.size else 0.0
     misfit = not bool(np.any(costs <= ADMISSIBLE_COST))
     best = float(np.min(costs)) if costs.size else float("inf")
-    if misfit:
+    noise = error_model_check(blobs[:, 6])
+    if misfit and noise["consistent"]:
         message = (f"no posterior draw puts both vehicles within the admissible errors (best "
-                   f"cost {best:.3g} > 1): the data, the reading of the data or the model is "
-                   "wrong; the intervals describe a model that does not fit")  # fmt: skip
+                   f"cost {best:.3g} > 1), but the best draw's errors are what the error model "
+                   f"expects (chi-square {noise['chi2_best']:.3g} on 6, p = "
+                   f"{noise['p_value']:.2g}): the allowance is exceeded by noise of the size "
+                   "the uncertainty states, not shown to be a model failure")  # fmt: skip
+    elif misfit:
+        message = (f"no posterior draw puts both vehicles within the admissible errors (best "
+                   f"cost {best:.3g} > 1), and the error model cannot explain the gap either "
+                   f"(chi-square {noise['chi2_best']:.3g} on 6, p = {noise['p_value']:.2g}): "
+                   "the data, the reading of the data or the model is wrong; the intervals "
+                   "describe a model that does not fit")  # fmt: skip
     elif admissible < 0.5:
         message = (f"{100 * admissible:.0f} % of the draws reproduce both rest poses within the "
                    "admissible errors: the model fits, but only in part of the posterior")
@@ -543,7 +553,27 @@ def fit_check(posterior: Posterior) -> dict[str, Any]:
                  for k, column in enumerate(ERROR_COLUMNS)} if costs.size else {}  # fmt: skip
     return {"best_cost": best, "median_cost": float(np.median(costs)) if costs.size else None,
             "fraction_admissible": admissible, "misfit": misfit, "message": message,
-            "rest_error_quantiles_5_50_95": quantiles}  # fmt: skip
+            "error_model_check": noise, "rest_error_quantiles_5_50_95": quantiles}  # fmt: skip
+
+
+def error_model_check(log_likelihood: np.ndarray) -> dict[str, Any]:
+    """Could the error model alone explain the best fit's rest errors?
+
+    At the true conditions -2 log L is a chi-square on the 6 normalised rest
+    errors; the best of the draws fits at least about as well (11 unknowns
+    adjust to the noise), so P(chi-square_6 > -2 max log L) over-states the p
+    of a correct model: below ``MISFIT_P`` the gap is not noise.  ``misfit``
+    (no draw within the admissible errors) fires on most correct models with
+    the default sd (half the admissible errors: the cost of eq. 6 at the truth
+    is above 1 in 97 % of data sets, docs/calibration.md); this test does not.
+    """
+    finite = log_likelihood[np.isfinite(log_likelihood)]
+    if finite.size == 0:
+        return {"chi2_best": None, "dof": 6, "p_value": None, "consistent": False}
+    chi2_best = float(-2.0 * finite.max())
+    p_value = float(chi2.sf(chi2_best, 6))
+    return {"chi2_best": chi2_best, "dof": 6, "p_value": p_value,
+            "consistent": p_value >= MISFIT_P}  # fmt: skip
 
 
 def find_clusters(posterior: Posterior) -> dict[str, Any]:

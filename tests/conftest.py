@@ -25,6 +25,7 @@ import pytest
 import yaml
 from fuzzing import OUTCOMES, PROFILE, TALLY
 from schemas import check_outputs_under
+from scipy.stats import chi2
 
 from sim.scenario import Scenario, load_scenario
 from sim.vehicle import MassProperties, Vehicle
@@ -111,7 +112,8 @@ PROVENANCE_KEYS = ("version", "versions", "seed", "command_line", "scenario", "s
                    "scenario_document")
 
 
-def posterior_record(identified: dict, *, converged: bool = True, misfit: bool = False) -> dict:
+def posterior_record(identified: dict, *, converged: bool = True, misfit: bool = False,
+                     noise_p: float = 0.0001) -> dict:  # fmt: skip
     """A posterior.json of the lead's schema (POSTERIOR.md), around an identify result.
 
     Hand-made (the sampler is another issue): the report must render whatever
@@ -138,7 +140,9 @@ def posterior_record(identified: dict, *, converged: bool = True, misfit: bool =
         "exceedance": {"V_A>13.89": 0.31, "V_B>8.33": 0.07},
         "fit": {"best_cost": 3.1 if misfit else 0.4, "median_cost": 5.2 if misfit else 0.9,
                 "fraction_admissible": 0.0 if misfit else 0.62, "misfit": misfit,
-                "message": "no draw within the admissible errors" if misfit else "ok"},
+                "message": "no draw within the admissible errors" if misfit else "ok",
+                "error_model_check": {"chi2_best": float(chi2.isf(noise_p, 6)), "dof": 6,
+                                      "p_value": noise_p, "consistent": noise_p >= 0.01}},
         "diagnostics": {"sampler": "emcee", "walkers": 32, "steps": 2000, "burn_in": 500,
                         "thin": 5, "evaluations": 64000, "acceptance": 0.31,
                         "autocorr_time": 48.0, "ess_min": 812.0 if converged else 41.0,

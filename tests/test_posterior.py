@@ -20,6 +20,7 @@ from identify.posterior import (
     PosteriorOptions,
     RestLikelihood,
     _two_normal_mixture,
+    error_model_check,
     sample_posterior,
     summarise,
 )
@@ -295,3 +296,16 @@ def test_truncated_normal_log_pdf_equals_scipys():
     reference = truncnorm((17 - 47) / 3, (77 - 47) / 3, loc=47, scale=3).logpdf(x)
     assert prior.log_pdf(x) == pytest.approx(reference, abs=1e-12)
     assert prior.log_pdf(np.array([16.9, 77.1])).tolist() == [-np.inf, -np.inf]
+
+
+def test_error_model_check_flags_a_correct_model_about_one_time_in_a_hundred():
+    # -2 log L at the truth is a chi-square on the 6 normalised rest errors: with the true
+    # conditions as the best draw, the check must fire in about 1 % of noisy data sets
+    rng = np.random.default_rng(5)
+    z = rng.standard_normal((20000, 6))
+    fired = np.mean([not error_model_check(np.array([-0.5 * np.sum(r * r)]))["consistent"]
+                     for r in z])  # fmt: skip
+    assert 0.007 < fired < 0.013
+    # errors of 3 sd on every one of the six numbers are no noise
+    assert error_model_check(np.array([-0.5 * 6 * 9.0, -np.inf]))["consistent"] is False
+    assert error_model_check(np.array([-np.inf]))["p_value"] is None

@@ -136,14 +136,17 @@ def test_animation_data_is_in_the_page(full_report):
     assert "extrapolated backwards" in html
 
 
-@pytest.mark.parametrize(("converged", "misfit", "expected"), [
-    (False, False, "The sampler did not converge"),
-    (True, True, "The model does not reproduce the evidence"),
+@pytest.mark.parametrize(("converged", "misfit", "noise_p", "expected"), [
+    (False, False, 0.5, "The sampler did not converge"),
+    (True, True, 0.0001, "The model does not reproduce the evidence"),
+    # outside the paper's allowance, but by what the stated uncertainty allows: a warning
+    (True, True, 0.5, "about what the stated measurement uncertainty allows"),
 ])  # fmt: skip
-def test_posterior_warning_boxes(report_inputs, tmp_path, converged, misfit, expected):
+def test_posterior_warning_boxes(report_inputs, tmp_path, converged, misfit, noise_p, expected):
     identified = json.loads((report_inputs["identify"] / "result.json").read_text())
     path = tmp_path / "posterior.json"
-    path.write_text(json.dumps(posterior_record(identified, converged=converged, misfit=misfit)))
+    record = posterior_record(identified, converged=converged, misfit=misfit, noise_p=noise_p)
+    path.write_text(json.dumps(record))
     html = report_html(load_records([str(path)]), report_command="crashrecon report x")
     assert expected in html
     assert 'class="box warning"' in html or 'class="box bad"' in html

@@ -209,7 +209,16 @@ def posterior_verdict(data: Mapping) -> str:
     note = str(fit.get("message") or "")
     message = "" if note.lower() in ("", "ok") else f"The sampler says: {escape(note)}"
     out = []
-    if fit.get("misfit") or (isinstance(fraction, int | float) and fraction <= 0):
+    noise = fit.get("error_model_check") or {}
+    if fit.get("misfit") and noise.get("consistent"):
+        out.append(box("warning", [
+            "<b>No posterior draw is within the admissible errors</b> (best cost "
+            f"{number(best)}, where &#8804; {ADMISSIBLE_COST:g} is the paper's allowance), but "
+            "the best draw misses the measured rest poses by about what the stated measurement "
+            f"uncertainty allows (chi-square {number(noise.get('chi2_best'))} on 6, p = "
+            f"{number(noise.get('p_value'))}): read the intervals with that allowance in mind.",
+            message]))  # fmt: skip
+    elif fit.get("misfit") or (isinstance(fraction, int | float) and fraction <= 0):
         out.append(box("bad", [
             "<b>The model does not reproduce the evidence.</b> No posterior draw puts both "
             f"vehicles within the admissible errors (best cost {number(best)}, where "

@@ -102,7 +102,12 @@ def posterior_verdict(run: dict) -> str:
     if not record:
         return "failed"
     fit, diag = record["fit"], record["diagnostics"]
-    verdict = "misfit" if fit["misfit"] else f"fits ({100 * fit['fraction_admissible']:.0f} %)"
+    if fit["misfit"]:
+        noise = fit.get("error_model_check") or {}
+        p = noise.get("p_value")
+        verdict = "misfit" + (f" (noise p = {p:.2g})" if isinstance(p, float) else "")
+    else:
+        verdict = f"fits ({100 * fit['fraction_admissible']:.0f} %)"
     return f"{verdict}; {'converged' if diag['converged'] else 'NOT converged'}"
 
 
