@@ -27,6 +27,23 @@ def finite_number(text: str, context: str) -> float:
     return value
 
 
+def parameter_assignments(texts: list[str], option: str, example: str = "") -> dict[str, float]:
+    """``NAME=VALUE`` texts of ``option`` (e.g. ``--set``) as {parameter: finite value}."""
+    from sim.conditions import PARAMETER_NAMES
+
+    values = {}
+    for text in texts:
+        name, sep, raw = text.partition("=")
+        name = name.strip()
+        if not sep:
+            raise UsageError(f"{option} {text!r}: expected NAME=VALUE{example}")
+        if name not in PARAMETER_NAMES:
+            raise UsageError(f"{option} {text!r}: unknown parameter {name!r} (expected one of "
+                             f"{', '.join(PARAMETER_NAMES)})")  # fmt: skip
+        values[name] = finite_number(raw, f"{option} {text!r}")
+    return values
+
+
 def crashrecon_version() -> str:
     try:
         return metadata.version("crashrecon")

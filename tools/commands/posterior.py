@@ -22,7 +22,7 @@ from tools.interrupt import stop_on_signals
 from tools.outdir import claim_output_folder
 from tools.output import (
     UsageError,
-    finite_number,
+    parameter_assignments,
     provenance,
     read_json,
     save_figure,
@@ -97,20 +97,6 @@ def check_options(args: argparse.Namespace) -> None:
         raise UsageError("--resume and --restart exclude each other")
 
 
-def parse_exceed(texts: list[str], scenario: Scenario) -> dict[str, float]:
-    questions: dict[str, float] = {}
-    for text in texts:
-        name, sep, raw = text.partition("=")
-        name = name.strip()
-        if not sep:
-            raise UsageError(f"--exceed {text!r}: expected NAME=VALUE, e.g. V_A=13.89")
-        if name not in PARAMETER_NAMES:
-            raise UsageError(f"--exceed {text!r}: unknown parameter {name!r} (expected one of "
-                             f"{', '.join(PARAMETER_NAMES)})")  # fmt: skip
-        questions[name] = finite_number(raw, f"--exceed {text!r}")
-    return questions
-
-
 def seed_rows_from(path: str, scenario: Scenario) -> np.ndarray:
     """The answer and every refined start of an identification's result.json, as rows."""
     from tools.commands.replay import parameters_from_result
@@ -131,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     for warning in scenario.warnings:
         print(f"warning: {warning}", file=sys.stderr)
-    questions = parse_exceed(args.exceed, scenario)
+    questions = parameter_assignments(args.exceed, "--exceed", ", e.g. V_A=13.89")
     bounds, bounds_source = choose_bounds(scenario, args.bounds or "scenario")
     seed_rows = seed_rows_from(args.from_result, scenario) if args.from_result else None
     out = Path(args.out) if args.out else Path("out") / Path(args.scenario).stem

@@ -15,7 +15,7 @@ from tools.outdir import claim_output_folder
 from tools.output import (
     UsageError,
     check_schema,
-    finite_number,
+    parameter_assignments,
     provenance,
     read_json,
     save_figure,
@@ -40,20 +40,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="out/replay", metavar="DIR", help="output folder")
     parser.add_argument("--engine", choices=("pymunk", "batch"), default="pymunk",
                         help="run-out engine (pymunk is the reference)")  # fmt: skip
-
-
-def parse_assignments(assignments: list[str]) -> dict[str, float]:
-    values = {}
-    for text in assignments:
-        name, sep, raw = text.partition("=")
-        name = name.strip()
-        if not sep:
-            raise UsageError(f"--set {text!r}: expected NAME=VALUE")
-        if name not in PARAMETER_NAMES:
-            raise UsageError(f"--set {text!r}: unknown parameter {name!r} (expected one of "
-                             f"{', '.join(PARAMETER_NAMES)})")  # fmt: skip
-        values[name] = finite_number(raw, f"--set {text!r}")
-    return values
 
 
 def parameters_from_result(path: str, scenario_sha256: str | None = None) -> dict[str, float]:
@@ -84,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     parameters = scenario.middle()
     if args.from_result:
         parameters.update(parameters_from_result(args.from_result, scenario.sha256))
-    parameters.update(parse_assignments(args.assignments))
+    parameters.update(parameter_assignments(args.assignments, "--set"))
     given = outside_bounds(parameters, scenario.bounds)
     print_findings(given)
 

@@ -10,22 +10,25 @@ effective sample size of the importance weights stands in for its ESS.
 Prints ``name: value`` lines per sampler: evaluations, wall time, ESS of V_A
 and V_B, their medians and 90 % intervals, and dynesty's log-evidence.
 
-dynesty proposes and evaluates one point at a time (its random walks are
-sequential), so each of its evaluations pays the batch engine's per-call
-overhead; the evaluations count is the fair comparison, the wall time the
-practical one.
+dynesty's random walks are sequential, one likelihood call at a time; it gets
+``queue_size`` walks at once through a pool whose ``map`` runs them in lockstep
+threads (``identify.lockstep``), so each round of their calls is one batch of
+the engine, as emcee's half-ensembles are.  The evaluations count is the fair
+comparison, the wall time the practical one.
 """
 
 from __future__ import annotations
 
 import argparse
 import tempfile
+import threading
 import time
 from pathlib import Path
 
 import numpy as np
 import yaml
 
+from identify.lockstep import run_lockstep
 from identify.posterior import PosteriorOptions, RestLikelihood, sample_posterior, summarise
 from identify.priors import JointPrior
 from identify.space import ParameterSpace
@@ -71,6 +74,46 @@ def run_emcee(path: str, seed: int) -> dict[str, float]:
     return figures
 
 
+class LockstepPool:
+    """A dynesty pool whose ``map`` batches the likelihood calls of all its tasks.
+
+    Each task (a random walk, a live point's evaluation) runs in its own thread;
+    its calls of ``log_likelihood`` meet the other tasks' in rounds, and each
+    round is one ``RestLikelihood.evaluate`` of all their rows.
+    """
+
+    def __init__(self, likelihood: RestLikelihood, space: ParameterSpace, size: int) -> None:
+        self.likelihood, self.space, self.size = likelihood, space, size
+        self.calls = 0
+        self._local = threading.local()
+
+    def log_likelihood(self, theta: np.ndarray) -> float:
+        ask = getattr(self._local, "ask", None)
+        if ask is None:  # outside map: a single call
+            return float(self.values(np.asarray(theta)[None, :])[0])
+        return ask(theta)
+
+    def values(self, thetas: np.ndarray) -> np.ndarray:
+        self.calls += thetas.shape[0]
+        rows = np.tile(self.space.low, (thetas.shape[0], 1))
+        rows[:, self.space.free] = thetas
+        value = self.likelihood.evaluate(rows).log_likelihood
+        return np.where(np.isfinite(value), value, -1e300)  # dynesty wants finite values
+
+    def map(self, function, iterable):
+        def task(item):
+            def run(objective):
+                self._local.ask = objective
+                try:
+                    return function(item)
+                finally:
+                    self._local.ask = None
+
+            return run
+
+        return run_lockstep([task(item) for item in iterable], self.values)
+
+
 def run_dynesty(path: str, seed: int, nlive: int) -> dict[str, float]:
     import dynesty
 
@@ -78,22 +121,15 @@ def run_dynesty(path: str, seed: int, nlive: int) -> dict[str, float]:
     space = ParameterSpace.from_bounds(scenario.bounds)
     prior = JointPrior.from_specs(space, scenario.priors)
     assert scenario.uncertainty is not None  # the loader always sets it
-    likelihood = RestLikelihood(scenario, scenario.uncertainty)
-    calls = [0]
-
-    def log_likelihood(theta: np.ndarray) -> float:
-        calls[0] += 1
-        row = np.tile(space.low, (1, 1))
-        row[0, space.free] = theta
-        value = float(likelihood.evaluate(row).log_likelihood[0])
-        return value if np.isfinite(value) else -1e300  # dynesty wants finite values
+    pool = LockstepPool(RestLikelihood(scenario, scenario.uncertainty), space, size=24)
 
     def prior_transform(unit: np.ndarray) -> np.ndarray:
         return prior.rows_from_quantiles(unit[None, :])[0, space.free]
 
     started = time.perf_counter()
-    sampler = dynesty.NestedSampler(log_likelihood, prior_transform, space.dimension,
-                                    nlive=nlive, bound="multi", sample="rwalk",
+    sampler = dynesty.NestedSampler(pool.log_likelihood, prior_transform, space.dimension,
+                                    nlive=nlive, bound="multi", sample="rwalk", pool=pool,
+                                    queue_size=pool.size,
                                     rstate=np.random.default_rng(seed))  # fmt: skip
     sampler.run_nested(dlogz=0.5, print_progress=False)
     wall = time.perf_counter() - started
@@ -102,7 +138,7 @@ def run_dynesty(path: str, seed: int, nlive: int) -> dict[str, float]:
     weights /= weights.sum()
     kish = 1.0 / np.sum(weights**2)
     draws = results.samples_equal(rstate=np.random.default_rng(seed))
-    figures = {"evaluations": calls[0], "wall_s": wall, "log_evidence": float(results.logz[-1]),
+    figures = {"evaluations": pool.calls, "wall_s": wall, "log_evidence": float(results.logz[-1]),
                "log_evidence_error": float(results.logzerr[-1])}  # fmt: skip
     free_names = [PARAMETER_NAMES[i] for i in space.free]
     for name in SPEEDS:
