@@ -185,7 +185,9 @@ def convergence_line(record: dict) -> str:
             f"{cal['converged']} of {cal['twins']}; median over twins of the largest R-hat "
             f"{r_hat[mid]:.2f} and of the smallest bulk ESS {ess[mid]:.0f} (the ranks are "
             f"taken among {cal['rank_draws']} thinned draws); fit misfits (no draw within "
-            f"the admissible errors): {cal['misfit']}; truths redrawn (physically "
+            f"the admissible errors): {cal['misfit']}; best draw not explained by the error "
+            f"model (p < 0.01): {cal.get('error_model_misfit', 'not recorded')}; truths "
+            "redrawn (physically "
             f"inconsistent or never at rest): {cal['redraws']}")  # fmt: skip
 
 
@@ -300,10 +302,12 @@ posterior median sits near the middle of that set.
 errors (the default `uncertainty:`), the cost of eq. (6) *at the truth itself* has mean
 {mean:.2f} and is <= 1 in only {inside:.0f} % of data sets (Monte Carlo, both vehicles: two
 Rayleigh position errors and two half-normal yaw errors). So the posterior's verdict "no draw
-within the admissible errors" (`fit.misfit`) fires for many twins whose model is exactly right:
-with this error model the fit check should compare against the noise (e.g. a chi-square of the
-six normalised errors), not against cost <= 1. Reported, not changed here
-(identify/posterior.py belongs to the posterior's owner)."""
+within the admissible errors" (`fit.misfit`) fires for many twins whose model is exactly right.
+The posterior therefore also reports `fit.error_model_check`: the chi-square of the best draw's
+six normalised rest errors against 6 degrees of freedom, which calls a gap "not noise" only
+below p = 0.01, so on a correct model it fires in at most about 1 % of data sets (tested);
+`misfit` stays as the issue defines it (no draw with cost <= 1), and the report and the
+terminal say which of the two fired. Twins made before that check have no such field."""
 
 
 def main(argv: list[str] | None = None) -> int:
