@@ -39,7 +39,7 @@ def _front_mark(vehicle: Vehicle, x: float, y: float, yaw: float):
     return [corners[0], corners[3]]
 
 
-def _finish_axes(ax, scenario: Scenario, title: str) -> None:
+def finish_axes(ax, scenario: Scenario, title: str) -> None:
     """Impact point, equal metric axes, grid, labels and title: every ground-plane panel."""
     ax.plot([scenario.impact_point[0]], [scenario.impact_point[1]], marker="x", color="black",
             ms=8, ls="none", label="impact point O")  # fmt: skip
@@ -89,7 +89,7 @@ def draw_case(ax, scenario: Scenario, traces: dict, rest: dict, *, title: str) -
         ax.add_patch(Polygon(outline_world(vehicle, measured.x, measured.y, measured.yaw, tol),
                              closed=True, fill=False, color="black", lw=0.8,
                              label="tolerance E_t_adm" if side == "A" else None))  # fmt: skip
-    _finish_axes(ax, scenario, title)
+    finish_axes(ax, scenario, title)
 
 
 def case_figure(scenario: Scenario, panels: list[tuple[dict, dict, str]], *, suptitle: str):
@@ -159,7 +159,7 @@ def variation_figure(scenario: Scenario, cases: list[tuple[str, dict, dict]], *,
             front = _front_mark(vehicle, computed["x"], computed["y"], yaw)
             ax.plot(*zip(*front, strict=True), color=colour[label],
                     lw=3.0 if is_reference else 2.0)  # fmt: skip
-    _finish_axes(ax, scenario, title)
+    finish_axes(ax, scenario, title)
     ax.legend(loc="best", fontsize=7, framealpha=0.85)
     fig.tight_layout()
     return fig

@@ -11,7 +11,7 @@ from matplotlib.patches import Polygon
 
 from sim.conditions import PARAMETER_NAMES, PARAMETER_UNITS
 from sim.scenario import SIDES, Scenario
-from tools.render.plots import COLOURS, _finish_axes, outline_world, plt
+from tools.render.plots import COLOURS, finish_axes, outline_world, plt
 
 SPEEDS_FIRST = ("V_A", "V_B")
 CLOUD_DRAWS = 300  # [-] rest poses drawn in the cloud picture
@@ -80,7 +80,7 @@ def rest_cloud_figure(scenario: Scenario, errors: np.ndarray, *, title: str,
                              label="tolerance E_t_adm" if k == 0 else None))  # fmt: skip
         ax.annotate(side, (measured.x, measured.y), fontsize=11, weight="bold", color=colour,
                     ha="center", va="center")  # fmt: skip
-    _finish_axes(ax, scenario, title)
+    finish_axes(ax, scenario, title)
     ax.legend(loc="best", fontsize=7, framealpha=0.85)
     fig.tight_layout()
     return fig
