@@ -70,6 +70,16 @@ def test_nearest_to_utopia_orders_by_distance_and_breaks_ties_by_index():
     assert nearest_to_utopia(points, front, 3).tolist() == [1, 3, 0]
 
 
+def test_pareto_front_equals_the_all_pairs_definition():
+    rng = np.random.default_rng(4)
+    points = np.round(rng.random((3000, 6)), 2)  # coarse: many ties and some duplicates
+    points[::97] = np.inf  # rows never run out
+    le = np.all(points[None, :, :] <= points[:, None, :], axis=2)
+    lt = np.any(points[None, :, :] < points[:, None, :], axis=2)
+    brute = np.flatnonzero(~np.any(le & lt, axis=1))
+    assert pareto_front(points).tolist() == brute.tolist()
+
+
 def test_sample_count_must_be_a_power_of_two():
     assert check_sample_count(4096) == 12
     with pytest.raises(ValueError, match=r"power of two .* got 1000; nearest: 1024"):
