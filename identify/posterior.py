@@ -128,6 +128,11 @@ class BoxTransform:
         rows[:, free] = self.space.low[free] + self._span * _sigmoid(u)
         return rows
 
+    def parameter(self, u: np.ndarray, j: int) -> np.ndarray:
+        """The j-th free parameter from its coordinates ``u`` (any shape), as ``rows`` does."""
+        i = self.space.free[j]
+        return self.space.low[i] + self._span[j] * _sigmoid(u)
+
     def unbounded(self, rows: np.ndarray) -> np.ndarray:
         free = self.space.free
         share = (np.atleast_2d(rows)[:, free] - self.space.low[free]) / self._span
@@ -414,9 +419,9 @@ def _sample(scenario: Scenario, options: PosteriorOptions, *, bounds, seed_rows,
         state = emcee.State(start.u, random_state=sampler.random_state)
     progress("start", options.sobol_points, options.sobol_points)
 
-    convergence = check_convergence(chain, transform) if chain.steps >= 8 else None
+    stopping = StoppingRule(transform, options)
     partial = False
-    while chain.steps < options.max_steps and not _done(convergence, options):
+    while chain.steps < options.max_steps and not stopping.done(chain):
         if should_stop():
             partial = True
             break
@@ -425,8 +430,8 @@ def _sample(scenario: Scenario, options: PosteriorOptions, *, bounds, seed_rows,
         chain.extend(sampler)
         sampler.reset()
         checkpoint.save("posterior-chain", chain.to_saved(state))
-        convergence = check_convergence(chain, transform)
         progress("sampling", chain.steps, options.max_steps)
+    convergence = check_convergence(chain, transform) if chain.steps >= 8 else None
 
     posterior = Posterior(options=options, space=space, prior=prior,
                           uncertainty=scenario.uncertainty, chain=chain, convergence=convergence,
@@ -438,9 +443,30 @@ def _sample(scenario: Scenario, options: PosteriorOptions, *, bounds, seed_rows,
     return posterior
 
 
-def _done(convergence: Convergence | None, options: PosteriorOptions) -> bool:
-    return (convergence is not None and convergence.converged
-            and convergence.ess_min >= options.target_ess)  # fmt: skip
+class StoppingRule:
+    """Converged (R-hat and ESS of every free parameter) and at the target ESS?
+
+    The same decision as a full ``check_convergence`` after every block, for
+    less: the diagnostics of a long chain cost seconds per parameter, and while
+    any R-hat is above 1.01 nothing else matters.  So the parameter that failed
+    last is tried first, and the first failure ends the check.
+    """
+
+    def __init__(self, transform: BoxTransform, options: PosteriorOptions) -> None:
+        self.transform, self.options = transform, options
+        self.order = list(range(transform.space.dimension))  # columns of the coordinates
+
+    def done(self, chain: Chain) -> bool:
+        if chain.steps < 8:
+            return False
+        kept = chain.u[warm_up_steps(chain.steps) :]
+        for k, j in enumerate(self.order):
+            column = self.transform.parameter(kept[:, :, j], j)  # (steps, walkers)
+            if not rhat_rank(column.T) <= R_HAT_MAX:  # NaN fails too
+                self.order.insert(0, self.order.pop(k))
+                return False
+        convergence = check_convergence(chain, self.transform)
+        return convergence.converged and convergence.ess_min >= self.options.target_ess
 
 
 def keep_draws(posterior: Posterior, transform: BoxTransform) -> None:

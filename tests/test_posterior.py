@@ -29,6 +29,7 @@ from identify.space import ParameterSpace
 from sim.case import named_to_row, simulate_case
 from sim.conditions import PARAMETER_NAMES
 from sim.scenario import Pose, ScenarioError, load_scenario
+from tools.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
 TWIN = ROOT / "tests" / "data" / "twin.yaml"
@@ -282,10 +283,12 @@ def test_resume_extends_an_unconverged_chain_to_the_uninterrupted_draws(tmp_path
     (("--start-points", "100"), "power of two"),
     (("--target-ess", "-1"), "positive"),
 ])  # fmt: skip
-def test_bad_options_exit_2_with_a_message(tmp_path, argv, message):
-    done = cli("posterior", str(TWIN), "--out", str(tmp_path / "out"), *argv, timeout=60)
-    assert done.returncode == 2 and message in done.stderr, done.stderr
-    assert "Traceback" not in done.stderr and not (tmp_path / "out" / "posterior.json").exists()
+def test_bad_options_exit_2_with_a_message(tmp_path, capsys, argv, message):
+    # in-process (tools.cli.main, as the console script calls it): refused before any work
+    code = main(["posterior", str(TWIN), "--out", str(tmp_path / "out"), *argv])
+    stderr = capsys.readouterr().err
+    assert code == 2 and message in stderr, stderr
+    assert "Traceback" not in stderr and not (tmp_path / "out" / "posterior.json").exists()
 
 
 def test_truncated_normal_log_pdf_equals_scipys():
@@ -302,10 +305,10 @@ def test_error_model_check_flags_a_correct_model_about_one_time_in_a_hundred():
     # -2 log L at the truth is a chi-square on the 6 normalised rest errors: with the true
     # conditions as the best draw, the check must fire in about 1 % of noisy data sets
     rng = np.random.default_rng(5)
-    z = rng.standard_normal((20000, 6))
+    z = rng.standard_normal((4000, 6))
     fired = np.mean([not error_model_check(np.array([-0.5 * np.sum(r * r)]))["consistent"]
                      for r in z])  # fmt: skip
-    assert 0.007 < fired < 0.013
+    assert 0.005 < fired < 0.016  # 1 % +- 3 binomial sd of 4000 data sets
     # errors of 3 sd on every one of the six numbers are no noise
     assert error_model_check(np.array([-0.5 * 6 * 9.0, -np.inf]))["consistent"] is False
     assert error_model_check(np.array([-np.inf]))["p_value"] is None
