@@ -62,6 +62,11 @@ SAMPLER = "emcee"
 # which a transient left in the kept part would reverse.  BDA3's rule, a half, is safe but
 # doubles the cost of the convergence rule.
 WARM_UP_FRACTION = 0.25
+# The whole chain is saved at most this often (and when sampling ends): 33 MB at 8600
+# steps of 24 walkers, 0.3 s to write, which every 200-step block would pay.  A resume
+# continues from the last save exactly as the run would have (the generator's state is
+# saved with the chain), so only the time since then is lost.
+CHECKPOINT_EVERY_S = 20.0
 R_HAT_MAX = 1.01  # [-] convergence rule of POSTERIOR.md (Vehtari et al. 2021)
 ESS_MIN = 400  # [-] per free parameter, before calling a posterior converged
 INTERVALS = (0.50, 0.90, 0.95)
@@ -420,7 +425,7 @@ def _sample(scenario: Scenario, options: PosteriorOptions, *, bounds, seed_rows,
     progress("start", options.sobol_points, options.sobol_points)
 
     stopping = StoppingRule(transform, options)
-    partial = False
+    partial, saved_steps, saved_at = False, chain.steps, time.perf_counter()
     while chain.steps < options.max_steps and not stopping.done(chain):
         if should_stop():
             partial = True
@@ -429,8 +434,12 @@ def _sample(scenario: Scenario, options: PosteriorOptions, *, bounds, seed_rows,
         state = sampler.run_mcmc(state, steps, progress=False)
         chain.extend(sampler)
         sampler.reset()
-        checkpoint.save("posterior-chain", chain.to_saved(state))
+        if time.perf_counter() - saved_at >= CHECKPOINT_EVERY_S:
+            checkpoint.save("posterior-chain", chain.to_saved(state))
+            saved_steps, saved_at = chain.steps, time.perf_counter()
         progress("sampling", chain.steps, options.max_steps)
+    if chain.steps > saved_steps:  # stopped, out of steps or converged: the chain as it ends
+        checkpoint.save("posterior-chain", chain.to_saved(state))
     convergence = check_convergence(chain, transform) if chain.steps >= 8 else None
 
     posterior = Posterior(options=options, space=space, prior=prior,
