@@ -312,3 +312,37 @@ def test_error_model_check_flags_a_correct_model_about_one_time_in_a_hundred():
     # errors of 3 sd on every one of the six numbers are no noise
     assert error_model_check(np.array([-0.5 * 6 * 9.0, -np.inf]))["consistent"] is False
     assert error_model_check(np.array([-np.inf]))["p_value"] is None
+
+
+class MemoryCheckpoint:
+    """identify.driver.Checkpoint in a dict: what FileCheckpoint keeps, without files."""
+
+    def __init__(self) -> None:
+        self.saved: dict[str, dict] = {}
+
+    def load(self, key: str):
+        return self.saved.get(key)
+
+    def save(self, key: str, value) -> None:
+        self.saved[key] = {k: np.array(v, copy=True) for k, v in value.items()}
+
+
+def test_a_stopped_chain_is_saved_and_resumes_to_the_uninterrupted_one():
+    scenario = load_scenario(TWIN)
+    options = PosteriorOptions(walkers=24, max_steps=48, block=8, sobol_points=256,
+                               target_ess=1e9, seed=3)  # fmt: skip
+    straight = sample_posterior(scenario, options)
+    asked = [0]
+
+    def stop_at_the_third_block() -> bool:
+        asked[0] += 1
+        return asked[0] > 2
+
+    store = MemoryCheckpoint()
+    stopped = sample_posterior(scenario, options, should_stop=stop_at_the_third_block,
+                               checkpoint=store)  # fmt: skip
+    assert stopped.partial and stopped.chain.steps == 16
+    assert store.saved["posterior-chain"]["u"].shape[0] == 16  # saved as it stopped
+    resumed = sample_posterior(scenario, options, checkpoint=store)
+    assert np.array_equal(resumed.chain.u, straight.chain.u)
+    assert np.array_equal(resumed.draws, straight.draws)
