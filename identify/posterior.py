@@ -456,7 +456,7 @@ class StoppingRule:
     """Converged (R-hat and ESS of every free parameter) and at the target ESS?
 
     The same decision as a full ``check_convergence`` after every block, for
-    less: the diagnostics of a long chain cost seconds per parameter, and while
+    less: the diagnostics of a long chain cost up to a second per parameter, and while
     any R-hat is above 1.01 nothing else matters.  So the parameter that failed
     last is tried first, and the first failure ends the check.
     """
