@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from fuzzing import OUTCOMES, PROFILE, TALLY
+from fuzzing import FORMS, OUTCOMES, PROFILE, TALLY
 from schemas import check_outputs_under
 
 from sim.scenario import Scenario, load_scenario
@@ -142,6 +142,10 @@ def pytest_terminal_summary(terminalreporter):
     terminalreporter.write_line(f"fuzzed inputs ({PROFILE} profile): {total}")
     for kind, count in sorted(TALLY.items()):
         terminalreporter.write_line(f"  {kind}: {count}")
+    if FORMS:
+        terminalreporter.write_line("result files generated, by form (inside the examples):")
+        for kind, count in sorted(FORMS.items()):
+            terminalreporter.write_line(f"  {kind}: {count}")
     if OUTCOMES:
         terminalreporter.write_line("command lines by exit code:")
         for kind, count in sorted(OUTCOMES.items()):

@@ -2,9 +2,10 @@
 
 Two profiles, chosen by the environment variable ``CRASHRECON_FUZZ``:
 
-* ``ci`` (default): what ``.ci/run`` runs, about 2,000 inputs in about a minute;
-* ``long``: each test's long count, over 10,000 inputs in all (about 20 minutes on
-  two cores); run it with ``CRASHRECON_FUZZ=long .venv/bin/python -m pytest -m fuzz``.
+* ``ci`` (default): what ``.ci/run`` runs, about 1,700 inputs in about a minute;
+* ``long``: each test's long count, about 10,700 inputs in all (35 minutes on the shared
+  two-core machine, under load); run it with
+  ``CRASHRECON_FUZZ=long .venv/bin/python -m pytest -m fuzz``.
 
 Both are derandomized (the same inputs on every run and machine) and keep no example
 database.  Each test calls ``tally(kind)`` once per generated input; the terminal
@@ -24,6 +25,7 @@ if PROFILE not in ("ci", "long"):
 
 TALLY: Counter[str] = Counter()
 OUTCOMES: Counter[str] = Counter()  # how the command-line examples ended, by exit code
+FORMS: Counter[str] = Counter()  # forms of the result files the examples generated
 
 
 def examples(ci: int, long: int) -> int:
@@ -49,6 +51,11 @@ def fuzz_settings(ci: int, long: int) -> settings:
 def tally(kind: str) -> None:
     """Count one generated input of ``kind`` (e.g. "scenario document", "argv identify")."""
     TALLY[kind] += 1
+
+
+def form(kind: str) -> None:
+    """Count a form of a generated file (part of an example, not an example of its own)."""
+    FORMS[kind] += 1
 
 
 def outcome(kind: str, code: int) -> None:

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from fuzzing import fuzz_settings, outcome, tally
+from fuzzing import form, fuzz_settings, outcome, tally
 from hypothesis import given
 from hypothesis import strategies as st
 from schemas import OUTPUT_NAMES, assert_valid_output
@@ -138,7 +138,7 @@ SCHEMA_TAGS = ["crashrecon/result/1", "crashrecon/result/2", "crashrecon/replay/
 def result_texts(draw, base: dict) -> bytes:
     """A result file: a real one mutated as data or as text, or a hostile text."""
     how = draw(st.sampled_from(["tree", "tree", "tree", "schema", "text", "hostile", "bytes"]))
-    tally(f"result file ({how})")
+    form(f"result file ({how})")
     if how == "hostile":
         return draw(st.sampled_from(JSON_TEXTS)).encode()
     record = copy.deepcopy(base)
