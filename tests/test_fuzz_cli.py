@@ -342,7 +342,8 @@ def test_every_command_line_is_accepted_or_refused_cleanly(name, inputs, tmp_pat
         before = files_of(folder)
         held = out_kind == "held"
         with claim_output_folder(out, "fuzz") if held else contextlib.nullcontext():
-            code, stdout, stderr = run_cli(argv)
+            with contextlib.chdir(folder):  # default output folders (out/...) land here
+                code, stdout, stderr = run_cli(argv)
         outcome(f"argv {name}", code)
         assert_clean_ending(argv, code, stdout, stderr, folder, before)
 
