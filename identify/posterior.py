@@ -682,7 +682,8 @@ def diagnostics(posterior: Posterior) -> dict[str, Any]:
         level = autocorr_log.level
         autocorr_log.setLevel(logging.ERROR)
         try:
-            tau = emcee.autocorr.integrated_time(chain.u[warm_up_steps(steps) :], quiet=True)
+            with np.errstate(invalid="ignore"):  # a walker that never moved: tau is NaN (null)
+                tau = emcee.autocorr.integrated_time(chain.u[warm_up_steps(steps) :], quiet=True)
         finally:
             autocorr_log.setLevel(level)
         autocorr = {PARAMETER_NAMES[i]: float(t) for i, t in zip(posterior.space.free, tau,

@@ -263,15 +263,17 @@ def test_posterior_command_writes_every_file_and_key(tmp_path):
 
 
 def test_resume_extends_an_unconverged_chain_to_the_uninterrupted_draws(tmp_path):
+    # in-process (tools.cli.main, as the console script calls it): three runs without
+    # paying three interpreter starts; the command line itself is tested above
     scenario_path = write_twin(tmp_path / "twin.yaml")
-    common = ("--walkers", "24", "--draws", "200", "--start-points", "256", "--quiet")
+    common = ["--walkers", "24", "--draws", "200", "--start-points", "256", "--quiet"]
     straight, pieces = tmp_path / "straight", tmp_path / "pieces"
-    assert cli("posterior", str(scenario_path), "--out", str(straight), "--max-steps", "32",
-               *common).returncode == 0  # fmt: skip
-    assert cli("posterior", str(scenario_path), "--out", str(pieces), "--max-steps", "16",
-               *common).returncode == 0  # fmt: skip
-    assert cli("posterior", str(scenario_path), "--out", str(pieces), "--max-steps", "32",
-               "--resume", *common).returncode == 0  # fmt: skip
+    assert main(["posterior", str(scenario_path), "--out", str(straight), "--max-steps", "32",
+                 *common]) == 0  # fmt: skip
+    assert main(["posterior", str(scenario_path), "--out", str(pieces), "--max-steps", "16",
+                 *common]) == 0  # fmt: skip
+    assert main(["posterior", str(scenario_path), "--out", str(pieces), "--max-steps", "32",
+                 "--resume", *common]) == 0  # fmt: skip
     assert (straight / "draws.csv").read_bytes() == (pieces / "draws.csv").read_bytes()
 
 
