@@ -10,6 +10,12 @@ Two entry points share one inlined vehicle loop: ``_advance_serial`` and
 ``_advance_parallel`` (``prange`` over vehicles, numba's thread pool).  Each
 vehicle is advanced by itself, in the same arithmetic, so the result does not
 depend on the thread count; tests check it bit for bit.
+
+Every function is compiled with ``error_model="numpy"``: numba's default ("python")
+tests each float division for a zero divisor to raise ZeroDivisionError, and those
+branches kept the serial loop from being optimised (291 against 131 ns per
+vehicle-step on one thread, bit-identical results).  No divisor here can be zero:
+masses, inertias and v_eps are checked positive when a scenario is loaded.
 """
 
 from __future__ import annotations
@@ -22,11 +28,11 @@ import numpy as np
 from sim.settings import INTEGRATORS, RunoutSettings
 from sim.tyres import wheel_force_lean
 
-_wheel_force = numba.njit(cache=True, inline="always")(wheel_force_lean)
+_wheel_force = numba.njit(cache=True, inline="always", error_model="numpy")(wheel_force_lean)
 _TRAPEZOID = INTEGRATORS.index("trapezoid")
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _body_force(k, pa, ux, uy, w, wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu,
                 rolling, alpha_max, v_eps):  # fmt: skip
     """sim.tyres.body_force for vehicle k: ground-frame force [N] and yaw moment [N m]."""
@@ -50,7 +56,7 @@ def _body_force(k, pa, ux, uy, w, wheel_x, wheel_y, cos_steer, sin_steer, load, 
     return c * fx - s * fy, s * fx + c * fy, mz
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _run_one(
     k, wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling, alpha_max,
     mass, inertia, x, y, yaw, vx, vy, omega,
@@ -105,7 +111,7 @@ def _run_one(
     rest_out[k] = rest
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _advance_serial(
     wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling, alpha_max,
     mass, inertia, x, y, yaw, vx, vy, omega,
@@ -117,7 +123,7 @@ def _advance_serial(
                  rest_yaw_rate, v_eps, scheme, time_out, rest_out)  # fmt: skip
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, error_model="numpy")
 def _advance_parallel(
     wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling, alpha_max,
     mass, inertia, x, y, yaw, vx, vy, omega,
