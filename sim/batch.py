@@ -113,6 +113,12 @@ class BatchSetups:
                    alpha_max=scalars[3], mu=mu,
                    **{name: wheels[i] for i, name in enumerate(_WHEEL_FIELDS)})  # fmt: skip
 
+    @classmethod
+    def concat(cls, parts: list[BatchSetups]) -> BatchSetups:
+        """The vehicles of every part, in order (C-contiguous, as the kernel wants)."""
+        return cls(**{name: np.concatenate([getattr(p, name) for p in parts])
+                      for name in cls.__dataclass_fields__})  # fmt: skip
+
     def __len__(self) -> int:
         return len(self.mass)
 
@@ -131,6 +137,12 @@ class BatchStarts:
     vx: np.ndarray
     vy: np.ndarray
     omega: np.ndarray
+
+    @classmethod
+    def concat(cls, parts: list[BatchStarts]) -> BatchStarts:
+        """The states of every part, in order."""
+        return cls(**{name: np.concatenate([getattr(p, name) for p in parts])
+                      for name in cls.__dataclass_fields__})  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -197,30 +197,19 @@ def run_outs(
         raise ValueError(f"unknown engine {engine!r}: expected one of {', '.join(ENGINES)}")
     rest: dict[str, dict[str, np.ndarray]] = {k: {} for k in ("x", "y", "yaw", "time", "at_rest")}
     details: dict[str, list] = {side: [] for side in SIDES}
+    if engine == "batch":
+        cg_rest = _batch_run_outs(scenario, params, post, settings, kernel)
+    else:
+        cg_rest = {}
+        for side in SIDES:
+            details[side] = _pymunk_run_outs(scenario, side, params, post, settings)
+            cg_rest[side] = tuple(
+                np.array([getattr(r, name) for r in details[side]], dtype=dtype)
+                for name, dtype in (("x", float), ("y", float), ("yaw", float), ("time", float),
+                                    ("at_rest", bool))
+            )  # fmt: skip
     for side in SIDES:
-        frictions = params[:, COLUMN[f"f_{side}"]]
-        start = post.states[side]
-        if engine == "batch":
-            # rows differ only in friction: one setup, repeated (the arrays of
-            # BatchSetups.stack over runout_vehicle(scenario, side, f) for every f)
-            repeated = BatchSetups.repeat(_runout_setup(scenario.vehicles[side]), frictions)
-            out = run_out_batch(repeated, start, settings, kernel=kernel)
-            cx, cy, cyaw, time, at_rest = out.x, out.y, out.yaw, out.time, out.at_rest
-        else:
-            setups = [TyreSetup.from_vehicle(runout_vehicle(scenario, side, f)) for f in frictions]
-            results = []
-            for i, setup in enumerate(setups):
-                state = BodyState(
-                    float(start.x[i]), float(start.y[i]), float(start.yaw[i]),
-                    float(start.vx[i]), float(start.vy[i]), float(start.omega[i]),
-                )  # fmt: skip
-                results.append(engine_pymunk.run_out([setup], [state], settings)[0])
-            details[side] = results
-            cx = np.array([r.x for r in results])
-            cy = np.array([r.y for r in results])
-            cyaw = np.array([r.yaw for r in results])
-            time = np.array([r.time for r in results])
-            at_rest = np.array([r.at_rest for r in results], dtype=bool)
+        cx, cy, cyaw, time, at_rest = cg_rest[side]
         # back from the CG to the reference point, MODEL.md: rest = position of R
         dx, dy = scenario.vehicles[side].post.cg_offset
         c, s = np.cos(cyaw), np.sin(cyaw)
@@ -230,6 +219,42 @@ def run_outs(
         rest["time"][side] = time
         rest["at_rest"][side] = at_rest
     return RestArrays(**rest), details
+
+
+def _batch_run_outs(scenario, params, post, settings, kernel) -> dict[str, tuple]:
+    """CG rest (x, y, yaw, time, at_rest) of both sides, in one batch-engine call.
+
+    One call for both vehicles halves the per-call cost and gives the kernel's
+    threads twice the vehicles to share; each vehicle is advanced by itself, so the
+    numbers are those of one call per side.
+    """
+    # rows differ only in friction: one setup per side, repeated (the arrays of
+    # BatchSetups.stack over runout_vehicle(scenario, side, f) for every f)
+    setups = [
+        BatchSetups.repeat(_runout_setup(scenario.vehicles[side]), params[:, COLUMN[f"f_{side}"]])
+        for side in SIDES
+    ]
+    out = run_out_batch(BatchSetups.concat(setups), BatchStarts.concat(
+        [post.states[side] for side in SIDES]), settings, kernel=kernel)  # fmt: skip
+    n = params.shape[0]
+    return {
+        side: tuple(a[i * n:(i + 1) * n] for a in (out.x, out.y, out.yaw, out.time, out.at_rest))
+        for i, side in enumerate(SIDES)
+    }
+
+
+def _pymunk_run_outs(scenario, side, params, post, settings) -> list:
+    """Each vehicle of ``side`` through the pymunk engine, one body at a time (with traces)."""
+    start = post.states[side]
+    results = []
+    for i, f in enumerate(params[:, COLUMN[f"f_{side}"]]):
+        setup = TyreSetup.from_vehicle(runout_vehicle(scenario, side, f))
+        state = BodyState(
+            float(start.x[i]), float(start.y[i]), float(start.yaw[i]),
+            float(start.vx[i]), float(start.vy[i]), float(start.omega[i]),
+        )  # fmt: skip
+        results.append(engine_pymunk.run_out([setup], [state], settings)[0])
+    return results
 
 
 def wrap_degrees(angle_deg: np.ndarray) -> np.ndarray:
