@@ -238,7 +238,7 @@ def _batch_run_outs(scenario, params, post, settings, kernel) -> dict[str, tuple
         [post.states[side] for side in SIDES]), settings, kernel=kernel)  # fmt: skip
     n = params.shape[0]
     return {
-        side: tuple(a[i * n:(i + 1) * n] for a in (out.x, out.y, out.yaw, out.time, out.at_rest))
+        side: tuple(a[i * n : (i + 1) * n] for a in (out.x, out.y, out.yaw, out.time, out.at_rest))
         for i, side in enumerate(SIDES)
     }
 
