@@ -56,6 +56,11 @@ MAX_REDRAWS = 10_000  # give up on a prior that (almost) never gives a consisten
 ERROR_QUANTILES = (0.05, 0.5, 0.95)
 POINT_OPTIONS = IdentifyOptions(workers=1)  # crashrecon identify's defaults, in one process
 
+# coverage verdicts written in calibration.json (tools format them)
+WITHIN_BAND = "within the band"
+OVERCONFIDENT = "too many truths outside: overconfident"
+TOO_WIDE = "too few truths outside: too wide"
+
 
 class CalibrationError(ValueError):
     """The scenario cannot be calibrated (no error model, no consistent truth)."""
@@ -251,9 +256,8 @@ def summarise_calibration(twins: Sequence[dict[str, Any]]) -> dict[str, Any]:
             label = str(round(level * 100))
             count = sum(bool(t["covered"][name][label]) for t in twins)
             band = coverage_band(n, level)
-            verdict = ("too many truths outside: overconfident" if count < band[0]
-                       else "too few truths outside: too wide" if count > band[1]
-                       else "within the band")  # fmt: skip
+            verdict = (OVERCONFIDENT if count < band[0] else TOO_WIDE if count > band[1]
+                       else WITHIN_BAND)  # fmt: skip
             coverage[label] = {"nominal": level, "covered": count, "fraction": count / n,
                                "band": band, "verdict": verdict}  # fmt: skip
         ranks = [int(t["ranks"][name]) for t in twins]

@@ -149,8 +149,27 @@ class PostImpactVelocity:
     velocity: tuple[float, float]  # [m/s] of the intact CG (what momentum conserves)
 
 
+class EnergyBalance:
+    """Paper eqs. (2) and (4) of an estimate with these three fields (a dataclass mixin)."""
+
+    energy_before: float
+    energy_after: float
+    crush_energy: tuple[float, float] | None
+
+    @property
+    def energy_lost(self) -> float:
+        """[J] kinetic energy dissipated by the impact, nominal, paper eq. (2)."""
+        return self.energy_before - self.energy_after
+
+    @property
+    def energy_consistent(self) -> bool:
+        """Paper eq. (4) at the nominal values: the loss covers the least crush energy."""
+        least = 0.0 if self.crush_energy is None else self.crush_energy[0]
+        return self.energy_lost >= least
+
+
 @dataclass(frozen=True)
-class MomentumEstimate:
+class MomentumEstimate(EnergyBalance):
     """Result of ``estimate_momentum``; SI units, angles in radians unless named ``_deg``."""
 
     scenario: str  # path of the scenario file
@@ -171,17 +190,6 @@ class MomentumEstimate:
     energy_after: float  # [J] nominal
     crush_energy: tuple[float, float] | None  # [J] E_defA + E_defB over the K bounds, eq. (1)
     warnings: tuple[str, ...] = field(default=())
-
-    @property
-    def energy_lost(self) -> float:
-        """[J] kinetic energy dissipated by the impact, nominal, paper eq. (2)."""
-        return self.energy_before - self.energy_after
-
-    @property
-    def energy_consistent(self) -> bool:
-        """Paper eq. (4) at the nominal values: the loss covers the least crush energy."""
-        least = 0.0 if self.crush_energy is None else self.crush_energy[0]
-        return self.energy_lost >= least
 
     def to_dict(self) -> dict:
         """JSON-ready, lossless; units in the key names."""

@@ -60,6 +60,7 @@ from identify.momentum import (
     MAX_CONDITION,
     SPEED_SPREAD,
     YAW_RATE_SPREAD,
+    EnergyBalance,
     MomentumEstimate,
     Range,
     _directions,
@@ -119,7 +120,7 @@ def _finite(value: float) -> float | None:
 
 
 @dataclass(frozen=True)
-class RunoutEstimate:
+class RunoutEstimate(EnergyBalance):
     """Result of ``estimate_runout``; SI units, angles in radians unless named ``_deg``.
 
     ``speed`` and ``directions`` / ``direction_sources`` have the meaning
@@ -151,15 +152,6 @@ class RunoutEstimate:
     crush_energy: tuple[float, float] | None  # [J] over the K bounds, paper eq. (1)
     alternatives: tuple[dict, ...]  # other spin-sense pairs at nominal friction
     flags: tuple[str, ...] = field(default=())
-
-    @property
-    def energy_lost(self) -> float:
-        return self.energy_before - self.energy_after
-
-    @property
-    def energy_consistent(self) -> bool:
-        least = 0.0 if self.crush_energy is None else self.crush_energy[0]
-        return self.energy_lost >= least
 
     @property
     def reachable(self) -> dict[str, bool]:

@@ -275,7 +275,15 @@ def write_outputs(out: Path, scenario: Scenario, record: dict) -> None:
         plots.close(fig)
 
 
+def coverage_cells(parameter: dict, twins: int, marks: dict[str, str]) -> list[str]:
+    """"covered/twins" of the 50, 90 and 95 % intervals, each with ``marks[verdict]`` (or "")."""
+    return [f"{c['covered']}/{twins}{marks.get(c['verdict'], '')}"
+            for c in (parameter["coverage"][label] for label in ("50", "90", "95"))]  # fmt: skip
+
+
 def terminal_summary(scenario: Scenario, record: dict, out: Path) -> str:
+    from identify.calibration import OVERCONFIDENT, TOO_WIDE  # loaded by the run already
+
     cal = record["calibration"]
     n = record["twins_done"]
     lines = [f"{scenario.name}: calibration over {n} twins"
@@ -289,11 +297,7 @@ def terminal_summary(scenario: Scenario, record: dict, out: Path) -> str:
         p = cal["parameters"].get(name)
         if p is None:
             continue
-        cells = []
-        for label in ("50", "90", "95"):
-            c = p["coverage"][label]
-            mark = "" if c["verdict"] == "within the band" else "!"
-            cells.append(f"{c['covered']}/{n}{mark}")
+        cells = coverage_cells(p, n, {OVERCONFIDENT: "!", TOO_WIDE: "!"})
         lines.append(f"{name:<11}{cells[0]:>12}{cells[1]:>12}{cells[2]:>12}"
                      f"{p['point_error']['median_abs']:>13.3g}"
                      f"{p['posterior_median_error']['median_abs']:>14.3g}")  # fmt: skip

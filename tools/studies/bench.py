@@ -73,8 +73,10 @@ def time_engines(path: str, count: int) -> dict[str, Any]:
     stacked = BatchSetups.stack(setups)
     starts = BatchStarts(post.x, post.y, post.yaw, post.vx, post.vy, post.omega)
     kernel = "numba" if numba_available() else "numpy"
-    run_out_batch(stacked, starts, settings, kernel=kernel)  # compile / warm the cache
     figures: dict[int, float] = {}
+    for threads in (1, kernel_threads()):
+        # compile or load both kernels (serial and threaded) before timing either
+        run_out_batch(stacked, starts, settings, kernel=kernel, threads=threads)
     for threads in (1, kernel_threads()):
         started = time.perf_counter()
         batch = run_out_batch(stacked, starts, settings, kernel=kernel, threads=threads)

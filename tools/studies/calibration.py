@@ -14,7 +14,7 @@ document says so).
 
 Budgets, stated in the document beside every number:
 
-* ``default``: the posterior's and the identification's own defaults (64
+* ``default``: the posterior's and the identification's own defaults (24
   walkers, up to 12000 steps to a bulk ESS of 1000, a 4096-point start;
   identify with 4096 samples and 10 starts of 800 evaluations): the issue's
   target, 100 twins in 30 minutes on 2 cores;
@@ -42,7 +42,9 @@ from typing import Any
 
 import numpy as np
 
+from identify.calibration import OVERCONFIDENT, TOO_WIDE
 from tools.cli import main as crashrecon
+from tools.commands.calibrate import coverage_cells
 from tools.output import write_atomic
 
 BUDGETS: dict[str, list[str]] = {
@@ -85,12 +87,7 @@ def coverage_rows(record: dict) -> list[str]:
         p = cal["parameters"].get(name)
         if p is None:
             continue
-        cells = []
-        for label in ("50", "90", "95"):
-            c = p["coverage"][label]
-            flag = {"within the band": "", "too many truths outside: overconfident": " (low)",
-                    "too few truths outside: too wide": " (high)"}[c["verdict"]]
-            cells.append(f"{c['covered']}/{n}{flag}")
+        cells = coverage_cells(p, n, {OVERCONFIDENT: " (low)", TOO_WIDE: " (high)"})
         uniform = "-" if p["rank_uniform_p"] is None else f"{p['rank_uniform_p']:.3f}"
         rows.append(f"| {name} | " + " | ".join(cells) + f" | {uniform} |")
     any_p = next(iter(cal["parameters"].values()))["coverage"]
