@@ -72,6 +72,11 @@ def _wheel_table(setup: TyreSetup) -> np.ndarray:
     return np.array([getattr(setup, name) for name in _WHEEL_FIELDS], dtype=float)
 
 
+def _interleave(arrays: list[np.ndarray]) -> np.ndarray:
+    """(n, ...) arrays to one C-contiguous (k n, ...) array, row i of part j at i k + j."""
+    return np.stack(arrays, axis=1).reshape((-1,) + arrays[0].shape[1:])
+
+
 @dataclass(frozen=True)
 class BatchSetups:
     """Struct-of-arrays form of N ``TyreSetup`` (wheel arrays are (N, 4))."""
@@ -114,9 +119,9 @@ class BatchSetups:
                    **{name: wheels[i] for i, name in enumerate(_WHEEL_FIELDS)})  # fmt: skip
 
     @classmethod
-    def concat(cls, parts: list[BatchSetups]) -> BatchSetups:
-        """The vehicles of every part, in order (C-contiguous, as the kernel wants)."""
-        return cls(**{name: np.concatenate([getattr(p, name) for p in parts])
+    def interleave(cls, parts: list[BatchSetups]) -> BatchSetups:
+        """Equal-sized parts merged vehicle by vehicle: p0[0], p1[0], ..., p0[1], p1[1], ..."""
+        return cls(**{name: _interleave([getattr(p, name) for p in parts])
                       for name in cls.__dataclass_fields__})  # fmt: skip
 
     def __len__(self) -> int:
@@ -139,9 +144,9 @@ class BatchStarts:
     omega: np.ndarray
 
     @classmethod
-    def concat(cls, parts: list[BatchStarts]) -> BatchStarts:
-        """The states of every part, in order."""
-        return cls(**{name: np.concatenate([getattr(p, name) for p in parts])
+    def interleave(cls, parts: list[BatchStarts]) -> BatchStarts:
+        """Equal-sized parts merged vehicle by vehicle, as ``BatchSetups.interleave``."""
+        return cls(**{name: _interleave([getattr(p, name) for p in parts])
                       for name in cls.__dataclass_fields__})  # fmt: skip
 
 

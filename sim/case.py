@@ -224,8 +224,10 @@ def run_outs(
 def _batch_run_outs(scenario, params, post, settings, kernel) -> dict[str, tuple]:
     """CG rest (x, y, yaw, time, at_rest) of both sides, in one batch-engine call.
 
-    One call for both vehicles halves the per-call cost and gives the kernel's
-    threads twice the vehicles to share; each vehicle is advanced by itself, so the
+    One call for both vehicles halves the per-call cost.  The vehicles go in
+    interleaved (A0, B0, A1, B1, ...): the kernel's threads take contiguous
+    shares, and A's run-outs are not as long as B's, so side by side halves
+    would leave one thread idle.  Each vehicle is advanced by itself, so the
     numbers are those of one call per side.
     """
     # rows differ only in friction: one setup per side, repeated (the arrays of
@@ -234,11 +236,11 @@ def _batch_run_outs(scenario, params, post, settings, kernel) -> dict[str, tuple
         BatchSetups.repeat(_runout_setup(scenario.vehicles[side]), params[:, COLUMN[f"f_{side}"]])
         for side in SIDES
     ]
-    out = run_out_batch(BatchSetups.concat(setups), BatchStarts.concat(
-        [post.states[side] for side in SIDES]), settings, kernel=kernel)  # fmt: skip
-    n = params.shape[0]
+    starts = [post.states[side] for side in SIDES]
+    out = run_out_batch(BatchSetups.interleave(setups), BatchStarts.interleave(starts), settings,
+                        kernel=kernel)  # fmt: skip
     return {
-        side: tuple(a[i * n : (i + 1) * n] for a in (out.x, out.y, out.yaw, out.time, out.at_rest))
+        side: tuple(a[i :: len(SIDES)] for a in (out.x, out.y, out.yaw, out.time, out.at_rest))
         for i, side in enumerate(SIDES)
     }
 
