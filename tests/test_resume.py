@@ -125,7 +125,7 @@ def test_resume_refuses_other_inputs_and_keeps_the_checkpoint(tmp_path, capsys):
     argv = ["identify", str(TWIN), *OPTIONS, "--out", str(out), "--resume"]
     other_seed = [a if a != "3" else "4" for a in argv]
     assert main(other_seed) == 2
-    assert "the checkpoint was made with other inputs" in capsys.readouterr().err
+    assert "the checkpoint here came from other inputs" in capsys.readouterr().err
     assert sorted(p.name for p in (out / "checkpoint").iterdir()) == saved  # nothing lost
 
 

@@ -20,28 +20,38 @@ from tools.output import UsageError, write_atomic
 FOLDER = "checkpoint"
 
 
+def claim_folder(folder: Path, manifest: dict[str, Any], *, resume: bool, restart: bool,
+                 saved: str, pieces: str, inputs: str) -> None:  # fmt: skip
+    """Make ``folder`` the store of this run's finished pieces, or refuse with a UsageError.
+
+    ``--resume`` needs a manifest equal to ``manifest`` (other inputs are refused, never
+    mixed); a fresh run refuses a folder holding ``pieces`` unless ``restart``, then
+    empties it and writes the manifest.  ``saved`` names the stored thing in the
+    messages ("checkpoint", "finished twins"), ``inputs`` what the manifest records.
+    """
+    text = json.dumps(manifest, sort_keys=True, indent=1)
+    path = folder / "manifest.json"
+    if resume:
+        if not path.exists():
+            raise UsageError(f"{folder.parent}: --resume found no {saved} to resume from")
+        if path.read_text() != text:
+            raise UsageError(f"{path}: the {saved} here came from other inputs ({inputs}); "
+                             "run without --resume or choose another --out")  # fmt: skip
+        return
+    if any(folder.glob(pieces)) and not restart:
+        raise UsageError(f"{folder}: holds the {saved} of an interrupted run; add --resume "
+                         "to continue that run, or --restart to discard it")  # fmt: skip
+    shutil.rmtree(folder, ignore_errors=True)
+    write_atomic(path, text.encode())
+
+
 class FileCheckpoint:
     def __init__(
         self, out: Path, manifest: dict[str, Any], *, resume: bool, restart: bool = False
     ) -> None:
         self.folder = out / FOLDER
-        text = json.dumps(manifest, sort_keys=True, indent=1)
-        manifest_path = self.folder / "manifest.json"
-        if resume:
-            if not manifest_path.exists():
-                raise UsageError(f"{out}: --resume found no checkpoint to resume from")
-            if manifest_path.read_text() != text:
-                raise UsageError(f"{manifest_path}: the checkpoint was made with other inputs "
-                                 "(scenario, bounds, seed, samples or options); run without "
-                                 "--resume or choose another --out")  # fmt: skip
-        else:
-            if manifest_path.exists() and not restart:
-                raise UsageError(
-                    f"{self.folder}: holds the checkpoint of an interrupted run; add --resume "
-                    "to continue it, or --restart to discard it"
-                )
-            shutil.rmtree(self.folder, ignore_errors=True)
-            write_atomic(manifest_path, text.encode())
+        claim_folder(self.folder, manifest, resume=resume, restart=restart, saved="checkpoint",
+                     pieces="*", inputs="scenario, bounds, seed, samples or options")  # fmt: skip
 
     def load(self, key: str) -> dict[str, Any] | None:
         path = self.folder / f"{key}.npz"

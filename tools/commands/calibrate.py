@@ -10,10 +10,8 @@ calibration.json from the twins finished so far.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -124,25 +122,12 @@ class TwinStore:
 
     def __init__(self, out: Path, manifest: dict[str, Any], *, resume: bool,
                  restart: bool) -> None:  # fmt: skip
-        self.folder = out / TWINS_FOLDER
-        text = json.dumps(manifest, sort_keys=True, indent=1)
-        path = self.folder / "manifest.json"
-        if resume:
-            if not path.exists():
-                raise UsageError(f"{out}: --resume found no finished twins to resume from")
-            if path.read_text() != text:
-                raise UsageError(f"{path}: these twins were made with other inputs (scenario, "
-                                 "seed or budget); run without --resume or choose another "
-                                 "--out")  # fmt: skip
-        elif any(self.folder.glob("twin-*.json")):
-            if not restart:
-                raise UsageError(f"{self.folder}: holds the twins of an earlier run; add "
-                                 "--resume to keep them or --restart to discard them")
-            shutil.rmtree(self.folder)
-        if not resume:
-            from tools.output import write_atomic
+        from tools.checkpoint import claim_folder
 
-            write_atomic(path, text.encode())
+        self.folder = out / TWINS_FOLDER
+        claim_folder(self.folder, manifest, resume=resume, restart=restart,
+                     saved="finished twins", pieces="twin-*.json",
+                     inputs="scenario, seed or budget")  # fmt: skip
 
     def path(self, i: int) -> Path:
         return self.folder / f"twin-{i:05d}.json"
