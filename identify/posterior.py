@@ -201,6 +201,20 @@ class InitialWalkers:
     temperature: float  # of the weights the walkers were drawn with
     admissible_in_pass: int  # Sobol' points with cost <= 1
 
+    def to_saved(self) -> dict[str, np.ndarray]:
+        return {"u": self.u, "sobol_evaluations": np.array(self.sobol_evaluations),
+                "temperature": np.array(self.temperature),
+                "admissible_in_pass": np.array(self.admissible_in_pass)}  # fmt: skip
+
+    @classmethod
+    def from_saved(cls, saved: Mapping[str, np.ndarray] | None) -> InitialWalkers | None:
+        if saved is None:
+            return None
+        return cls(u=np.asarray(saved["u"], float),
+                   sobol_evaluations=int(saved["sobol_evaluations"]),
+                   temperature=float(saved["temperature"]),
+                   admissible_in_pass=int(saved["admissible_in_pass"]))  # fmt: skip
+
 
 def initial_walkers(likelihood: RestLikelihood, prior: JointPrior, transform: BoxTransform,
                     options: PosteriorOptions,
@@ -410,7 +424,10 @@ def _sample(scenario: Scenario, options: PosteriorOptions, *, bounds, seed_rows,
     sampler = _new_sampler(log_posterior, options, space.dimension)
 
     progress("start", 0, options.sobol_points)
-    start = initial_walkers(likelihood, prior, transform, options, seed_rows)
+    start = InitialWalkers.from_saved(checkpoint.load("posterior-start"))
+    if start is None:  # a resume takes the start it was made from (the Sobol' pass is long)
+        start = initial_walkers(likelihood, prior, transform, options, seed_rows)
+        checkpoint.save("posterior-start", start.to_saved())
     saved = checkpoint.load("posterior-chain")
     if saved is not None:
         chain, state = Chain.from_saved(saved)
