@@ -224,11 +224,12 @@ def run_outs(
 def _batch_run_outs(scenario, params, post, settings, kernel) -> dict[str, tuple]:
     """CG rest (x, y, yaw, time, at_rest) of both sides, in one batch-engine call.
 
-    One call for both vehicles halves the per-call cost.  The vehicles go in
+    One call for both sides pays the per-call cost once.  The vehicles go in
     interleaved (A0, B0, A1, B1, ...): the kernel's threads take contiguous
-    shares, and A's run-outs are not as long as B's, so side by side halves
-    would leave one thread idle.  Each vehicle is advanced by itself, so the
-    numbers are those of one call per side.
+    shares, and the sides' run-outs differ in length (JARI 1: about 2260 and 1870
+    steps on average), so side-by-side halves would leave one thread waiting.
+    Each vehicle is advanced by itself, so the numbers are those of one call per
+    side.
     """
     # rows differ only in friction: one setup per side, repeated (the arrays of
     # BatchSetups.stack over runout_vehicle(scenario, side, f) for every f)
