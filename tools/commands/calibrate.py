@@ -261,7 +261,7 @@ def write_outputs(out: Path, scenario: Scenario, record: dict) -> None:
 
 
 def coverage_cells(parameter: dict, twins: int, marks: dict[str, str]) -> list[str]:
-    """"covered/twins" of the 50, 90 and 95 % intervals, each with ``marks[verdict]`` (or "")."""
+    """The 50, 90 and 95 % cells, "covered/twins" each, marked with ``marks[verdict]``."""
     return [f"{c['covered']}/{twins}{marks.get(c['verdict'], '')}"
             for c in (parameter["coverage"][label] for label in ("50", "90", "95"))]  # fmt: skip
 

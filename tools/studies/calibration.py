@@ -280,11 +280,11 @@ intervals are too narrow, humped when they are too wide, and tilted when the pos
 biased. Two things in the machinery, rather than the model, can bend it, and both are visible in
 the twin records of calibration.json (`convergence`, `ranks`):
 
-* **Unconverged chains.** The kept draws are the last three quarters of the chain. A largest R-hat far
-  above 1.01 says the walkers have not mixed: the draws are then not draws from the posterior,
-  and their intervals may be too wide (walkers still spread as they started, over a tempered
-  Sobol' pass of the prior) or too narrow (walkers that all settled in one part of the
-  posterior). With a bulk ESS below the 99 draws the rank is taken among, the ranks are
+* **Unconverged chains.** The kept draws are the last three quarters of the chain. A largest
+  R-hat far above 1.01 says the walkers have not mixed: the draws are then not draws from the
+  posterior, and their intervals may be too wide (walkers still spread as they started, over
+  a tempered Sobol' pass of the prior) or too narrow (walkers that all settled in one part of
+  the posterior). With a bulk ESS below the 99 draws the rank is taken among, the ranks are
   counted among correlated draws. The cure is the budget (`--max-steps`, `--target-ess`), not
   the table.
 * **Separate modes.** An impact that can be explained two ways gives a posterior with two
