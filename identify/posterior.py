@@ -18,7 +18,9 @@ shared/POSTERIOR.md states the model; here it is in small named pieces:
   separate modes, which the default stretch move does poorly here), in blocks
   of steps until every free parameter reaches the target ESS with R-hat <=
   1.01, or the step budget runs out.  The first quarter of the chain is
-  warm-up and discarded (``WARM_UP_FRACTION``).
+  warm-up and discarded (``WARM_UP_FRACTION``).  During the warm-up a walker
+  stranded far below the rest of the ensemble is moved onto another walker
+  (``stranded_walkers``); the kept draws start after the last such move.
 * ``summarise``: medians, central intervals, exceedance probabilities, the
   fit check and a check for separate clusters, from the kept draws.
 
@@ -67,6 +69,22 @@ WARM_UP_FRACTION = 0.25
 # continues from the last save exactly as the run would have (the generator's state is
 # saved with the chain), so only the time since then is lost.
 CHECKPOINT_EVERY_S = 20.0
+# Stranded walkers.  An ensemble walker that reaches a secondary mode of far lower density
+# from its start may stay there for thousands of steps: the differential-evolution moves
+# scale with the spread of the other walkers, so no single proposal carries it back, and
+# R-hat (rightly) stays high.  Calibration twins showed it (JARI 1 twins 5 and 12: one
+# walker of 24 held for 12000 and 7500 steps at a log-density 5-13 below the others, R-hat
+# 1.13 and 1.28).  Such a walker is a left-over of the start, not a sample: during the
+# warm-up it is moved onto a walker of the bulk (Hogg & Foreman-Mackey 2018, "Data analysis
+# recipes: using Markov chain Monte Carlo", sec. 8), and the warm-up then lasts at least to
+# the last move, so no kept draw comes from before it.  A walker is stranded when over the
+# last STRANDED_WINDOW steps its median log-density lies more than d / 2 below the median
+# walker's (d / 2 is how far the typical set of a d-dimensional posterior lies below its
+# peak) and even its best value stays below that median.  Checked after each block from
+# STRANDED_FROM steps (the start's own transient has passed by then) to the first quarter
+# of the step budget.  On the JARI 1 and T-bone posteriors no walker is ever stranded.
+STRANDED_WINDOW = 200  # [steps]
+STRANDED_FROM = 1000  # [steps]
 R_HAT_MAX = 1.01  # [-] convergence rule of POSTERIOR.md (Vehtari et al. 2021)
 ESS_MIN = 400  # [-] per free parameter, before calling a posterior converged
 INTERVALS = (0.50, 0.90, 0.95)
@@ -277,10 +295,18 @@ class Chain:
     log_prob: np.ndarray
     blobs: np.ndarray
     accepted: np.ndarray  # (walkers,) accepted proposals
+    # (k, 2) rows (step, walker): stranded walkers moved onto another walker after that step
+    moved: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
 
     @property
     def steps(self) -> int:
         return int(self.u.shape[0])
+
+    @property
+    def warm_up(self) -> int:
+        """Steps discarded from the start: a quarter, and at least up to the last move."""
+        last_move = int(self.moved[:, 0].max()) if len(self.moved) else 0
+        return max(int(self.steps * WARM_UP_FRACTION), last_move)
 
     def extend(self, sampler: emcee.EnsembleSampler) -> None:
         self.u = np.concatenate([self.u, sampler.get_chain()])
@@ -291,7 +317,7 @@ class Chain:
     def to_saved(self, state: emcee.State) -> dict[str, np.ndarray]:
         name, keys, pos, has_gauss, gauss = state.random_state
         return {"u": self.u, "log_prob": self.log_prob, "blobs": self.blobs,
-                "accepted": self.accepted, "state_coords": state.coords,
+                "accepted": self.accepted, "moved": self.moved, "state_coords": state.coords,
                 "state_log_prob": state.log_prob, "state_blobs": state.blobs,
                 "rng_name": np.array(name), "rng_keys": keys, "rng_pos": np.array(pos),
                 "rng_has_gauss": np.array(has_gauss), "rng_gauss": np.array(gauss)}  # fmt: skip
@@ -303,13 +329,36 @@ class Chain:
         state = emcee.State(saved["state_coords"], log_prob=saved["state_log_prob"],
                             blobs=saved["state_blobs"], random_state=random_state)  # fmt: skip
         chain = cls(u=saved["u"], log_prob=saved["log_prob"], blobs=saved["blobs"],
-                    accepted=saved["accepted"])  # fmt: skip
+                    accepted=saved["accepted"],
+                    moved=np.asarray(saved.get("moved", np.zeros((0, 2))),
+                                     dtype=np.int64).reshape(-1, 2))  # fmt: skip
         return chain, state
 
 
-def warm_up_steps(steps: int) -> int:
-    """Steps discarded from the start of a chain of ``steps`` steps."""
-    return int(steps * WARM_UP_FRACTION)
+def stranded_walkers(log_prob: np.ndarray, dimension: int) -> np.ndarray:
+    """Walkers stranded over a (steps, walkers) window of log-densities (see STRANDED_WINDOW)."""
+    medians = np.median(log_prob, axis=0)
+    centre = np.median(medians)
+    return np.flatnonzero((medians < centre - dimension / 2) & (log_prob.max(axis=0) < centre))
+
+
+def move_stranded_walkers(chain: Chain, state: emcee.State, seed: int) -> emcee.State:
+    """``state`` with each stranded walker set onto a walker of the bulk, drawn at random.
+
+    The draw depends on the seed and the step alone, so a resumed run moves the same walkers.
+    """
+    stranded = stranded_walkers(chain.log_prob[-STRANDED_WINDOW:], chain.u.shape[2])
+    if stranded.size == 0:
+        return state
+    bulk = np.setdiff1d(np.arange(chain.u.shape[1]), stranded)
+    donors = np.random.default_rng([seed, 3, chain.steps]).choice(bulk, stranded.size)
+    coords, log_prob = state.coords.copy(), state.log_prob.copy()
+    blobs = state.blobs.copy()
+    coords[stranded], log_prob[stranded], blobs[stranded] = (coords[donors], log_prob[donors],
+                                                             blobs[donors])  # fmt: skip
+    moved = np.column_stack([np.full(stranded.size, chain.steps), stranded])
+    chain.moved = np.vstack([chain.moved, moved]).astype(np.int64)
+    return emcee.State(coords, log_prob=log_prob, blobs=blobs, random_state=state.random_state)
 
 
 @dataclass(frozen=True)
@@ -340,7 +389,7 @@ def check_convergence(chain: Chain, transform: BoxTransform) -> Convergence:
     rank-based diagnostics do not change under a monotone map, except the
     median's Monte Carlo error, which must be in the parameter's units.
     """
-    burn_in = warm_up_steps(chain.steps)
+    burn_in = chain.warm_up
     kept = chain.u[burn_in:]
     rows = transform.rows(kept.reshape(-1, kept.shape[2])).reshape(kept.shape[0], kept.shape[1],
                                                                    -1)  # fmt: skip
@@ -451,6 +500,8 @@ def _sample(scenario: Scenario, options: PosteriorOptions, *, bounds, seed_rows,
         state = sampler.run_mcmc(state, steps, progress=False)
         chain.extend(sampler)
         sampler.reset()
+        if STRANDED_FROM <= chain.steps <= options.max_steps * WARM_UP_FRACTION:
+            state = move_stranded_walkers(chain, state, options.seed)
         if time.perf_counter() - saved_at >= CHECKPOINT_EVERY_S:
             checkpoint.save("posterior-chain", chain.to_saved(state))
             saved_steps, saved_at = chain.steps, time.perf_counter()
@@ -485,7 +536,7 @@ class StoppingRule:
     def done(self, chain: Chain) -> bool:
         if chain.steps < 8:
             return False
-        kept = chain.u[warm_up_steps(chain.steps) :]
+        kept = chain.u[chain.warm_up :]
         for k, j in enumerate(self.order):
             column = self.transform.parameter(kept[:, :, j], j)  # (steps, walkers)
             if not rhat_rank(column.T) <= R_HAT_MAX:  # NaN fails too
@@ -498,7 +549,7 @@ class StoppingRule:
 def keep_draws(posterior: Posterior, transform: BoxTransform) -> None:
     """The post-warm-up chain, flattened step by step and thinned to about ``draws`` rows."""
     chain = posterior.chain
-    burn_in = warm_up_steps(chain.steps)
+    burn_in = chain.warm_up
     u = chain.u[burn_in:].reshape(-1, chain.u.shape[2])
     blobs = chain.blobs[burn_in:].reshape(-1, BLOB_WIDTH)
     thin = max(1, u.shape[0] // max(posterior.options.draws, 1))
@@ -700,7 +751,7 @@ def diagnostics(posterior: Posterior) -> dict[str, Any]:
         autocorr_log.setLevel(logging.ERROR)
         try:
             with np.errstate(invalid="ignore"):  # a walker that never moved: tau is NaN (null)
-                tau = emcee.autocorr.integrated_time(chain.u[warm_up_steps(steps) :], quiet=True)
+                tau = emcee.autocorr.integrated_time(chain.u[chain.warm_up :], quiet=True)
         finally:
             autocorr_log.setLevel(level)
         autocorr = {PARAMETER_NAMES[i]: float(t) for i, t in zip(posterior.space.free, tau,
@@ -711,7 +762,9 @@ def diagnostics(posterior: Posterior) -> dict[str, Any]:
                    "DESnookerMove, vectorised",  # fmt: skip
         "walkers": posterior.options.walkers,
         "steps": steps,
-        "burn_in": warm_up_steps(steps),
+        "burn_in": chain.warm_up,
+        "walkers_moved": [{"step": int(step), "walker": int(walker)}
+                          for step, walker in chain.moved],  # fmt: skip
         "thin": posterior.thin,
         "kept_draws": int(posterior.draws.shape[0]),
         "evaluations": posterior.evaluations,
@@ -725,6 +778,6 @@ def diagnostics(posterior: Posterior) -> dict[str, Any]:
         "converged": bool(conv.converged) if conv else False,
         "rule": f"converged when every free parameter has rank-normalised split R-hat <= "
                 f"{R_HAT_MAX} and bulk ESS >= {ESS_MIN} (walkers as chains, after a warm-up of "
-                f"{WARM_UP_FRACTION:.0%} of the steps); sampling continues to the target ESS or "
-                "the step budget",
+                f"{WARM_UP_FRACTION:.0%} of the steps, and at least to the last move of a stranded "
+                "walker); sampling continues to the target ESS or the step budget",
     }

@@ -11,17 +11,22 @@ import subprocess
 import sys
 from pathlib import Path
 
+import emcee
 import numpy as np
 import pytest
 import yaml
 
 from identify.posterior import (
+    STRANDED_WINDOW,
     BoxTransform,
+    Chain,
     PosteriorOptions,
     RestLikelihood,
     _two_normal_mixture,
     error_model_check,
+    move_stranded_walkers,
     sample_posterior,
+    stranded_walkers,
     summarise,
 )
 from identify.priors import TruncatedNormal, Uniform
@@ -172,6 +177,59 @@ def test_two_normal_mixture_tells_one_cloud_from_two():
         _, m, s, _ = _two_normal_mixture(x, x > np.median(x))
         d = abs(m[1] - m[0]) / math.sqrt((s[0] ** 2 + s[1] ** 2) / 2)
         assert (d > 2.0) == separate
+
+
+def _gaussian_log_prob(rng, steps: int, walkers: int, d: int) -> np.ndarray:
+    """(steps, walkers) log-densities of independent draws of a d-dimensional standard normal."""
+    return -0.5 * np.sum(rng.normal(size=(steps, walkers, d)) ** 2, axis=2)
+
+
+def test_only_a_walker_far_below_the_typical_set_is_stranded():
+    """Draws of an 11-d normal: no walker is stranded in 200 windows; one held at a point
+    8 below the typical log-density is, and one that visits the typical set now and then is
+    not (its best value reaches the median walker's)."""
+    rng, d = np.random.default_rng(1), 11
+    for _ in range(200):
+        assert stranded_walkers(_gaussian_log_prob(rng, STRANDED_WINDOW, 24, d), d).size == 0
+    window = _gaussian_log_prob(rng, STRANDED_WINDOW, 24, d)
+    typical = np.median(window)
+    window[:, 5] = typical - 8.0 + rng.normal(0.0, 0.5, STRANDED_WINDOW)
+    window[:, 9] = typical - 8.0
+    window[::50, 9] = typical + 1.0  # an excursion into the bulk every 50 steps
+    assert stranded_walkers(window, d).tolist() == [5]
+
+
+def _chain_with_walker_3_stranded(seed: int = 0) -> tuple[Chain, emcee.State]:
+    rng = np.random.default_rng(seed)
+    steps, walkers, d = 1000, 24, 11
+    log_prob = _gaussian_log_prob(rng, steps, walkers, d)
+    log_prob[:, 3] -= 20.0
+    blobs = rng.normal(size=(steps, walkers, 8))
+    chain = Chain(u=rng.normal(size=(steps, walkers, d)), log_prob=log_prob, blobs=blobs,
+                  accepted=np.zeros(walkers))  # fmt: skip
+    state = emcee.State(chain.u[-1].copy(), log_prob=log_prob[-1].copy(), blobs=blobs[-1].copy(),
+                        random_state=np.random.RandomState(seed).get_state())  # fmt: skip
+    return chain, state
+
+
+def test_a_stranded_walker_is_moved_onto_the_bulk_and_the_warm_up_covers_it():
+    chain, state = _chain_with_walker_3_stranded()
+    assert chain.warm_up == 250  # a quarter
+    moved = move_stranded_walkers(chain, state, seed=7)
+    assert chain.moved.tolist() == [[1000, 3]]
+    assert chain.warm_up == 1000  # no kept draw from before the move
+    donor = [k for k in range(24) if k != 3 and np.array_equal(moved.coords[k], moved.coords[3])]
+    assert len(donor) == 1
+    assert moved.log_prob[3] == moved.log_prob[donor[0]] > state.log_prob[3]
+    assert np.array_equal(moved.blobs[3], moved.blobs[donor[0]])
+    others = np.arange(24) != 3
+    assert np.array_equal(moved.coords[others], state.coords[others])
+    # the same seed and step draw the same donor (a resumed run moves the same way)
+    again, state_again = _chain_with_walker_3_stranded()
+    assert np.array_equal(move_stranded_walkers(again, state_again, seed=7).coords, moved.coords)
+    # and the record survives the checkpoint
+    restored, _ = Chain.from_saved(chain.to_saved(moved))
+    assert restored.moved.tolist() == [[1000, 3]] and restored.warm_up == 1000
 
 
 # ---- sampling ---------------------------------------------------------------------------------
