@@ -19,7 +19,7 @@ shared/POSTERIOR.md states the model; here it is in small named pieces:
   of steps until every free parameter reaches the target ESS with R-hat <=
   1.01, or the step budget runs out.  The first quarter of the chain is
   warm-up and discarded (``WARM_UP_FRACTION``).  During the warm-up a walker
-  stranded far below the rest of the ensemble is moved onto another walker
+  stranded far below the rest of the ensemble is moved next to another walker
   (``stranded_walkers``); the kept draws start after the last such move.
 * ``summarise``: medians, central intervals, exceedance probabilities, the
   fit check and a check for separate clusters, from the kept draws.
@@ -75,7 +75,7 @@ CHECKPOINT_EVERY_S = 20.0
 # R-hat (rightly) stays high.  Calibration twins showed it (JARI 1 twins 5 and 12: one
 # walker of 24 held for 12000 and 7500 steps at a log-density 5-13 below the others, R-hat
 # 1.13 and 1.28).  Such a walker is a left-over of the start, not a sample: during the
-# warm-up it is moved onto a walker of the bulk (Hogg & Foreman-Mackey 2018, "Data analysis
+# warm-up it is moved next to a walker of the bulk (Hogg & Foreman-Mackey 2018, "Data analysis
 # recipes: using Markov chain Monte Carlo", sec. 8), and the warm-up then lasts at least to
 # the last move, so no kept draw comes from before it.  A walker is stranded when over the
 # last STRANDED_WINDOW steps its median log-density lies more than d / 2 below the median
@@ -85,6 +85,7 @@ CHECKPOINT_EVERY_S = 20.0
 # of the step budget.  On the JARI 1 and T-bone posteriors no walker is ever stranded.
 STRANDED_WINDOW = 200  # [steps]
 STRANDED_FROM = 1000  # [steps]
+STRANDED_JITTER = 1e-3  # [-] of the bulk's sd: how far from its new neighbour a moved walker lands
 R_HAT_MAX = 1.01  # [-] convergence rule of POSTERIOR.md (Vehtari et al. 2021)
 ESS_MIN = 400  # [-] per free parameter, before calling a posterior converged
 INTERVALS = (0.50, 0.90, 0.95)
@@ -295,7 +296,7 @@ class Chain:
     log_prob: np.ndarray
     blobs: np.ndarray
     accepted: np.ndarray  # (walkers,) accepted proposals
-    # (k, 2) rows (step, walker): stranded walkers moved onto another walker after that step
+    # (k, 2) rows (step, walker): stranded walkers moved next to another walker after that step
     moved: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
 
     @property
@@ -342,20 +343,34 @@ def stranded_walkers(log_prob: np.ndarray, dimension: int) -> np.ndarray:
     return np.flatnonzero((medians < centre - dimension / 2) & (log_prob.max(axis=0) < centre))
 
 
-def move_stranded_walkers(chain: Chain, state: emcee.State, seed: int) -> emcee.State:
-    """``state`` with each stranded walker set onto a walker of the bulk, drawn at random.
+def move_stranded_walkers(chain: Chain, state: emcee.State, seed: int,
+                          log_posterior: Callable[[np.ndarray], list]) -> emcee.State:  # fmt: skip
+    """``state`` with each stranded walker moved next to a walker of the bulk, drawn at random.
 
-    The draw depends on the seed and the step alone, so a resumed run moves the same walkers.
+    Next to, not onto: two walkers at one point would make the snooker move's direction
+    0 / 0.  The offset is STRANDED_JITTER of the bulk's spread in each coordinate, and the
+    moved walkers' log-densities are evaluated there.  The draws depend on the seed and the
+    step alone, so a resumed run moves the same walkers to the same points.
     """
     stranded = stranded_walkers(chain.log_prob[-STRANDED_WINDOW:], chain.u.shape[2])
     if stranded.size == 0:
         return state
     bulk = np.setdiff1d(np.arange(chain.u.shape[1]), stranded)
-    donors = np.random.default_rng([seed, 3, chain.steps]).choice(bulk, stranded.size)
-    coords, log_prob = state.coords.copy(), state.log_prob.copy()
-    blobs = state.blobs.copy()
-    coords[stranded], log_prob[stranded], blobs[stranded] = (coords[donors], log_prob[donors],
-                                                             blobs[donors])  # fmt: skip
+    rng = np.random.default_rng([seed, 3, chain.steps])
+    donors = rng.choice(bulk, stranded.size)
+    spread = np.std(state.coords[bulk], axis=0)
+    offsets = STRANDED_JITTER * spread * rng.normal(size=(donors.size, spread.size))
+    moved_to = state.coords[donors] + offsets
+    evaluated = log_posterior(moved_to)
+    new_log_prob = np.array([value for value, _ in evaluated])
+    usable = np.isfinite(new_log_prob)  # (a point next to a finite one is, but never assume)
+    if not usable.any():
+        return state
+    stranded, moved_to, new_log_prob = stranded[usable], moved_to[usable], new_log_prob[usable]
+    coords, log_prob, blobs = state.coords.copy(), state.log_prob.copy(), state.blobs.copy()
+    coords[stranded], log_prob[stranded] = moved_to, new_log_prob
+    blobs[stranded] = np.array([blob for (_, blob), ok in zip(evaluated, usable, strict=True)
+                                if ok])  # fmt: skip
     moved = np.column_stack([np.full(stranded.size, chain.steps), stranded])
     chain.moved = np.vstack([chain.moved, moved]).astype(np.int64)
     return emcee.State(coords, log_prob=log_prob, blobs=blobs, random_state=state.random_state)
@@ -501,7 +516,7 @@ def _sample(scenario: Scenario, options: PosteriorOptions, *, bounds, seed_rows,
         chain.extend(sampler)
         sampler.reset()
         if STRANDED_FROM <= chain.steps <= options.max_steps * WARM_UP_FRACTION:
-            state = move_stranded_walkers(chain, state, options.seed)
+            state = move_stranded_walkers(chain, state, options.seed, log_posterior)
         if time.perf_counter() - saved_at >= CHECKPOINT_EVERY_S:
             checkpoint.save("posterior-chain", chain.to_saved(state))
             saved_steps, saved_at = chain.steps, time.perf_counter()

@@ -212,21 +212,28 @@ def _chain_with_walker_3_stranded(seed: int = 0) -> tuple[Chain, emcee.State]:
     return chain, state
 
 
-def test_a_stranded_walker_is_moved_onto_the_bulk_and_the_warm_up_covers_it():
+def _standard_normal(u: np.ndarray) -> list[tuple[float, np.ndarray]]:
+    return [(float(-0.5 * np.sum(x * x)), np.full(8, 1.0)) for x in u]
+
+
+def test_a_stranded_walker_is_moved_next_to_the_bulk_and_the_warm_up_covers_it():
     chain, state = _chain_with_walker_3_stranded()
     assert chain.warm_up == 250  # a quarter
-    moved = move_stranded_walkers(chain, state, seed=7)
+    moved = move_stranded_walkers(chain, state, 7, _standard_normal)
     assert chain.moved.tolist() == [[1000, 3]]
     assert chain.warm_up == 1000  # no kept draw from before the move
-    donor = [k for k in range(24) if k != 3 and np.array_equal(moved.coords[k], moved.coords[3])]
-    assert len(donor) == 1
-    assert moved.log_prob[3] == moved.log_prob[donor[0]] > state.log_prob[3]
-    assert np.array_equal(moved.blobs[3], moved.blobs[donor[0]])
     others = np.arange(24) != 3
     assert np.array_equal(moved.coords[others], state.coords[others])
-    # the same seed and step draw the same donor (a resumed run moves the same way)
+    # next to one walker of the bulk (1e-3 of the spread away, never on it), evaluated there
+    gaps = np.linalg.norm(moved.coords[others] - moved.coords[3], axis=1)
+    spread = np.linalg.norm(np.std(state.coords[others], axis=0))
+    assert 0.0 < gaps.min() < 1e-2 * spread < np.sort(gaps)[1]
+    assert moved.log_prob[3] == _standard_normal(moved.coords[3:4])[0][0]
+    assert np.array_equal(moved.blobs[3], np.full(8, 1.0))
+    # the same seed and step move it to the same point (a resumed run moves the same way)
     again, state_again = _chain_with_walker_3_stranded()
-    assert np.array_equal(move_stranded_walkers(again, state_again, seed=7).coords, moved.coords)
+    assert np.array_equal(move_stranded_walkers(again, state_again, 7, _standard_normal).coords,
+                          moved.coords)  # fmt: skip
     # and the record survives the checkpoint
     restored, _ = Chain.from_saved(chain.to_saved(moved))
     assert restored.moved.tolist() == [[1000, 3]] and restored.warm_up == 1000
