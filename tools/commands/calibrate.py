@@ -149,6 +149,7 @@ class TwinStore:
 def run(args: argparse.Namespace) -> int:
     from identify.calibration import CalibrationError, summarise_calibration
     from identify.driver import IdentifyOptions
+    from identify.posterior import SAMPLER_REVISION
     from tools.fanout import fan_out
 
     check_options(args)
@@ -170,6 +171,7 @@ def run(args: argparse.Namespace) -> int:
                                        max_evaluations=args.identify_evaluations)  # fmt: skip
     manifest = {"command": "calibrate", "scenario_sha256": scenario.sha256, "seed": args.seed,
                 "posterior": _options_dict(options), "identify": _options_dict(identify_options),
+                "posterior_sampler_revision": SAMPLER_REVISION,
                 "settings": scenario.settings.to_dict()}  # fmt: skip
     store = TwinStore(out, manifest, resume=args.resume, restart=args.restart)
 
