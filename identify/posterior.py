@@ -86,7 +86,8 @@ CHECKPOINT_EVERY_S = 20.0
 # walker's (d / 2 is how far the typical set of a d-dimensional posterior lies below its
 # peak) and even its best value stays below that median.  Checked after each block from
 # STRANDED_FROM steps (the start's own transient has passed by then) to the first quarter
-# of the step budget.  On the JARI 1 and T-bone posteriors no walker is ever stranded.
+# of the step budget.  On the JARI 1 and JARI 4 posteriors no walker is moved (their chains
+# are those of revision 1); on JARI 5 three are, and on 13 of the first 24 calibration twins.
 STRANDED_WINDOW = 200  # [steps]
 STRANDED_FROM = 1000  # [steps]
 STRANDED_JITTER = 1e-3  # [-] of the bulk's sd: how far from its new neighbour a moved walker lands
