@@ -57,9 +57,9 @@ from sim.scenario import Scenario
 from sim.scenario_priors import Uncertainty
 
 SAMPLER = "emcee"
-# What the sampler does beyond its options, numbered so that stored results (the calibration's
-# twins) made by another revision are refused on resume: 1 = DE 80 % + snooker 20 %, warm-up a
-# quarter; 2 = revision 1 with stranded walkers moved during the warm-up.
+# What the sampler does beyond its options, numbered so that stored results (a posterior's
+# checkpoint, the calibration's twins) made by another revision are refused on resume:
+# 1 = DE 80 % + snooker 20 %, warm-up a quarter; 2 = 1 with stranded walkers moved in the warm-up.
 SAMPLER_REVISION = 2
 # The warm-up discarded from the start of the chain.  The walkers start in the typical set
 # (a tempered Sobol' pass), so the transient is short: on JARI 1 (24 walkers, 8000 steps)

@@ -112,7 +112,6 @@ def seed_rows_from(path: str, scenario: Scenario) -> np.ndarray:
 
 
 def run(args: argparse.Namespace) -> int:
-
     check_options(args)
     scenario = load_scenario(args.scenario)
     for warning in scenario.warnings:
@@ -125,9 +124,12 @@ def run(args: argparse.Namespace) -> int:
                                workers=args.workers, target_ess=args.target_ess,
                                max_steps=args.max_steps,
                                sobol_points=args.start_points)  # fmt: skip
+    from identify.posterior import SAMPLER_REVISION  # after the checks: bad input fails fast
+
     manifest = {"command": "posterior", "scenario_sha256": scenario.sha256,
                 "bounds": {k: list(v) for k, v in bounds.items()}, "walkers": options.walkers,
                 "seed": options.seed, "block": options.block,
+                "sampler_revision": SAMPLER_REVISION,
                 "sobol_points": options.sobol_points,
                 "seed_rows": None if seed_rows is None else seed_rows.tolist(),
                 "settings": scenario.settings.to_dict()}  # fmt: skip
