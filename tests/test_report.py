@@ -234,3 +234,20 @@ def test_sensitivity_record_alone_and_beside_identify(report_inputs, tmp_path):
                        report_command="crashrecon report x")  # fmt: skip
     assert 'id="player"' in both and "The case: twin" in both
     assert both.count("data:image/png;base64,") == 3  # reconstruction, rest_positions, cost
+
+
+def test_the_terminal_says_when_stranded_walkers_were_moved(report_inputs):
+    """The posterior's terminal summary names the warm-up moves and where the kept draws start."""
+    from sim.scenario import load_scenario
+    from tools.commands.posterior import terminal_summary
+
+    identified = json.loads((report_inputs["identify"] / "result.json").read_text())
+    record = posterior_record(identified)
+    record["clusters"] = {"message": "the draws form one group (no separate clusters)"}
+    scenario = load_scenario(identified["scenario"])
+    assert "stranded" not in terminal_summary(scenario, record, Path("out"))
+    record["diagnostics"].update(burn_in=1400, walkers_moved=[{"step": 1000, "walker": 3},
+                                                              {"step": 1400, "walker": 5}])
+    text = terminal_summary(scenario, record, Path("out"))
+    assert ("warm-up: 2 stranded walker(s) moved next to the others (last at step 1400); the "
+            "kept draws start after step 1400") in text

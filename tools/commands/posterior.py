@@ -291,5 +291,10 @@ def terminal_summary(scenario: Scenario, record: dict, out: Path) -> str:
                      f"steps): do not quote these intervals; extend the chain with --resume "
                      f"--max-steps {2 * max(d['steps'], 1)}"
                      + (" (the run was stopped)" if record["partial"] else ""))  # fmt: skip
+    moved = d.get("walkers_moved") or []
+    if moved:
+        lines.append(f"warm-up: {len(moved)} stranded walker(s) moved next to the others (last "
+                     f"at step {max(m['step'] for m in moved)}); the kept draws start after "
+                     f"step {d['burn_in']}")  # fmt: skip
     lines.append(f"wrote {out}/posterior.json, draws.csv, posterior.png and rest_cloud.png")
     return "\n".join(lines)
