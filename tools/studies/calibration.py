@@ -293,10 +293,10 @@ the twin records of calibration.json (`convergence`, `ranks`):
   found most chains unconverged, and on the worst of them one walker of 24 sat for the whole
   chain in a secondary mode about 10 below the others in log-density (JARI 1 twin 5: R-hat
   1.127, ESS 122). Since revision 2 the posterior moves such walkers next to the bulk during
-  the warm-up (`identify/posterior.py`, `stranded_walkers`); twin 5 then converged at 11600
+  the warm-up (`identify/posterior.py`, `stranded_walkers`); twin 5 then converged at 11200
   steps. Re-running each of those 24 twins to step 3000 (where the moves end) showed 13
-  whose chains revision 2 changes; they were removed and run again, the other 11 are the same
-  chains and were kept. Each twin's `convergence` gives its steps and R-hat.
+  whose chains revision 2 changes; they were removed (a resumed run redoes them), the other 11
+  are the same chains and were kept. Each twin's `convergence` gives its steps and R-hat.
 
 The point method's errors beside the posterior median's answer the issue's second question:
 the identification returns one member of the set of conditions that fit, chosen by its search,
