@@ -368,14 +368,12 @@ def move_stranded_walkers(chain: Chain, state: emcee.State, seed: int,
     moved_to = state.coords[donors] + offsets
     evaluated = log_posterior(moved_to)
     new_log_prob = np.array([value for value, _ in evaluated])
+    new_blobs = np.array([blob for _, blob in evaluated])
     usable = np.isfinite(new_log_prob)  # (a point next to a finite one is, but never assume)
-    if not usable.any():
-        return state
-    stranded, moved_to, new_log_prob = stranded[usable], moved_to[usable], new_log_prob[usable]
+    stranded = stranded[usable]
     coords, log_prob, blobs = state.coords.copy(), state.log_prob.copy(), state.blobs.copy()
-    coords[stranded], log_prob[stranded] = moved_to, new_log_prob
-    blobs[stranded] = np.array([blob for (_, blob), ok in zip(evaluated, usable, strict=True)
-                                if ok])  # fmt: skip
+    coords[stranded] = moved_to[usable]
+    log_prob[stranded], blobs[stranded] = new_log_prob[usable], new_blobs[usable]
     moved = np.column_stack([np.full(stranded.size, chain.steps), stranded])
     chain.moved = np.vstack([chain.moved, moved]).astype(np.int64)
     return emcee.State(coords, log_prob=log_prob, blobs=blobs, random_state=state.random_state)
