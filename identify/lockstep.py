@@ -28,35 +28,50 @@ class _Aborted(Exception):
 
 
 class _Rounds:
-    """The meeting point: rows asked for, values handed back, searches still running."""
+    """The meeting point: rows asked for, values handed back, searches still running.
+
+    Each search waits on its own event and the caller on one of its own, so a round
+    wakes each thread once.  (One shared condition woke every waiting thread at every
+    ask: with 24 searches, 24 x 24 wake-ups and GIL hand-overs per round, which cost
+    more than the batch itself.)
+    """
 
     def __init__(self, searches: int) -> None:
-        self.condition = threading.Condition()
+        self.lock = threading.Lock()
+        self.round_ready = threading.Event()  # every running search has asked (or none runs)
+        self.answered = [threading.Event() for _ in range(searches)]
         self.asked: dict[int, np.ndarray] = {}
         self.answers: dict[int, float] = {}
         self.running = searches
         self.failed = False
 
+    def _note_progress(self) -> None:
+        """Under the lock: wake the caller once the round is complete."""
+        if len(self.asked) >= self.running:
+            self.round_ready.set()
+
     def ask(self, k: int, row: np.ndarray) -> float:
-        with self.condition:
+        with self.lock:
             self.asked[k] = row
-            self.condition.notify_all()
-            while k not in self.answers:
-                if self.failed:
-                    raise _Aborted
-                self.condition.wait()
-            return self.answers.pop(k)
+            self._note_progress()
+        # only the caller sets this event, after it has taken row k into a round, and only
+        # search k clears it, before it can ask again
+        self.answered[k].wait()
+        self.answered[k].clear()
+        if self.failed:
+            raise _Aborted
+        return self.answers.pop(k)
 
     def ended(self) -> None:
-        with self.condition:
+        with self.lock:
             self.running -= 1
-            self.condition.notify_all()
+            self._note_progress()
 
     def next_round(self) -> list[tuple[int, np.ndarray]] | None:
         """Wait until every running search has asked; None once all have ended."""
-        with self.condition:
-            while len(self.asked) < self.running:
-                self.condition.wait()
+        self.round_ready.wait()
+        with self.lock:
+            self.round_ready.clear()
             if self.running == 0:
                 return None
             batch = sorted(self.asked.items())  # by search index: a fixed row order
@@ -64,15 +79,15 @@ class _Rounds:
             return batch
 
     def answer(self, batch: list[tuple[int, np.ndarray]], values: np.ndarray) -> None:
-        with self.condition:
-            for (k, _), value in zip(batch, values, strict=True):
-                self.answers[k] = float(value)
-            self.condition.notify_all()
+        for (k, _), value in zip(batch, values, strict=True):
+            self.answers[k] = float(value)
+        for k, _ in batch:
+            self.answered[k].set()
 
     def fail(self) -> None:
-        with self.condition:
-            self.failed = True
-            self.condition.notify_all()
+        self.failed = True
+        for event in self.answered:
+            event.set()
 
 
 def run_lockstep(

@@ -20,6 +20,7 @@ comparison, the wall time the practical one.
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import threading
 import time
@@ -28,6 +29,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from identify.diagnostics import rhat_rank
 from identify.lockstep import run_lockstep
 from identify.posterior import PosteriorOptions, RestLikelihood, sample_posterior, summarise
 from identify.priors import JointPrior
@@ -80,24 +82,29 @@ class LockstepPool:
     Each task (a random walk, a live point's evaluation) runs in its own thread;
     its calls of ``log_likelihood`` meet the other tasks' in rounds, and each
     round is one ``RestLikelihood.evaluate`` of all their rows.
+
+    dynesty samples the unit cube with the identity as its prior transform, and
+    the pool maps each round's points to parameter rows by the prior's quantiles,
+    all at once: the transform is called for every proposal, and scipy's
+    truncated-normal quantile costs about 1 ms per call on one point, against
+    about 1 ms for the crash itself (JARI 1, 7154 evaluations: 54 s with the
+    transform point by point, 12.5 s batched, the same draws).
     """
 
-    def __init__(self, likelihood: RestLikelihood, space: ParameterSpace, size: int) -> None:
-        self.likelihood, self.space, self.size = likelihood, space, size
+    def __init__(self, likelihood: RestLikelihood, prior: JointPrior, size: int) -> None:
+        self.likelihood, self.prior, self.size = likelihood, prior, size
         self.calls = 0
         self._local = threading.local()
 
-    def log_likelihood(self, theta: np.ndarray) -> float:
+    def log_likelihood(self, unit: np.ndarray) -> float:
         ask = getattr(self._local, "ask", None)
         if ask is None:  # outside map: a single call
-            return float(self.values(np.asarray(theta)[None, :])[0])
-        return ask(theta)
+            return float(self.values(np.asarray(unit)[None, :])[0])
+        return ask(unit)
 
-    def values(self, thetas: np.ndarray) -> np.ndarray:
-        self.calls += thetas.shape[0]
-        rows = np.tile(self.space.low, (thetas.shape[0], 1))
-        rows[:, self.space.free] = thetas
-        value = self.likelihood.evaluate(rows).log_likelihood
+    def values(self, units: np.ndarray) -> np.ndarray:
+        self.calls += units.shape[0]
+        value = self.likelihood.evaluate(self.prior.rows_from_quantiles(units)).log_likelihood
         return np.where(np.isfinite(value), value, -1e300)  # dynesty wants finite values
 
     def map(self, function, iterable):
@@ -114,33 +121,69 @@ class LockstepPool:
         return run_lockstep([task(item) for item in iterable], self.values)
 
 
-def run_dynesty(path: str, seed: int, nlive: int) -> dict[str, float]:
+def _identity(unit: np.ndarray) -> np.ndarray:
+    return unit
+
+
+def nested_run(path: str, seed: int, nlive: int):
+    """One static nested-sampling run on the unit cube of the prior's quantiles."""
     import dynesty
 
     scenario = load_scenario(path)
     space = ParameterSpace.from_bounds(scenario.bounds)
     prior = JointPrior.from_specs(space, scenario.priors)
     assert scenario.uncertainty is not None  # the loader always sets it
-    pool = LockstepPool(RestLikelihood(scenario, scenario.uncertainty), space, size=24)
-
-    def prior_transform(unit: np.ndarray) -> np.ndarray:
-        return prior.rows_from_quantiles(unit[None, :])[0, space.free]
-
+    pool = LockstepPool(RestLikelihood(scenario, scenario.uncertainty), prior, size=24)
     started = time.perf_counter()
-    sampler = dynesty.NestedSampler(pool.log_likelihood, prior_transform, space.dimension,
+    sampler = dynesty.NestedSampler(pool.log_likelihood, _identity, space.dimension,
                                     nlive=nlive, bound="multi", sample="rwalk", pool=pool,
-                                    queue_size=pool.size,
-                                    rstate=np.random.default_rng(seed))  # fmt: skip
+                                    queue_size=pool.size, rstate=np.random.default_rng(seed))
     sampler.run_nested(dlogz=0.5, print_progress=False)
+    return sampler.results, pool.calls, time.perf_counter() - started
+
+
+def run_dynesty(path: str, seed: int, nlive: int, runs: int = 1) -> dict[str, float]:
+    """``runs`` independent runs of ``nlive`` live points each, merged into one.
+
+    Runs of n1 and n2 live points merge into one of n1 + n2 (Higson et al. 2019),
+    so splitting the live points costs nothing, and the runs' agreement is the
+    check a single run lacks: R-hat across the runs (rank-normalised, on an
+    equal-weight resample of each, as many draws from every run).
+    """
+    from concurrent.futures import ProcessPoolExecutor
+
+    import dynesty.utils
+
+    scenario = load_scenario(path)
+    space = ParameterSpace.from_bounds(scenario.bounds)
+    prior = JointPrior.from_specs(space, scenario.priors)
+    started = time.perf_counter()
+    streams = np.random.SeedSequence(seed).generate_state(runs)
+    seeds = [seed] if runs == 1 else [int(v) for v in streams]
+    with ProcessPoolExecutor(max_workers=min(runs, os.cpu_count() or 1)) as executor:
+        done = list(executor.map(nested_run, [path] * runs, seeds, [nlive] * runs))
     wall = time.perf_counter() - started
-    results = sampler.results
-    weights = np.exp(results.logwt - results.logz[-1])
+    results = [r for r, _, _ in done]
+    merged = results[0] if runs == 1 else dynesty.utils.merge_runs(results, print_progress=False)
+    weights = np.exp(merged.logwt - merged.logz[-1])
     weights /= weights.sum()
     kish = 1.0 / np.sum(weights**2)
-    draws = results.samples_equal(rstate=np.random.default_rng(seed))
-    figures = {"evaluations": pool.calls, "wall_s": wall, "log_evidence": float(results.logz[-1]),
-               "log_evidence_error": float(results.logzerr[-1])}  # fmt: skip
+    rng = np.random.default_rng(seed)
+    draws = prior.rows_from_quantiles(merged.samples_equal(rstate=rng))[:, space.free]
+    figures = {"runs": runs, "evaluations": sum(c for _, c, _ in done), "wall_s": wall,
+               "run_wall_s_sum": sum(w for _, _, w in done),
+               "log_evidence": float(merged.logz[-1]),
+               "log_evidence_error": float(merged.logzerr[-1])}  # fmt: skip
     free_names = [PARAMETER_NAMES[i] for i in space.free]
+    if runs > 1:
+        per_run = [prior.rows_from_quantiles(r.samples_equal(rstate=rng))[:, space.free]
+                   for r in results]
+        size = min(len(d) for d in per_run)
+        stacked = np.stack([d[:size] for d in per_run])  # (runs, draws, d); resamples are shuffled
+        r_hat = {name: rhat_rank(stacked[:, :, k]) for k, name in enumerate(free_names)}
+        figures["r_hat_max_across_runs"] = max(r_hat.values())
+        figures["r_hat_worst"] = max(r_hat, key=r_hat.get)
+        figures["log_evidence_runs_sd"] = float(np.std([r.logz[-1] for r in results], ddof=1))
     for name in SPEEDS:
         x = draws[:, free_names.index(name)]
         low, median, high = np.quantile(x, [0.05, 0.5, 0.95])
@@ -154,6 +197,8 @@ def main() -> None:
     parser.add_argument("--case", action="append", default=None,
                         help="scenario file (repeatable; default JARI 1)")  # fmt: skip
     parser.add_argument("--nlive", type=int, default=250, help="dynesty live points")
+    parser.add_argument("--runs", type=int, default=1,
+                        help="independent dynesty runs of --nlive each, merged (R-hat across them)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--twin", action="store_true", help="also the noisy twin of twin.yaml")
     parser.add_argument("--skip-emcee", action="store_true")
@@ -162,12 +207,13 @@ def main() -> None:
     if args.twin:
         cases.append(write_twin(Path(tempfile.mkdtemp())))
     for path in cases:
-        runs = {"dynesty": lambda p=path: run_dynesty(p, args.seed, args.nlive)}
+        runs = {"dynesty": lambda p=path: run_dynesty(p, args.seed, args.nlive, args.runs)}
         if not args.skip_emcee:
             runs = {"emcee": lambda p=path: run_emcee(p, args.seed), **runs}
         for sampler, run in runs.items():
             for name, value in run().items():
-                print(f"{path} {sampler} {name}: {value:.6g}", flush=True)
+                shown = value if isinstance(value, str) else f"{value:.6g}"
+                print(f"{path} {sampler} {name}: {shown}", flush=True)
 
 
 if __name__ == "__main__":
