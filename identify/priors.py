@@ -112,9 +112,28 @@ class JointPrior:
         """
         q = np.atleast_2d(q)
         rows = np.tile(self.space.low, (q.shape[0], 1))
+        normal_k, normal_i, a, b, mean, sd = self._normals
         for k, i in enumerate(self.space.free):
-            rows[:, i] = self.priors[PARAMETER_NAMES[i]].ppf(q[:, k])
+            if i not in normal_i:
+                rows[:, i] = self.priors[PARAMETER_NAMES[i]].ppf(q[:, k])
+        if normal_i:
+            # one scipy call for every truncated normal: the same numbers, elementwise, as one
+            # call per column, at a quarter of the cost (the per-call overhead is about 1 ms,
+            # paid for every proposal of a nested sampler)
+            rows[:, normal_i] = truncnorm.ppf(q[:, normal_k], a, b, loc=mean, scale=sd)
         return rows
+
+    @cached_property
+    def _normals(self) -> tuple[list[int], list[int], np.ndarray, np.ndarray, np.ndarray,
+                                np.ndarray]:  # fmt: skip
+        """Columns of the quantiles and of the rows, and scipy's a, b, loc, scale, of the
+        truncated-normal priors."""
+        chosen = [(k, i, self.priors[PARAMETER_NAMES[i]]) for k, i in enumerate(self.space.free)
+                  if isinstance(self.priors[PARAMETER_NAMES[i]], TruncatedNormal)]  # fmt: skip
+        return ([k for k, _, _ in chosen], [i for _, i, _ in chosen],
+                np.array([(p.low - p.mean) / p.sd for _, _, p in chosen]),
+                np.array([(p.high - p.mean) / p.sd for _, _, p in chosen]),
+                np.array([p.mean for _, _, p in chosen]), np.array([p.sd for _, _, p in chosen]))
 
     def draw(self, rng: np.random.Generator, count: int) -> np.ndarray:
         """``count`` independent rows drawn from the prior."""

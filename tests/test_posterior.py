@@ -29,7 +29,7 @@ from identify.posterior import (
     stranded_walkers,
     summarise,
 )
-from identify.priors import TruncatedNormal, Uniform
+from identify.priors import JointPrior, TruncatedNormal, Uniform
 from identify.space import ParameterSpace
 from sim.case import named_to_row, simulate_case
 from sim.conditions import PARAMETER_NAMES
@@ -123,6 +123,21 @@ def test_the_jari_priors_are_read():
 
 
 # ---- the model's pieces -----------------------------------------------------------------------
+
+
+def test_prior_quantiles_are_each_priors_own_bit_for_bit():
+    # rows_from_quantiles makes one scipy call for all truncated normals: it must give each
+    # column exactly what that prior's ppf gives (the Sobol' pass and the twins' truths use it)
+    for case in ("jari1", "jari5"):
+        scenario = load_scenario(ROOT / "scenarios" / f"{case}.yaml")
+        space = ParameterSpace.from_bounds(scenario.bounds)
+        prior = JointPrior.from_specs(space, scenario.priors)
+        q = np.random.default_rng(3).random((257, space.dimension))
+        q[0], q[1] = 1e-9, 1.0 - 1e-9
+        rows = prior.rows_from_quantiles(q)
+        for k, i in enumerate(space.free):
+            column = prior.priors[PARAMETER_NAMES[i]].ppf(q[:, k])
+            assert np.array_equal(rows[:, i], column), PARAMETER_NAMES[i]
 
 
 def test_truncated_normal_and_uniform_densities_integrate_to_one():

@@ -36,7 +36,7 @@ from identify.priors import JointPrior
 from identify.space import ParameterSpace
 from sim.case import simulate_case
 from sim.conditions import PARAMETER_NAMES
-from sim.scenario import load_scenario
+from sim.scenario import Scenario, load_scenario
 
 SPEEDS = ("V_A", "V_B")
 # the twin: tests/data/twin.yaml driven straight, its rest poses shifted as by measurement error
@@ -125,11 +125,12 @@ def _identity(unit: np.ndarray) -> np.ndarray:
     return unit
 
 
-def nested_run(path: str, seed: int, nlive: int):
+def nested_run(scenario: Scenario | str, seed: int, nlive: int):
     """One static nested-sampling run on the unit cube of the prior's quantiles."""
     import dynesty
 
-    scenario = load_scenario(path)
+    if isinstance(scenario, str):
+        scenario = load_scenario(scenario)
     space = ParameterSpace.from_bounds(scenario.bounds)
     prior = JointPrior.from_specs(space, scenario.priors)
     assert scenario.uncertainty is not None  # the loader always sets it
