@@ -38,7 +38,14 @@ import numpy as np
 from scipy.stats import binom, chisquare
 
 from identify.driver import IdentifyOptions, identify
-from identify.posterior import INTERVALS, PosteriorOptions, fit_check, sample_posterior
+from identify.posterior import (
+    INTERVALS,
+    Posterior,
+    PosteriorOptions,
+    fit_check,
+    sample_posterior,
+)
+from identify.posterior_options import NestedOptions
 from identify.priors import JointPrior
 from identify.space import ParameterSpace
 from sim.case import simulate_cases
@@ -148,7 +155,7 @@ def run_twin(
     scenario: Scenario,
     i: int,
     seed: int,
-    options: PosteriorOptions,
+    options: PosteriorOptions | NestedOptions,
     identify_options: IdentifyOptions = POINT_OPTIONS,
     *,
     rank_draws: int = RANK_DRAWS,
@@ -160,9 +167,8 @@ def run_twin(
     """
     started = time.perf_counter()
     twin = make_twin(scenario, i, seed)
-    twin_options = dataclasses.replace(options, seed=derived_seed(seed, i))
-    posterior = sample_posterior(twin.scenario, twin_options, bounds=scenario.bounds,
-                                 should_stop=should_stop)  # fmt: skip
+    posterior = _sample(twin.scenario, dataclasses.replace(options, seed=derived_seed(seed, i)),
+                        scenario.bounds, should_stop)  # fmt: skip
     posterior_s = time.perf_counter() - started
     if posterior.partial:
         return None  # stopped: a twin cut short is no result (the caller redoes it on resume)
@@ -184,7 +190,6 @@ def run_twin(
             covered[name][label] = bool(low <= truth[k] <= high)
         summary[name] = entry
     fit = fit_check(posterior)
-    conv = posterior.convergence
     identified_started = time.perf_counter()
     point = identify(twin.scenario, scenario.bounds, identify_options, should_stop=should_stop)
     identify_s = time.perf_counter() - identified_started
@@ -201,13 +206,7 @@ def run_twin(
         "fit": {"misfit": fit["misfit"], "fraction_admissible": fit["fraction_admissible"],
                 "best_cost": fit["best_cost"],
                 "error_model_consistent": fit["error_model_check"]["consistent"]},  # fmt: skip
-        "convergence": {
-            "converged": bool(conv.converged) if conv else False,
-            "ess_min": conv.ess_min if conv else None,
-            "r_hat_max": conv.r_hat_max if conv else None,
-            "steps": posterior.chain.steps,
-            "evaluations": posterior.evaluations,
-        },
+        "convergence": _convergence_record(posterior),
         "posterior_partial": posterior.partial,
         "identification": {
             "parameters": {PARAMETER_NAMES[k]: float(point.best_row[k]) for k in free},
@@ -217,6 +216,34 @@ def run_twin(
         "timings": {"posterior_s": posterior_s, "identify_s": identify_s,
                     "total_s": time.perf_counter() - started},  # fmt: skip
     }
+
+
+def _sample(scenario: Scenario, options: PosteriorOptions | NestedOptions, bounds,
+            should_stop: Callable[[], bool]) -> Posterior:  # fmt: skip
+    """The twin's posterior with the chosen sampler."""
+    if isinstance(options, NestedOptions):
+        from identify.nested import sample_nested
+
+        return sample_nested(scenario, options, bounds=bounds, should_stop=should_stop)
+    return sample_posterior(scenario, options, bounds=bounds, should_stop=should_stop)
+
+
+def _convergence_record(posterior: Posterior) -> dict[str, Any]:
+    conv = posterior.convergence
+    record: dict[str, Any] = {
+        "converged": bool(conv.converged) if conv else False,
+        "ess_min": conv.ess_min if conv else None,
+        "r_hat_max": conv.r_hat_max if conv else None,
+    }
+    if posterior.chain is not None:
+        record["steps"] = posterior.chain.steps
+    else:  # the nested sampler: its runs and evidence
+        nested = posterior.sampler_record or {}
+        record.update({key: nested.get(key) for key in ("runs", "log_evidence", "ess_kish")})
+        record["converged"] = bool(nested.get("converged", False))
+        record["r_hat_max"] = nested.get("r_hat_max")
+    record["evaluations"] = posterior.evaluations
+    return record
 
 
 # ---- the summary ------------------------------------------------------------------------------

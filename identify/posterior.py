@@ -46,7 +46,7 @@ from scipy.stats import chi2, qmc
 from identify.diagnostics import ess_bulk, mcse_median, rhat_rank
 from identify.driver import Checkpoint, NoCheckpoint
 from identify.evidence import ADMISSIBLE_COST
-from identify.posterior_options import PosteriorOptions
+from identify.posterior_options import NestedOptions, PosteriorOptions
 from identify.priors import JointPrior
 from identify.space import ParameterSpace
 from sim.batch import kernel_threads, set_kernel_threads
@@ -425,19 +425,21 @@ def check_convergence(chain: Chain, transform: BoxTransform) -> Convergence:
 class Posterior:
     """What ``sample_posterior`` found; ``summarise`` turns it into posterior.json's content."""
 
-    options: PosteriorOptions
+    options: PosteriorOptions | NestedOptions
     space: ParameterSpace
     prior: JointPrior
     uncertainty: Uncertainty
-    chain: Chain
+    chain: Chain | None  # emcee's; None for the nested sampler (identify.nested)
     convergence: Convergence | None
-    start: InitialWalkers
+    start: InitialWalkers | None  # emcee's start; None for the nested sampler
     evaluations: int
     wall_s: float
     partial: bool
     draws: np.ndarray = field(default_factory=lambda: np.zeros((0, 13)))  # kept rows (N, 13)
     draw_blobs: np.ndarray = field(default_factory=lambda: np.zeros((0, BLOB_WIDTH)))
     thin: int = 1
+    # the diagnostics of a sampler other than emcee, made by that sampler (identify.nested)
+    sampler_record: dict[str, Any] | None = None
 
 
 def _new_sampler(log_posterior: LogPosterior, options: PosteriorOptions,
@@ -567,6 +569,7 @@ class StoppingRule:
 def keep_draws(posterior: Posterior, transform: BoxTransform) -> None:
     """The post-warm-up chain, flattened step by step and thinned to about ``draws`` rows."""
     chain = posterior.chain
+    assert chain is not None
     burn_in = chain.warm_up
     u = chain.u[burn_in:].reshape(-1, chain.u.shape[2])
     blobs = chain.blobs[burn_in:].reshape(-1, BLOB_WIDTH)
@@ -603,7 +606,8 @@ def summarise(posterior: Posterior, exceed: Mapping[str, float] | None = None) -
         "exceedance": exceedance(posterior, exceed or {}),
         "fit": fit_check(posterior),
         "clusters": find_clusters(posterior),
-        "diagnostics": diagnostics(posterior),
+        "diagnostics": (posterior.sampler_record if posterior.sampler_record is not None
+                        else diagnostics(posterior)),  # fmt: skip
     }
 
 
@@ -758,7 +762,10 @@ def _two_normal_mixture(x: np.ndarray, start: np.ndarray,
 
 
 def diagnostics(posterior: Posterior) -> dict[str, Any]:
-    chain, conv = posterior.chain, posterior.convergence
+    """emcee's diagnostics (the nested sampler makes its own: identify.nested)."""
+    chain, conv, start = posterior.chain, posterior.convergence, posterior.start
+    assert chain is not None and start is not None and isinstance(posterior.options,
+                                                                   PosteriorOptions)
     steps = chain.steps
     autocorr = {}
     if steps >= 16:
@@ -786,8 +793,8 @@ def diagnostics(posterior: Posterior) -> dict[str, Any]:
         "thin": posterior.thin,
         "kept_draws": int(posterior.draws.shape[0]),
         "evaluations": posterior.evaluations,
-        "start_evaluations": posterior.start.sobol_evaluations,
-        "start_temperature": posterior.start.temperature,
+        "start_evaluations": start.sobol_evaluations,
+        "start_temperature": start.temperature,
         "acceptance": float(np.mean(acceptance)) if steps else None,
         "autocorr_time": autocorr,
         "ess_min": conv.ess_min if conv else None,

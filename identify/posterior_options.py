@@ -18,3 +18,22 @@ class PosteriorOptions:
     max_steps: int = 12000  # budget of ensemble steps
     block: int = 200  # steps between convergence checks (and checkpoints)
     sobol_points: int = 4096  # the initial pass over the prior (a power of two)
+
+
+@dataclass(frozen=True)
+class NestedOptions:
+    """crashrecon posterior --sampler nested: independent dynesty runs, merged (identify.nested).
+
+    The defaults: 4 runs of 64 live points (256 in all, about the 250 of docs/samplers.md)
+    per block, so R-hat has 4 chains to compare; blocks are added while R-hat or the ESS
+    falls short, up to 16 runs.
+    """
+
+    sampler: str = "dynesty"  # names these options in manifests, apart from emcee's
+    draws: int = 4000  # kept draws (draws.csv), resampled with equal weights
+    live_points: int = 64  # per run
+    runs: int = 4  # per block
+    max_runs: int = 16
+    seed: int = 0
+    workers: int = 1
+    target_ess: float = 1000.0  # [-] every free parameter, as for emcee

@@ -128,8 +128,11 @@ class JointPrior:
                                 np.ndarray]:  # fmt: skip
         """Columns of the quantiles and of the rows, and scipy's a, b, loc, scale, of the
         truncated-normal priors."""
-        chosen = [(k, i, self.priors[PARAMETER_NAMES[i]]) for k, i in enumerate(self.space.free)
-                  if isinstance(self.priors[PARAMETER_NAMES[i]], TruncatedNormal)]  # fmt: skip
+        chosen: list[tuple[int, int, TruncatedNormal]] = []
+        for k, i in enumerate(self.space.free):
+            prior = self.priors[PARAMETER_NAMES[i]]
+            if isinstance(prior, TruncatedNormal):
+                chosen.append((k, i, prior))
         return ([k for k, _, _ in chosen], [i for _, i, _ in chosen],
                 np.array([(p.low - p.mean) / p.sd for _, _, p in chosen]),
                 np.array([(p.high - p.mean) / p.sd for _, _, p in chosen]),

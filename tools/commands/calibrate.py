@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from identify.posterior_options import PosteriorOptions
+from identify.posterior_options import NestedOptions, PosteriorOptions
 from sim.conditions import PARAMETER_NAMES
 from sim.scenario import Scenario, load_scenario
 from tools.commands.identify import StopFlag
@@ -30,6 +30,7 @@ HELP = ("Simulation-based calibration of the posterior: N synthetic crashes of k
         "errors on the same crashes (one dask task per twin).")  # fmt: skip
 TWINS_FOLDER = "twins"
 _POSTERIOR = PosteriorOptions()
+_NESTED = NestedOptions()
 DEFAULTS = {"draws": _POSTERIOR.draws, "walkers": _POSTERIOR.walkers,
             "max_steps": _POSTERIOR.max_steps, "target_ess": _POSTERIOR.target_ess,
             "sobol_points": _POSTERIOR.sobol_points, "identify_samples": 4096,
@@ -59,6 +60,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     budget = parser.add_argument_group("posterior budget of each twin (crashrecon posterior's "
                                        "options; smaller is faster and less converged)")
+    budget.add_argument("--sampler", choices=("emcee", "nested"), default="emcee",
+                        help="the posterior's sampler, as crashrecon posterior --sampler "
+                        "(default emcee)")  # fmt: skip
+    budget.add_argument("--live-points", type=int, default=_NESTED.live_points,
+                        help=f"nested: live points per run (default {_NESTED.live_points})")
+    budget.add_argument("--max-runs", type=int, default=_NESTED.max_runs,
+                        help=f"nested: budget of runs (default {_NESTED.max_runs})")
     budget.add_argument("--walkers", type=int, default=DEFAULTS["walkers"],
                         help=f"ensemble walkers (default {_POSTERIOR.walkers})")  # fmt: skip
     budget.add_argument("--max-steps", type=int, default=DEFAULTS["max_steps"],
@@ -100,6 +108,10 @@ def check_options(args: argparse.Namespace) -> None:
                          "least 1")  # fmt: skip
     if args.resume and args.restart:
         raise UsageError("--resume and --restart exclude each other")
+    if args.live_points < 2:
+        raise UsageError(f"--live-points {args.live_points}: must be at least 2")
+    if args.max_runs < 2:
+        raise UsageError(f"--max-runs {args.max_runs}: must be at least 2 (R-hat compares runs)")
 
 
 # ---- the task (runs in a worker) --------------------------------------------------------------
@@ -164,15 +176,25 @@ def run(args: argparse.Namespace) -> int:
         probe_scheduler(args.scheduler)  # a bad address fails here, before any file is written
     workers = args.workers or os.cpu_count() or 1
     out = Path(args.out) if args.out else Path("out") / f"{Path(args.scenario).stem}-calibration"
-    options = PosteriorOptions(draws=args.draws, walkers=args.walkers, seed=args.seed,
-                               workers=1, target_ess=args.target_ess, max_steps=args.max_steps,
-                               sobol_points=args.sobol_points)  # fmt: skip
+    options: PosteriorOptions | NestedOptions
+    if args.sampler == "nested":
+        from identify.nested import NESTED_REVISION
+
+        options = NestedOptions(draws=args.draws, live_points=args.live_points,
+                                max_runs=args.max_runs, seed=args.seed, workers=1,
+                                target_ess=args.target_ess)  # fmt: skip
+        revision = {"posterior_nested_revision": NESTED_REVISION}
+    else:
+        options = PosteriorOptions(draws=args.draws, walkers=args.walkers, seed=args.seed,
+                                   workers=1, target_ess=args.target_ess,
+                                   max_steps=args.max_steps,
+                                   sobol_points=args.sobol_points)  # fmt: skip
+        revision = {"posterior_sampler_revision": SAMPLER_REVISION}
     identify_options = IdentifyOptions(samples=args.identify_samples, workers=1,
                                        max_evaluations=args.identify_evaluations)  # fmt: skip
     manifest = {"command": "calibrate", "scenario_sha256": scenario.sha256, "seed": args.seed,
                 "posterior": _options_dict(options), "identify": _options_dict(identify_options),
-                "posterior_sampler_revision": SAMPLER_REVISION,
-                "settings": scenario.settings.to_dict()}  # fmt: skip
+                **revision, "settings": scenario.settings.to_dict()}  # fmt: skip
     store = TwinStore(out, manifest, resume=args.resume, restart=args.restart)
 
     started = time.perf_counter()

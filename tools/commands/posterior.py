@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from identify.posterior_options import PosteriorOptions
+from identify.posterior_options import NestedOptions, PosteriorOptions
 from identify.sample import check_sample_count
 from sim.conditions import PARAMETER_NAMES, PARAMETER_UNITS
 from sim.scenario import Scenario, load_scenario
@@ -36,34 +36,45 @@ NAME = "posterior"
 HELP = ("Sample the posterior distribution of the pre-impact conditions given the rest poses: "
         "medians, 90-percent intervals, probabilities, diagnostics and a fit check.")
 _DEFAULT = PosteriorOptions()
+_NESTED = NestedOptions()
 DEFAULTS = {"draws": _DEFAULT.draws, "walkers": _DEFAULT.walkers, "max_steps": _DEFAULT.max_steps,
             "target_ess": _DEFAULT.target_ess}  # fmt: skip
+SAMPLERS = ("emcee", "nested")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", help="scenario YAML file (priors: and uncertainty: are read)")
     parser.add_argument("--draws", type=int, default=DEFAULTS["draws"],
                         help=f"kept draws written to draws.csv (default {_DEFAULT.draws})")
+    parser.add_argument("--sampler", choices=SAMPLERS, default="emcee",
+                        help="emcee: ensemble MCMC (default); nested: independent dynesty runs, "
+                        "merged and checked against each other, with the evidence log Z "
+                        "(identify.nested)")  # fmt: skip
+    parser.add_argument("--live-points", type=int, default=_NESTED.live_points,
+                        help=f"nested: live points per run (default {_NESTED.live_points})")
+    parser.add_argument("--max-runs", type=int, default=_NESTED.max_runs,
+                        help=f"nested: budget of runs, added {_NESTED.runs} at a time (default "
+                        f"{_NESTED.max_runs})")  # fmt: skip
     parser.add_argument("--walkers", type=int, default=DEFAULTS["walkers"],
-                        help=f"ensemble walkers (default {_DEFAULT.walkers}, at least twice "
-                        "the free parameters)")  # fmt: skip
+                        help=f"emcee: ensemble walkers (default {_DEFAULT.walkers}, at least "
+                        "twice the free parameters)")  # fmt: skip
     parser.add_argument("--seed", type=int, default=0, help="seed of every random choice")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
-                        help="threads of the run-out kernel (default: all cores); the draws do "
-                        "not depend on it")  # fmt: skip
+                        help="threads of the run-out kernel (emcee) or processes for the runs "
+                        "(nested); default: all cores; the draws do not depend on it")  # fmt: skip
     parser.add_argument("--from", dest="from_result", metavar="RESULT.json",
-                        help="add an identification's answers (crashrecon identify) to the "
-                        "starting pass")  # fmt: skip
+                        help="emcee: add an identification's answers (crashrecon identify) to "
+                        "the starting pass")  # fmt: skip
     parser.add_argument("--exceed", action="append", default=[], metavar="NAME=VALUE",
                         help="report P(NAME > VALUE), e.g. V_A=13.89 (50 km/h); repeatable")
     parser.add_argument("--max-steps", type=int, default=DEFAULTS["max_steps"],
-                        help=f"budget of ensemble steps (default {_DEFAULT.max_steps})")
+                        help=f"emcee: budget of ensemble steps (default {_DEFAULT.max_steps})")
     parser.add_argument("--target-ess", type=float, default=DEFAULTS["target_ess"],
                         help="bulk ESS every free parameter must reach (default "
                         f"{_DEFAULT.target_ess:.0f})")  # fmt: skip
     parser.add_argument("--start-points", type=int, default=4096,
-                        help="Sobol' points of the starting pass over the prior, a power of two "
-                        "(default 4096)")  # fmt: skip
+                        help="emcee: Sobol' points of the starting pass over the prior, a power "
+                        "of two (default 4096)")  # fmt: skip
     parser.add_argument("--bounds", choices=("scenario", "auto"), default=None,
                         help="the prior's support: the scenario's bounds (default) or 'auto' "
                         "(momentum-centred, as crashrecon identify --bounds auto)")  # fmt: skip
@@ -95,6 +106,13 @@ def check_options(args: argparse.Namespace) -> None:
         raise UsageError(f"--start-points {args.start_points}: {exc}") from None
     if args.resume and args.restart:
         raise UsageError("--resume and --restart exclude each other")
+    if args.live_points < 2:
+        raise UsageError(f"--live-points {args.live_points}: must be at least 2")
+    if args.max_runs < 2:
+        raise UsageError(f"--max-runs {args.max_runs}: must be at least 2 (R-hat compares runs)")
+    if args.sampler == "nested" and args.from_result:
+        raise UsageError("--from seeds emcee's starting pass; the nested sampler starts from the "
+                         "prior itself: drop --from or use --sampler emcee")  # fmt: skip
 
 
 def seed_rows_from(path: str, scenario: Scenario) -> np.ndarray:
@@ -120,22 +138,46 @@ def run(args: argparse.Namespace) -> int:
     bounds, bounds_source = choose_bounds(scenario, args.bounds or "scenario")
     seed_rows = seed_rows_from(args.from_result, scenario) if args.from_result else None
     out = Path(args.out) if args.out else Path("out") / Path(args.scenario).stem
+    options, manifest = sampler_options(args, scenario, bounds, seed_rows)
+    with claim_output_folder(out, NAME), stop_on_signals() as stop:
+        return sample_and_write(args, scenario, options, bounds, bounds_source, seed_rows,
+                                questions, manifest, out, stop)
+
+
+def sampler_options(args, scenario: Scenario, bounds: dict,
+                    seed_rows) -> tuple[PosteriorOptions | NestedOptions, dict]:  # fmt: skip
+    """The chosen sampler's options and the checkpoint's manifest (what a resume must match)."""
+    common = {"command": "posterior", "scenario_sha256": scenario.sha256,
+              "bounds": {k: list(v) for k, v in bounds.items()}, "seed": args.seed,
+              "settings": scenario.settings.to_dict()}  # fmt: skip
+    if args.sampler == "nested":
+        from identify.nested import NESTED_REVISION  # after the checks: bad input fails fast
+
+        nested = NestedOptions(draws=args.draws, live_points=args.live_points,
+                               max_runs=args.max_runs, seed=args.seed, workers=args.workers,
+                               target_ess=args.target_ess)  # fmt: skip
+        return nested, {**common, "sampler": nested.sampler, "nested_revision": NESTED_REVISION,
+                        "live_points": nested.live_points, "runs": nested.runs}  # fmt: skip
+    from identify.posterior import SAMPLER_REVISION
+
     options = PosteriorOptions(draws=args.draws, walkers=args.walkers, seed=args.seed,
                                workers=args.workers, target_ess=args.target_ess,
                                max_steps=args.max_steps,
                                sobol_points=args.start_points)  # fmt: skip
-    from identify.posterior import SAMPLER_REVISION  # after the checks: bad input fails fast
+    return options, {**common, "walkers": options.walkers, "block": options.block,
+                     "sampler_revision": SAMPLER_REVISION, "sobol_points": options.sobol_points,
+                     "seed_rows": None if seed_rows is None else seed_rows.tolist()}  # fmt: skip
 
-    manifest = {"command": "posterior", "scenario_sha256": scenario.sha256,
-                "bounds": {k: list(v) for k, v in bounds.items()}, "walkers": options.walkers,
-                "seed": options.seed, "block": options.block,
-                "sampler_revision": SAMPLER_REVISION,
-                "sobol_points": options.sobol_points,
-                "seed_rows": None if seed_rows is None else seed_rows.tolist(),
-                "settings": scenario.settings.to_dict()}  # fmt: skip
-    with claim_output_folder(out, NAME), stop_on_signals() as stop:
-        return sample_and_write(args, scenario, options, bounds, bounds_source, seed_rows,
-                                questions, manifest, out, stop)
+
+def options_record(options: PosteriorOptions | NestedOptions, from_result: str | None) -> dict:
+    if isinstance(options, NestedOptions):
+        return {"sampler": "nested", "draws": options.draws, "live_points": options.live_points,
+                "runs": options.runs, "max_runs": options.max_runs, "seed": options.seed,
+                "workers": options.workers, "target_ess": options.target_ess}  # fmt: skip
+    return {"sampler": "emcee", "draws": options.draws, "walkers": options.walkers,
+            "seed": options.seed, "workers": options.workers, "target_ess": options.target_ess,
+            "max_steps": options.max_steps, "block": options.block,
+            "sobol_points": options.sobol_points, "from_result": from_result}  # fmt: skip
 
 
 def sample_and_write(args, scenario, options, bounds, bounds_source, seed_rows, questions,
@@ -150,9 +192,15 @@ def sample_and_write(args, scenario, options, bounds, bounds_source, seed_rows, 
     checkpoint = FileCheckpoint(out, manifest, resume=args.resume, restart=args.restart)
     bar = ProgressBar(enabled=False if args.quiet else None)
     try:
-        posterior = sample_posterior(scenario, options, bounds=bounds, seed_rows=seed_rows,
-                                     should_stop=stop, progress=bar,
-                                     checkpoint=checkpoint)  # fmt: skip
+        if isinstance(options, NestedOptions):
+            from identify.nested import sample_nested
+
+            posterior = sample_nested(scenario, options, bounds=bounds, should_stop=stop,
+                                      progress=bar, checkpoint=checkpoint)  # fmt: skip
+        else:
+            posterior = sample_posterior(scenario, options, bounds=bounds, seed_rows=seed_rows,
+                                         should_stop=stop, progress=bar,
+                                         checkpoint=checkpoint)  # fmt: skip
     except PosteriorError as exc:
         raise UsageError(f"{args.scenario}: {exc}") from None
     finally:
@@ -171,11 +219,7 @@ def sample_and_write(args, scenario, options, bounds, bounds_source, seed_rows, 
         "uncertainty": posterior.uncertainty.to_dict(),
         "bounds": {k: list(v) for k, v in bounds.items()},
         "bounds_source": bounds_source,
-        "options": {"draws": options.draws, "walkers": options.walkers, "seed": options.seed,
-                    "workers": options.workers, "target_ess": options.target_ess,
-                    "max_steps": options.max_steps, "block": options.block,
-                    "sobol_points": options.sobol_points,
-                    "from_result": args.from_result},  # fmt: skip
+        "options": options_record(options, args.from_result),
         "settings": scenario.settings.to_dict(),
         "wall_s": posterior.wall_s,
         **provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
@@ -280,10 +324,20 @@ def terminal_summary(scenario: Scenario, record: dict, out: Path) -> str:
     lines.append(f"fit: {record['fit']['message']}")
     lines.append(f"clusters: {record['clusters']['message']}")
     d = record["diagnostics"]
+    nested = "runs" in d
+    budget = (f"{d['runs']} runs x {d['live_points_per_run']} live points" if nested
+              else f"{d['steps']} steps x {d['walkers']} walkers")  # fmt: skip
     if d["converged"]:
         lines.append(f"converged: R-hat max {d['r_hat_max']:.4f}, ESS min {d['ess_min']:.0f} "
-                     f"({d['steps']} steps x {d['walkers']} walkers, {d['evaluations']} "
-                     f"simulated cases, {record['wall_s']:.1f} s)")  # fmt: skip
+                     f"({budget}, {d['evaluations']} simulated cases, "
+                     f"{record['wall_s']:.1f} s)")  # fmt: skip
+    elif nested:
+        r_hat = "-" if d["r_hat_max"] is None else f"{d['r_hat_max']:.3f}"
+        ess = "-" if d["ess_min"] is None else f"{d['ess_min']:.0f}"
+        lines.append(f"NOT CONVERGED (R-hat max {r_hat}, ESS min {ess} after {budget}): do not "
+                     f"quote these intervals; add runs with --resume --max-runs "
+                     f"{2 * max(d['runs'], 2)}"
+                     + (" (the run was stopped)" if record["partial"] else ""))  # fmt: skip
     else:
         r_hat = "-" if d["r_hat_max"] is None else f"{d['r_hat_max']:.3f}"
         ess = "-" if d["ess_min"] is None else f"{d['ess_min']:.0f}"

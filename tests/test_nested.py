@@ -1,0 +1,144 @@
+"""The nested sampler (identify.nested) against a brute-force grid of the same posterior.
+
+With every parameter but the two speeds fixed at the truth of test_posterior's noisy twin,
+the posterior is 2-D, and a grid of crashes gives it, and its evidence Z, by plain
+quadrature: the nested sampler's mean, sd and log Z must agree within their Monte Carlo
+errors.  Also: each draw's fit equal to the likelihood's, a stopped run resumed on 2 worker
+processes to the uninterrupted draws of one, and the command's files.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+import yaml
+from test_posterior import TRUTH, TWIN, noisy_twin
+
+from identify.nested import sample_nested
+from identify.posterior import RestLikelihood, summarise
+from identify.posterior_options import NestedOptions
+from sim.conditions import PARAMETER_NAMES
+from tools.cli import main
+
+SPEEDS = {"V_A": (10.5, 13.5), "V_B": (5.0, 9.0)}  # [m/s] the 2-D prior: uniform on this box
+SMALL = NestedOptions(live_points=12, runs=2, max_runs=4, draws=2000, target_ess=1e9)
+
+
+def speeds_only():
+    """The noisy twin with every parameter but V_A and V_B fixed at its true value."""
+    bounds = {name: (TRUTH[name], TRUTH[name]) for name in PARAMETER_NAMES}
+    return dataclasses.replace(noisy_twin(), bounds={**bounds, **SPEEDS})
+
+
+@pytest.fixture(scope="module")
+def grid():
+    """log L on a 41 x 49 grid of the box, and the quadrature of mean, sd and log Z."""
+    scenario = speeds_only()
+    va, vb = np.linspace(*SPEEDS["V_A"], 41), np.linspace(*SPEEDS["V_B"], 49)
+    a, b = np.meshgrid(va, vb, indexing="ij")
+    rows = np.tile([TRUTH[n] for n in PARAMETER_NAMES], (a.size, 1))
+    rows[:, PARAMETER_NAMES.index("V_A")] = a.ravel()
+    rows[:, PARAMETER_NAMES.index("V_B")] = b.ravel()
+    log_l = RestLikelihood(scenario, scenario.uncertainty).evaluate(rows).log_likelihood
+    peak = log_l.max()
+    weight = np.exp(log_l - peak).reshape(a.shape)
+    mass = np.trapezoid(np.trapezoid(weight, vb, axis=1), va)
+    mean = {"V_A": np.trapezoid(np.trapezoid(weight * a, vb, axis=1), va) / mass,
+            "V_B": np.trapezoid(np.trapezoid(weight * b, vb, axis=1), va) / mass}
+    sd = {"V_A": math.sqrt(np.trapezoid(np.trapezoid(weight * (a - mean["V_A"]) ** 2, vb, axis=1),
+                                        va) / mass),
+          "V_B": math.sqrt(np.trapezoid(np.trapezoid(weight * (b - mean["V_B"]) ** 2, vb, axis=1),
+                                        va) / mass)}  # fmt: skip
+    area = (SPEEDS["V_A"][1] - SPEEDS["V_A"][0]) * (SPEEDS["V_B"][1] - SPEEDS["V_B"][0])
+    return {"mean": mean, "sd": sd, "log_z": peak + math.log(mass / area)}
+
+
+@pytest.fixture(scope="module")
+def nested():
+    return sample_nested(speeds_only(), SMALL)
+
+
+def test_nested_posterior_and_evidence_equal_the_grids(nested, grid):
+    summary = summarise(nested)
+    d = summary["diagnostics"]
+    assert d["runs"] >= SMALL.runs and d["evaluations"] == nested.evaluations
+    for name in SPEEDS:
+        x = nested.draws[:, PARAMETER_NAMES.index(name)]
+        error = grid["sd"][name] / math.sqrt(d["ess_kish"])  # Monte Carlo error of the mean
+        assert abs(x.mean() - grid["mean"][name]) < 4 * error + 0.01, name
+        assert x.std() == pytest.approx(grid["sd"][name], rel=0.25), name
+        low, high = summary["parameters"][name]["interval_90"]
+        assert low < TRUTH[name] < high, (name, low, high)
+    assert abs(d["log_evidence"] - grid["log_z"]) < 3 * d["log_evidence_error"] + 0.05
+
+
+def test_each_draw_carries_its_own_fit(nested):
+    scenario = speeds_only()
+    fit = RestLikelihood(scenario, scenario.uncertainty).evaluate(nested.draws)
+    assert np.array_equal(nested.draw_blobs[:, :6], fit.errors)
+    assert np.array_equal(nested.draw_blobs[:, 6], fit.log_likelihood)
+    assert np.array_equal(nested.draw_blobs[:, 7], fit.cost)
+
+
+class MemoryCheckpoint:
+    def __init__(self) -> None:
+        self.saved: dict[str, dict] = {}
+
+    def load(self, key: str):
+        return self.saved.get(key)
+
+    def save(self, key: str, value: dict) -> None:
+        self.saved[key] = value
+
+
+def test_stopped_and_resumed_on_two_workers_gives_the_straight_draws(nested):
+    # the straight run (one process) has max_runs runs, the target ESS being out of reach;
+    # this one is stopped once its first block is saved, then resumed on 2 worker processes
+    store = MemoryCheckpoint()
+    stopped = sample_nested(speeds_only(), SMALL, checkpoint=store,
+                            should_stop=lambda: len(store.saved) >= SMALL.runs)  # fmt: skip
+    assert stopped.partial and summarise(stopped)["diagnostics"]["runs"] == SMALL.runs
+    resumed = sample_nested(speeds_only(), dataclasses.replace(SMALL, workers=2),
+                            checkpoint=store)  # fmt: skip
+    assert not resumed.partial and summarise(resumed)["diagnostics"]["runs"] == SMALL.max_runs
+    assert np.array_equal(resumed.draws, nested.draws)
+    assert np.array_equal(resumed.draw_blobs, nested.draw_blobs)
+
+
+def test_posterior_command_with_the_nested_sampler(tmp_path, capsys):
+    scenario = speeds_only()
+    document = yaml.safe_load(TWIN.read_text())
+    document["rest"] = {s: {"x_m": p.x, "y_m": p.y, "yaw_deg": math.degrees(p.yaw)}
+                        for s, p in scenario.measured_rest.items()}  # fmt: skip
+    document["parameters"] = {name: (list(bounds) if bounds[0] < bounds[1] else bounds[0])
+                              for name, bounds in scenario.bounds.items()}  # fmt: skip
+    path = tmp_path / "speeds.yaml"
+    path.write_text(yaml.safe_dump(document))
+    out = tmp_path / "out"
+    code = main(["posterior", str(path), "--sampler", "nested", "--live-points", "12",
+                 "--max-runs", "4", "--draws", "500", "--workers", "1", "--out", str(out),
+                 "--quiet"])  # fmt: skip
+    printed = capsys.readouterr().out
+    assert code == 0
+    record = json.loads((out / "posterior.json").read_text())
+    assert record["options"]["sampler"] == "nested"
+    assert record["diagnostics"]["live_points_per_run"] == 12
+    assert ("converged:" in printed) == record["diagnostics"]["converged"]
+    assert "runs x 12 live points" in printed
+    assert (out / "draws.csv").read_text().count("\n") == record["diagnostics"]["kept_draws"] + 1
+
+
+@pytest.mark.parametrize("argv, message", [
+    (("--sampler", "nested", "--from", "x.json"), "drop --from"),
+    (("--live-points", "1"), "at least 2"),
+    (("--max-runs", "1"), "R-hat compares runs"),
+])  # fmt: skip
+def test_bad_nested_options_exit_2_with_a_message(tmp_path, capsys, argv, message):
+    code = main(["posterior", str(TWIN), "--out", str(tmp_path / "out"), *argv])
+    stderr = capsys.readouterr().err
+    assert code == 2 and message in stderr, stderr
+    assert "Traceback" not in stderr and not (tmp_path / "out" / "posterior.json").exists()
