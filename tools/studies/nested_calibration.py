@@ -9,8 +9,9 @@ do its 90 % intervals hold the truth 90 % of the time?  The twins are those of
 ``crashrecon calibrate`` (``identify.calibration.make_twin``, seed 0): the same
 truths and the same noisy rest poses, so each can be set beside the emcee
 posterior the committed calibration holds for it.  Each twin gets ``--runs``
-independent dynesty runs of ``--nlive`` live points (tools/studies/
-sampler_comparison.py), merged; per twin a JSON line (truth, medians, 90 %
+independent dynesty runs of ``--nlive`` live points (``identify.nested.nested_run``),
+merged: a fixed number, where ``crashrecon calibrate --sampler nested`` adds runs
+until its convergence rule holds.  Per twin a JSON line (truth, medians, 90 %
 intervals, which intervals cover the truth, the rank among 99 draws, R-hat
 across the runs, evaluations and time), then the coverage of every parameter
 against the binomial band.
@@ -36,13 +37,13 @@ from identify.calibration import (
     thinned,
 )
 from identify.diagnostics import rhat_rank
+from identify.nested import nested_run
 from identify.posterior import INTERVALS
 from identify.priors import JointPrior
 from identify.space import ParameterSpace
 from sim.batch import set_kernel_threads
 from sim.conditions import PARAMETER_NAMES
 from sim.scenario import load_scenario
-from tools.studies.sampler_comparison import nested_run
 
 
 def nested_twin(path: str, i: int, seed: int, runs: int, nlive: int) -> dict:
@@ -56,8 +57,8 @@ def nested_twin(path: str, i: int, seed: int, runs: int, nlive: int) -> dict:
     space = ParameterSpace.from_bounds(scenario.bounds)
     prior = JointPrior.from_specs(space, scenario.priors)
     streams = np.random.SeedSequence([derived_seed(seed, i), 5]).generate_state(runs)
-    done = [nested_run(twin.scenario, int(s), nlive) for s in streams]
-    results = [r for r, _, _ in done]
+    done = [nested_run(twin.scenario, scenario.bounds, int(s), nlive) for s in streams]
+    results = [r.dynesty_results() for r in done]
     merged = dynesty.utils.merge_runs(results, print_progress=False) if runs > 1 else results[0]
     rng = np.random.default_rng([derived_seed(seed, i), 6])
     draws = prior.rows_from_quantiles(merged.samples_equal(rstate=rng))
@@ -68,7 +69,7 @@ def nested_twin(path: str, i: int, seed: int, runs: int, nlive: int) -> dict:
                     "median": {}, "interval_90": {}, "covered": {},
                     "ranks": ranks_of(twin.truth, thinned(draws, RANK_DRAWS), free),
                     "kish_ess": kish, "log_evidence": float(merged.logz[-1]),
-                    "evaluations": int(sum(c for _, c, _ in done))}  # fmt: skip
+                    "evaluations": int(sum(r.evaluations for r in done))}  # fmt: skip
     for k in free:
         name, x = PARAMETER_NAMES[k], draws[:, k]
         record["median"][name] = float(np.median(x))

@@ -10,11 +10,11 @@ effective sample size of the importance weights stands in for its ESS.
 Prints ``name: value`` lines per sampler: evaluations, wall time, ESS of V_A
 and V_B, their medians and 90 % intervals, and dynesty's log-evidence.
 
-dynesty's random walks are sequential, one likelihood call at a time; it gets
-``queue_size`` walks at once through a pool whose ``map`` runs them in lockstep
-threads (``identify.lockstep``), so each round of their calls is one batch of
-the engine, as emcee's half-ensembles are.  The evaluations count is the fair
-comparison, the wall time the practical one.
+dynesty runs as ``crashrecon posterior --sampler nested`` runs each of its runs
+(``identify.nested.nested_run``: 24 random walks in lockstep, each round one batch
+of the engine); ``--runs K`` merges K independent runs of ``--nlive`` live points and
+prints the R-hat across them.  The evaluations count is the fair comparison, the
+wall time the practical one.
 """
 
 from __future__ import annotations
@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import os
 import tempfile
-import threading
 import time
 from pathlib import Path
 
@@ -30,13 +29,13 @@ import numpy as np
 import yaml
 
 from identify.diagnostics import rhat_rank
-from identify.lockstep import run_lockstep
-from identify.posterior import PosteriorOptions, RestLikelihood, sample_posterior, summarise
+from identify.nested import nested_run
+from identify.posterior import PosteriorOptions, sample_posterior, summarise
 from identify.priors import JointPrior
 from identify.space import ParameterSpace
 from sim.case import simulate_case
 from sim.conditions import PARAMETER_NAMES
-from sim.scenario import Scenario, load_scenario
+from sim.scenario import load_scenario
 
 SPEEDS = ("V_A", "V_B")
 # the twin: tests/data/twin.yaml driven straight, its rest poses shifted as by measurement error
@@ -76,73 +75,6 @@ def run_emcee(path: str, seed: int) -> dict[str, float]:
     return figures
 
 
-class LockstepPool:
-    """A dynesty pool whose ``map`` batches the likelihood calls of all its tasks.
-
-    Each task (a random walk, a live point's evaluation) runs in its own thread;
-    its calls of ``log_likelihood`` meet the other tasks' in rounds, and each
-    round is one ``RestLikelihood.evaluate`` of all their rows.
-
-    dynesty samples the unit cube with the identity as its prior transform, and
-    the pool maps each round's points to parameter rows by the prior's quantiles,
-    all at once: the transform is called for every proposal, and scipy's
-    truncated-normal quantile costs about 1 ms per call on one point, against
-    about 1 ms for the crash itself (JARI 1, 7154 evaluations: 54 s with the
-    transform point by point, 12.5 s batched, the same draws).
-    """
-
-    def __init__(self, likelihood: RestLikelihood, prior: JointPrior, size: int) -> None:
-        self.likelihood, self.prior, self.size = likelihood, prior, size
-        self.calls = 0
-        self._local = threading.local()
-
-    def log_likelihood(self, unit: np.ndarray) -> float:
-        ask = getattr(self._local, "ask", None)
-        if ask is None:  # outside map: a single call
-            return float(self.values(np.asarray(unit)[None, :])[0])
-        return ask(unit)
-
-    def values(self, units: np.ndarray) -> np.ndarray:
-        self.calls += units.shape[0]
-        value = self.likelihood.evaluate(self.prior.rows_from_quantiles(units)).log_likelihood
-        return np.where(np.isfinite(value), value, -1e300)  # dynesty wants finite values
-
-    def map(self, function, iterable):
-        def task(item):
-            def run(objective):
-                self._local.ask = objective
-                try:
-                    return function(item)
-                finally:
-                    self._local.ask = None
-
-            return run
-
-        return run_lockstep([task(item) for item in iterable], self.values)
-
-
-def _identity(unit: np.ndarray) -> np.ndarray:
-    return unit
-
-
-def nested_run(scenario: Scenario | str, seed: int, nlive: int):
-    """One static nested-sampling run on the unit cube of the prior's quantiles."""
-    import dynesty
-
-    if isinstance(scenario, str):
-        scenario = load_scenario(scenario)
-    space = ParameterSpace.from_bounds(scenario.bounds)
-    prior = JointPrior.from_specs(space, scenario.priors)
-    assert scenario.uncertainty is not None  # the loader always sets it
-    pool = LockstepPool(RestLikelihood(scenario, scenario.uncertainty), prior, size=24)
-    started = time.perf_counter()
-    sampler = dynesty.NestedSampler(pool.log_likelihood, _identity, space.dimension,
-                                    nlive=nlive, bound="multi", sample="rwalk", pool=pool,
-                                    queue_size=pool.size, rstate=np.random.default_rng(seed))
-    sampler.run_nested(dlogz=0.5, print_progress=False)
-    return sampler.results, pool.calls, time.perf_counter() - started
-
-
 def run_dynesty(path: str, seed: int, nlive: int, runs: int = 1) -> dict[str, float]:
     """``runs`` independent runs of ``nlive`` live points each, merged into one.
 
@@ -162,17 +94,18 @@ def run_dynesty(path: str, seed: int, nlive: int, runs: int = 1) -> dict[str, fl
     streams = np.random.SeedSequence(seed).generate_state(runs)
     seeds = [seed] if runs == 1 else [int(v) for v in streams]
     with ProcessPoolExecutor(max_workers=min(runs, os.cpu_count() or 1)) as executor:
-        done = list(executor.map(nested_run, [path] * runs, seeds, [nlive] * runs))
+        done = list(executor.map(nested_run, [scenario] * runs, [scenario.bounds] * runs, seeds,
+                                 [nlive] * runs))  # fmt: skip
     wall = time.perf_counter() - started
-    results = [r for r, _, _ in done]
+    results = [r.dynesty_results() for r in done]
     merged = results[0] if runs == 1 else dynesty.utils.merge_runs(results, print_progress=False)
     weights = np.exp(merged.logwt - merged.logz[-1])
     weights /= weights.sum()
     kish = 1.0 / np.sum(weights**2)
     rng = np.random.default_rng(seed)
     draws = prior.rows_from_quantiles(merged.samples_equal(rstate=rng))[:, space.free]
-    figures = {"runs": runs, "evaluations": sum(c for _, c, _ in done), "wall_s": wall,
-               "run_wall_s_sum": sum(w for _, _, w in done),
+    figures = {"runs": runs, "evaluations": sum(r.evaluations for r in done), "wall_s": wall,
+               "run_wall_s_sum": sum(r.wall_s for r in done),
                "log_evidence": float(merged.logz[-1]),
                "log_evidence_error": float(merged.logzerr[-1])}  # fmt: skip
     free_names = [PARAMETER_NAMES[i] for i in space.free]
