@@ -155,9 +155,11 @@ def run_seed(seed: int, j: int) -> int:
 
 
 def nested_run(scenario: Scenario, bounds: Mapping[str, tuple[float, float]], seed: int,
-               live_points: int,
-               should_stop: Callable[[], bool] = lambda: False) -> NestedRun | None:  # fmt: skip
+               live_points: int, should_stop: Callable[[], bool] = lambda: False,
+               walks: int | None = None) -> NestedRun | None:  # fmt: skip
     """One static nested-sampling run; None when ``should_stop`` cut it short.
+
+    ``walks``: steps of each random walk (dynesty's default, d + 20, when None).
 
     The loop is ``NestedSampler.run_nested``'s (its ``sample`` iterations, then the live
     points added), written out so that a stop ends it between two iterations: an exception
@@ -172,7 +174,7 @@ def nested_run(scenario: Scenario, bounds: Mapping[str, tuple[float, float]], se
     started = time.perf_counter()
     sampler = dynesty.NestedSampler(pool.log_likelihood, _identity, space.dimension,
                                     nlive=live_points, bound="multi", sample="rwalk",
-                                    pool=pool, queue_size=pool.size, blob=True,
+                                    pool=pool, queue_size=pool.size, blob=True, walks=walks,
                                     rstate=np.random.default_rng(seed))  # fmt: skip
     for _ in sampler.sample(dlogz=DLOGZ, save_bounds=False):
         if should_stop():

@@ -205,6 +205,10 @@ def sample_and_write(args, scenario, options, bounds, bounds_source, seed_rows, 
         raise UsageError(f"{args.scenario}: {exc}") from None
     finally:
         bar.close()
+    if posterior.draws.shape[0] == 0:  # stopped in the starting pass or the first run
+        print(f"stopped before the first draws: nothing written; --resume continues from the "
+              f"checkpoint in {out}", file=sys.stderr)  # fmt: skip
+        return 130
     summary = summarise(posterior, questions)
     representative, findings = representative_case(scenario, posterior, bounds, summary)
     record = {

@@ -75,7 +75,12 @@ def run_emcee(path: str, seed: int) -> dict[str, float]:
     return figures
 
 
-def run_dynesty(path: str, seed: int, nlive: int, runs: int = 1) -> dict[str, float]:
+def _never() -> bool:
+    return False
+
+
+def run_dynesty(path: str, seed: int, nlive: int, runs: int = 1,
+                walks: int | None = None) -> dict[str, float]:
     """``runs`` independent runs of ``nlive`` live points each, merged into one.
 
     Runs of n1 and n2 live points merge into one of n1 + n2 (Higson et al. 2019),
@@ -95,7 +100,7 @@ def run_dynesty(path: str, seed: int, nlive: int, runs: int = 1) -> dict[str, fl
     seeds = [seed] if runs == 1 else [int(v) for v in streams]
     with ProcessPoolExecutor(max_workers=min(runs, os.cpu_count() or 1)) as executor:
         done = list(executor.map(nested_run, [scenario] * runs, [scenario.bounds] * runs, seeds,
-                                 [nlive] * runs))  # fmt: skip
+                                 [nlive] * runs, [_never] * runs, [walks] * runs))  # fmt: skip
     wall = time.perf_counter() - started
     results = [r.dynesty_results() for r in done]
     merged = results[0] if runs == 1 else dynesty.utils.merge_runs(results, print_progress=False)
@@ -133,6 +138,8 @@ def main() -> None:
     parser.add_argument("--nlive", type=int, default=250, help="dynesty live points")
     parser.add_argument("--runs", type=int, default=1,
                         help="independent dynesty runs of --nlive each, merged (R-hat across them)")
+    parser.add_argument("--walks", type=int, default=None,
+                        help="steps of each random walk (default dynesty's, d + 20)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--twin", action="store_true", help="also the noisy twin of twin.yaml")
     parser.add_argument("--skip-emcee", action="store_true")
@@ -141,7 +148,8 @@ def main() -> None:
     if args.twin:
         cases.append(write_twin(Path(tempfile.mkdtemp())))
     for path in cases:
-        runs = {"dynesty": lambda p=path: run_dynesty(p, args.seed, args.nlive, args.runs)}
+        runs = {"dynesty": lambda p=path: run_dynesty(p, args.seed, args.nlive, args.runs,
+                                                      args.walks)}
         if not args.skip_emcee:
             runs = {"emcee": lambda p=path: run_emcee(p, args.seed), **runs}
         for sampler, run in runs.items():
