@@ -142,3 +142,17 @@ def test_bad_nested_options_exit_2_with_a_message(tmp_path, capsys, argv, messag
     stderr = capsys.readouterr().err
     assert code == 2 and message in stderr, stderr
     assert "Traceback" not in stderr and not (tmp_path / "out" / "posterior.json").exists()
+
+
+def test_a_calibration_twin_with_the_nested_sampler():
+    from identify.calibration import run_twin
+    from identify.driver import IdentifyOptions
+
+    scenario = speeds_only()
+    twin = run_twin(scenario, 0, 0, dataclasses.replace(SMALL, max_runs=2),
+                    IdentifyOptions(samples=16, starts=1, max_evaluations=10, workers=1))
+    assert twin is not None and set(twin["covered"]) == set(SPEEDS)
+    assert twin["convergence"]["runs"] == 2 and twin["convergence"]["evaluations"] > 0
+    assert "steps" not in twin["convergence"]  # emcee's budget; the nested sampler has runs
+    for name, (low, high) in SPEEDS.items():
+        assert low <= twin["truth"][name] <= high  # drawn from the 2-D prior
