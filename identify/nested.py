@@ -67,7 +67,7 @@ SAMPLER = "dynesty"
 # What the nested sampler does beyond its options, as SAMPLER_REVISION is for emcee's.
 NESTED_REVISION = 1
 DLOGZ = 0.5  # stop a run when the live points could add less than this to log Z
-QUEUE = 24  # random walks proposed together: one round of the engine holds up to this many
+QUEUE = 24  # random walks proposed together: a round of the engine holds up to this many
 FINITE_FLOOR = -1e300  # dynesty needs finite log-likelihoods; a rejected case gets this
 
 
@@ -174,7 +174,8 @@ def nested_run(scenario: Scenario, bounds: Mapping[str, tuple[float, float]], se
     started = time.perf_counter()
     sampler = dynesty.NestedSampler(pool.log_likelihood, _identity, space.dimension,
                                     nlive=live_points, bound="multi", sample="rwalk",
-                                    pool=pool, queue_size=pool.size, blob=True, walks=walks,
+                                    pool=pool, queue_size=pool.size, blob=True,
+                                    walks=walks,
                                     rstate=np.random.default_rng(seed))  # fmt: skip
     for _ in sampler.sample(dlogz=DLOGZ, save_bounds=False):
         if should_stop():
@@ -185,8 +186,9 @@ def nested_run(scenario: Scenario, bounds: Mapping[str, tuple[float, float]], se
 
 
 def _run_in_worker(task: tuple) -> NestedRun | None:
-    scenario, bounds, seed, live_points = task
-    return nested_run(scenario, bounds, seed, live_points, should_stop=stop_requested)
+    scenario, bounds, seed, live_points, walks = task
+    return nested_run(scenario, bounds, seed, live_points, should_stop=stop_requested,
+                      walks=walks)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -273,7 +275,7 @@ def _run_block(scenario, bounds, options: NestedOptions, todo: list[int], should
         try:
             for i, j in enumerate(todo):
                 run = nested_run(scenario, bounds, run_seed(options.seed, j), options.live_points,
-                                 should_stop=should_stop)  # fmt: skip
+                                 should_stop=should_stop, walks=options.walks)  # fmt: skip
                 done.append(run)
                 keep(i, run)
                 if run is None:
@@ -281,7 +283,8 @@ def _run_block(scenario, bounds, options: NestedOptions, todo: list[int], should
         finally:
             set_kernel_threads(previous)
         return done
-    tasks = [(scenario, bounds, run_seed(options.seed, j), options.live_points) for j in todo]
+    tasks = [(scenario, bounds, run_seed(options.seed, j), options.live_points, options.walks)
+             for j in todo]  # fmt: skip
     return run_ordered(_run_in_worker, tasks, workers=options.workers, should_stop=should_stop,
                        on_result=keep)  # fmt: skip
 
@@ -359,11 +362,12 @@ def nested_diagnostics(posterior: Posterior, record: NestedRecord | None) -> dic
     assert isinstance(options, NestedOptions)
     runs = record.runs if record else []
     return {
-        "sampler": f"dynesty {dynesty.__version__} NestedSampler (static; random-walk proposals "
-                   f"in multi-ellipsoid bounds; {QUEUE} walks batched), independent runs "
-                   "merged",  # fmt: skip
+        "sampler": f"dynesty {dynesty.__version__} NestedSampler (static; random walks of "
+                   f"{options.walks} steps in multi-ellipsoid bounds, {QUEUE} at a time), "
+                   "independent runs merged",  # fmt: skip
         "runs": len(runs),
         "live_points_per_run": options.live_points,
+        "walks": options.walks,
         "dlogz": DLOGZ,
         "evaluations": posterior.evaluations,
         "evaluations_per_run": [r.evaluations for r in runs],

@@ -26,12 +26,15 @@ class NestedOptions:
 
     The defaults: 4 runs of 64 live points (256 in all, about the 250 of docs/samplers.md)
     per block, so R-hat has 4 chains to compare; blocks are added while R-hat or the ESS
-    falls short, up to 16 runs.
+    falls short, up to 16 runs.  Random walks of 100 steps, not dynesty's d + 20: on JARI 1,
+    8 runs of 64 live points reached R-hat 1.0064 across the runs with 100 steps and 1.0117
+    with 31, and 16 runs with 31 steps were still at 1.028 (docs/samplers.md).
     """
 
     sampler: str = "dynesty"  # names these options in manifests, apart from emcee's
     draws: int = 4000  # kept draws (draws.csv), resampled with equal weights
     live_points: int = 64  # per run
+    walks: int = 100  # steps of each random walk that makes a new live point
     runs: int = 4  # per block
     max_runs: int = 16
     seed: int = 0

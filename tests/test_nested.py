@@ -25,7 +25,7 @@ from sim.conditions import PARAMETER_NAMES
 from tools.cli import main
 
 SPEEDS = {"V_A": (10.5, 13.5), "V_B": (5.0, 9.0)}  # [m/s] the 2-D prior: uniform on this box
-SMALL = NestedOptions(live_points=12, runs=2, max_runs=4, draws=2000, target_ess=1e9)
+SMALL = NestedOptions(live_points=12, walks=20, runs=2, max_runs=4, draws=2000, target_ess=1e9)
 
 
 def speeds_only():
@@ -120,13 +120,14 @@ def test_posterior_command_with_the_nested_sampler(tmp_path, capsys):
     path.write_text(yaml.safe_dump(document))
     out = tmp_path / "out"
     code = main(["posterior", str(path), "--sampler", "nested", "--live-points", "12",
-                 "--max-runs", "4", "--draws", "500", "--workers", "1", "--out", str(out),
-                 "--quiet"])  # fmt: skip
+                 "--walks", "20", "--max-runs", "4", "--draws", "500", "--workers", "1",
+                 "--out", str(out), "--quiet"])  # fmt: skip
     printed = capsys.readouterr().out
     assert code == 0
     record = json.loads((out / "posterior.json").read_text())
     assert record["options"]["sampler"] == "nested"
     assert record["diagnostics"]["live_points_per_run"] == 12
+    assert record["diagnostics"]["walks"] == record["options"]["walks"] == 20
     assert ("converged:" in printed) == record["diagnostics"]["converged"]
     assert "runs x 12 live points" in printed
     assert (out / "draws.csv").read_text().count("\n") == record["diagnostics"]["kept_draws"] + 1
@@ -136,6 +137,7 @@ def test_posterior_command_with_the_nested_sampler(tmp_path, capsys):
     (("--sampler", "nested", "--from", "x.json"), "drop --from"),
     (("--live-points", "1"), "at least 2"),
     (("--max-runs", "1"), "R-hat compares runs"),
+    (("--walks", "0"), "--walks 0: must be at least 1"),
 ])  # fmt: skip
 def test_bad_nested_options_exit_2_with_a_message(tmp_path, capsys, argv, message):
     code = main(["posterior", str(TWIN), "--out", str(tmp_path / "out"), *argv])

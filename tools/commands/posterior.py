@@ -52,6 +52,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "(identify.nested)")  # fmt: skip
     parser.add_argument("--live-points", type=int, default=_NESTED.live_points,
                         help=f"nested: live points per run (default {_NESTED.live_points})")
+    parser.add_argument("--walks", type=int, default=_NESTED.walks,
+                        help=f"nested: steps of each random walk (default {_NESTED.walks})")
     parser.add_argument("--max-runs", type=int, default=_NESTED.max_runs,
                         help=f"nested: budget of runs, added {_NESTED.runs} at a time (default "
                         f"{_NESTED.max_runs})")  # fmt: skip
@@ -110,6 +112,8 @@ def check_options(args: argparse.Namespace) -> None:
         raise UsageError(f"--live-points {args.live_points}: must be at least 2")
     if args.max_runs < 2:
         raise UsageError(f"--max-runs {args.max_runs}: must be at least 2 (R-hat compares runs)")
+    if args.walks < 1:
+        raise UsageError(f"--walks {args.walks}: must be at least 1")
     if args.sampler == "nested" and args.from_result:
         raise UsageError("--from seeds emcee's starting pass; the nested sampler starts from the "
                          "prior itself: drop --from or use --sampler emcee")  # fmt: skip
@@ -153,11 +157,12 @@ def sampler_options(args, scenario: Scenario, bounds: dict,
     if args.sampler == "nested":
         from identify.nested import NESTED_REVISION  # after the checks: bad input fails fast
 
-        nested = NestedOptions(draws=args.draws, live_points=args.live_points,
+        nested = NestedOptions(draws=args.draws, live_points=args.live_points, walks=args.walks,
                                max_runs=args.max_runs, seed=args.seed, workers=args.workers,
                                target_ess=args.target_ess)  # fmt: skip
         return nested, {**common, "sampler": nested.sampler, "nested_revision": NESTED_REVISION,
-                        "live_points": nested.live_points, "runs": nested.runs}  # fmt: skip
+                        "live_points": nested.live_points, "walks": nested.walks,
+                        "runs": nested.runs}  # fmt: skip
     from identify.posterior import SAMPLER_REVISION
 
     options = PosteriorOptions(draws=args.draws, walkers=args.walkers, seed=args.seed,
@@ -172,8 +177,9 @@ def sampler_options(args, scenario: Scenario, bounds: dict,
 def options_record(options: PosteriorOptions | NestedOptions, from_result: str | None) -> dict:
     if isinstance(options, NestedOptions):
         return {"sampler": "nested", "draws": options.draws, "live_points": options.live_points,
-                "runs": options.runs, "max_runs": options.max_runs, "seed": options.seed,
-                "workers": options.workers, "target_ess": options.target_ess}  # fmt: skip
+                "walks": options.walks, "runs": options.runs, "max_runs": options.max_runs,
+                "seed": options.seed, "workers": options.workers,
+                "target_ess": options.target_ess}  # fmt: skip
     return {"sampler": "emcee", "draws": options.draws, "walkers": options.walkers,
             "seed": options.seed, "workers": options.workers, "target_ess": options.target_ess,
             "max_steps": options.max_steps, "block": options.block,
