@@ -8,7 +8,8 @@ vehicle-step of the batch kernel (all kernel threads, and one), their ratio;
 ``sim.case.simulate_cases`` on 64 rows and on one; the full default
 identification (4096 samples, 10 starts) with all cores and with one worker;
 ``posterior_wall_s`` (the default posterior of crashrecon posterior, converged or not:
-its diagnostics are printed beside it); the largest rest-pose shift of the default dt
+its diagnostics are printed beside it) and ``posterior_nested_wall_s`` (the same with
+``--sampler nested``); the largest rest-pose shift of the default dt
 against 0.25 ms (tools/studies/dt_budget.py, 200 cases per scenario with ``--quick``,
 else 1000); the whole ``crashrecon momentum`` (runout method); without ``--quick`` also the
 pymunk-engine identification (many minutes) and the sampling stage alone for
@@ -155,6 +156,23 @@ def posterior_figures(path: str) -> dict[str, Any]:
             "posterior_converged": str(d["converged"])}  # fmt: skip
 
 
+def nested_posterior_figures(path: str) -> dict[str, Any]:
+    """crashrecon posterior --sampler nested at its defaults, one process per core."""
+    from identify.nested import sample_nested
+    from identify.posterior import summarise
+    from identify.posterior_options import NestedOptions
+
+    started = time.perf_counter()
+    posterior = sample_nested(load_scenario(path), NestedOptions(workers=os.cpu_count() or 1))
+    wall = time.perf_counter() - started
+    summary = summarise(posterior)
+    d = summary["diagnostics"]
+    return {"posterior_nested_wall_s": wall, "posterior_nested_evaluations": posterior.evaluations,
+            "posterior_nested_runs": d["runs"], "posterior_nested_ess_min": d["ess_min"],
+            "posterior_nested_r_hat_max": d["r_hat_max"],
+            "posterior_nested_converged": str(d["converged"])}  # fmt: skip
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="scenarios/jari1.yaml")
@@ -176,6 +194,8 @@ def main() -> None:
     print(f"identify_batch_1_worker_wall_s: {one['wall_s']:.3f}")
     print(f"identify_batch_1_worker_cost: {one['cost']:.9g}")
     for name, value in posterior_figures(args.scenario).items():
+        print(f"{name}: {value:.6g}" if isinstance(value, float) else f"{name}: {value}")
+    for name, value in nested_posterior_figures(args.scenario).items():
         print(f"{name}: {value:.6g}" if isinstance(value, float) else f"{name}: {value}")
     for name, value in bench_momentum(args.scenario).items():
         print(f"{name}: {value:.4g}")
