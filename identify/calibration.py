@@ -240,8 +240,6 @@ def _convergence_record(posterior: Posterior) -> dict[str, Any]:
     else:  # the nested sampler: its runs and evidence
         nested = posterior.sampler_record or {}
         record.update({key: nested.get(key) for key in ("runs", "log_evidence", "ess_kish")})
-        record["converged"] = bool(nested.get("converged", False))
-        record["r_hat_max"] = nested.get("r_hat_max")
     record["evaluations"] = posterior.evaluations
     return record
 

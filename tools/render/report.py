@@ -236,7 +236,7 @@ def posterior_verdict(data: Mapping) -> str:
             "<b>The sampler did not converge</b>: the intervals are not reliable yet. "
             f"Largest R-hat {number(diag.get('r_hat_max'))} (needs &#8804; {R_HAT_MAX}), "
             f"smallest ESS {number(diag.get('ess_min'), 'count')} (needs &#8805; {ESS_MIN}); "
-            "run more steps."]))  # fmt: skip
+            "run longer (more steps, or more runs with the nested sampler)."]))  # fmt: skip
     warnings = data.get("warnings") or []
     if warnings:
         items = [f"<b>{escape(str(w.get('code', 'warning')))}</b>: "
