@@ -22,7 +22,10 @@ Budgets, stated in the document beside every number:
   samples and 200 evaluations per start: what fits in an hour on a 2-core
   machine shared with other work.  Such chains are not converged (R-hat well
   above 1.01), so the table measures that budget, not the posterior's
-  calibration at its defaults.
+  calibration at its defaults;
+* ``nested``: ``--sampler nested`` at its defaults (identify.nested: runs of 64
+  live points, walks of 100 steps, 4 runs at a time up to 16); write it to its own
+  ``--out`` and ``--doc`` (docs/calibration_runs_nested, docs/calibration_nested.md).
 
 Printed targets (issue 11): the wall time for 100 twins and the coverage of
 the 90 % intervals of V_A and V_B.
@@ -51,6 +54,7 @@ BUDGETS: dict[str, list[str]] = {
     "default": [],
     "reduced": ["--walkers", "32", "--max-steps", "400", "--sobol-points", "1024", "--draws",
                 "2000", "--identify-samples", "1024", "--identify-evaluations", "200"],
+    "nested": ["--sampler", "nested"],  # crashrecon posterior --sampler nested's defaults
 }  # fmt: skip
 CASES = {"jari1": "scenarios/jari1.yaml", "tbone": "scenarios/tbone.yaml"}
 SHOWN = ("V_A", "V_B", "a_deg", "e", "lambda", "f_A", "f_B", "dir_A_deg", "dir_B_deg",
@@ -200,16 +204,22 @@ def case_section(case: str, record: dict, out: Path, doc: Path, args) -> list[st
     ident = record["options"]["identify"]
     state = (f"**partial: {record['twins_done']} of {record['twins_requested']} twins**"
              if record["partial"] else f"{record['twins_done']} twins")  # fmt: skip
+    if is_nested(record):
+        sampler = (f"posterior by the nested sampler, runs of {posterior['live_points']} live "
+                   f"points with random walks of {posterior['walks']} steps, {posterior['runs']} "
+                   f"at a time up to {posterior['max_runs']} (target ESS "
+                   f"{posterior['target_ess']:g}), at most {posterior['draws']} kept draws")
+    else:
+        sampler = (f"posterior {posterior['walkers']} walkers, at most {posterior['max_steps']} "
+                   f"steps (target ESS {posterior['target_ess']:g}), a "
+                   f"{posterior['sobol_points']}-point start, {posterior['draws']} kept draws")
     lines = [
         f"## {record['scenario_name']} (`{CASES[case]}`)",
         "",
         f"`{' '.join(record['command_line'])}` (the last invocation, from calibration.json)",
         "",
-        f"- {state}; budget per twin: posterior {posterior['walkers']} walkers, at most "
-        f"{posterior['max_steps']} steps (target ESS {posterior['target_ess']:g}), a "
-        f"{posterior['sobol_points']}-point start, {posterior['draws']} kept draws; "
-        f"identification {ident['samples']} samples, {ident['starts']} starts of at most "
-        f"{ident['max_evaluations']} evaluations.",
+        f"- {state}; budget per twin: {sampler}; identification {ident['samples']} samples, "
+        f"{ident['starts']} starts of at most {ident['max_evaluations']} evaluations.",
         f"- {convergence_line(record)}.",
         f"- the twins' own truths against their noisy rest poses: cost (eq. 6) median "
         f"{float(np.median(truth_costs(record))):.2f}, within the admissible errors (cost <= 1) "
@@ -252,9 +262,16 @@ is shown beside the posterior median's. Each twin is one task of `dask.distribut
 """
 
 
+def is_nested(record: dict) -> bool:
+    return record["options"]["posterior"].get("sampler") == "dynesty"
+
+
 def write_doc(records: dict[str, dict], out: Path, doc: Path, args) -> None:
     lines = [INTRO]
-    budget = "reduced" if any(r["options"]["posterior"]["max_steps"] < 12000
+    nested = all(is_nested(r) for r in records.values())
+    if nested:
+        lines += [NESTED, ""]
+    budget = "reduced" if any(r["options"]["posterior"].get("max_steps", 12000) < 12000
                               for r in records.values()) else "default"  # fmt: skip
     if budget == "reduced":
         lines += ["**This is not the issue's target run.** It ran at the reduced budget "
@@ -269,34 +286,25 @@ def write_doc(records: dict[str, dict], out: Path, doc: Path, args) -> None:
     for case, record in records.items():
         lines += case_section(case, record, out, doc, args)
     mean, inside = expected_truth_cost()
-    lines += [WHY.format(mean=mean, inside=100 * inside), ""]
+    why = WHY_NESTED if nested else WHY_EMCEE
+    lines += [WHY.format(samplers=why, mean=mean, inside=100 * inside), ""]
     write_atomic(doc, ("\n".join(lines).rstrip() + "\n").encode())
 
+
+NESTED = """**Sampler: `--sampler nested`** (`identify/nested.py`, not the default). Each twin's
+posterior is made of independent dynesty runs, merged; R-hat compares the runs and the ESS is
+the smaller of Kish's and the runs' bulk ESS (README, "The nested sampler"). The twins are
+the same as in `docs/calibration.md` (the same truths and noisy rest poses for the same seed
+and index), so the two samplers can be compared twin by twin."""
 
 WHY = """## Reading the results
 
 A rank histogram is flat when the posterior is right, U-shaped (truths in the tails) when the
 intervals are too narrow, humped when they are too wide, and tilted when the posterior is
-biased. Two things in the machinery, rather than the model, can bend it, and both are visible in
+biased. Things in the machinery, rather than the model, can bend it, and they are visible in
 the twin records of calibration.json (`convergence`, `ranks`):
 
-* **Unconverged chains.** The kept draws are the last three quarters of the chain. A largest
-  R-hat far above 1.01 says the walkers have not mixed: the draws are then not draws from the
-  posterior, and their intervals may be too wide (walkers still spread as they started, over
-  a tempered Sobol' pass of the prior) or too narrow (walkers that all settled in one part of
-  the posterior). With a bulk ESS below the 99 draws the rank is taken among, the ranks are
-  counted among correlated draws. The cure is the budget (`--max-steps`, `--target-ess`), not
-  the table.
-* **Separate modes.** An impact that can be explained two ways gives a posterior with two
-  clusters; a chain that found one of them gives intervals around it alone.
-* **Stranded walkers.** The first run at the default budget (24 twins, sampler revision 1)
-  found most chains unconverged, and on the worst of them one walker of 24 sat for the whole
-  chain in a secondary mode about 10 below the others in log-density (JARI 1 twin 5: R-hat
-  1.127, ESS 122). Since revision 2 the posterior moves such walkers next to the bulk during
-  the warm-up (`identify/posterior.py`, `stranded_walkers`); twin 5 then converged at 11200
-  steps. Re-running each of those 24 twins to step 3000 (where the moves end) showed 13
-  whose chains revision 2 changes; they were removed (a resumed run redoes them), the other 11
-  are the same chains and were kept. Each twin's `convergence` gives its steps and R-hat.
+{samplers}
 
 The point method's errors beside the posterior median's answer the issue's second question:
 the identification returns one member of the set of conditions that fit, chosen by its search,
@@ -313,6 +321,33 @@ six normalised rest errors against 6 degrees of freedom, which calls a gap "not 
 below p = 0.01, so on a correct model it fires in at most about 1 % of data sets (tested);
 `misfit` stays as the issue defines it (no draw with cost <= 1), and the report and the
 terminal say which of the two fired. Twins made before that check have no such field."""
+
+WHY_NESTED = """\
+* **Runs that disagree.** A largest R-hat above 1.01 says the runs disagree more than their
+  weights allow: each run's random walks did not make its live points independent, and the
+  merged draws may then be too narrow. The cure is longer walks (`--walks`) or more runs.
+* **Separate modes.** An impact that can be explained two ways gives a posterior with two
+  clusters; a run with few live points can miss the smaller one, which the other runs then
+  show as disagreement."""
+
+WHY_EMCEE = """\
+* **Unconverged chains.** The kept draws are the last three quarters of the chain. A largest
+  R-hat far above 1.01 says the walkers have not mixed: the draws are then not draws from the
+  posterior, and their intervals may be too wide (walkers still spread as they started, over
+  a tempered Sobol' pass of the prior) or too narrow (walkers that all settled in one part of
+  the posterior). With a bulk ESS below the 99 draws the rank is taken among, the ranks are
+  counted among correlated draws. The cure is the budget (`--max-steps`, `--target-ess`), not
+  the table.
+* **Separate modes.** An impact that can be explained two ways gives a posterior with two
+  clusters; a chain that found one of them gives intervals around it alone.
+* **Stranded walkers.** The first run at the default budget (24 twins, sampler revision 1)
+  found most chains unconverged, and on the worst of them one walker of 24 sat for the whole
+  chain in a secondary mode about 10 below the others in log-density (JARI 1 twin 5: R-hat
+  1.127, ESS 122). Since revision 2 the posterior moves such walkers next to the bulk during
+  the warm-up (`identify/posterior.py`, `stranded_walkers`); twin 5 then converged at 11200
+  steps. Re-running each of those 24 twins to step 3000 (where the moves end) showed 13
+  whose chains revision 2 changes; they were removed (a resumed run redoes them), the other 11
+  are the same chains and were kept. Each twin's `convergence` gives its steps and R-hat."""
 
 
 def main(argv: list[str] | None = None) -> int:
