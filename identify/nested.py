@@ -63,7 +63,6 @@ from sim.batch import kernel_threads, set_kernel_threads
 from sim.conditions import PARAMETER_NAMES
 from sim.scenario import Scenario
 
-SAMPLER = "dynesty"
 # What the nested sampler does beyond its options, as SAMPLER_REVISION is for emcee's.
 NESTED_REVISION = 1
 DLOGZ = 0.5  # stop a run when the live points could add less than this to log Z
@@ -233,10 +232,16 @@ def sample_nested(
     runs: list[NestedRun] = []
     while (saved := checkpoint.load(f"nested-run-{len(runs):03d}")) is not None:
         runs.append(NestedRun.from_saved(saved))
-    partial = False
-    convergence = _check(runs, prior, options.seed) if runs else None
+    # blocks end at multiples of options.runs whatever a stop left behind, and the rule is
+    # checked only there: a resumed run stops where the uninterrupted one would have
+    def block_end(count: int) -> int:
+        return min((count // options.runs + 1) * options.runs, options.max_runs)
+
+    partial, convergence = False, None
+    if runs and (len(runs) % options.runs == 0 or len(runs) >= options.max_runs):
+        convergence = _check(runs, prior, options.seed)
     while len(runs) < options.max_runs and not _done(convergence, options):
-        todo = range(len(runs), min(len(runs) + options.runs, options.max_runs))
+        todo = range(len(runs), block_end(len(runs)))
         progress("nested runs", len(runs), options.max_runs)
         finished = _run_block(scenario, bounds, options, list(todo), should_stop, checkpoint)
         for run in finished:
@@ -248,6 +253,8 @@ def sample_nested(
             break
         convergence = _check(runs, prior, options.seed)
     progress("nested runs", len(runs), options.max_runs)
+    if partial and runs:  # the diagnostics of every finished run, between two checks
+        convergence = _check(runs, prior, options.seed)
 
     posterior = Posterior(options=options, space=space, prior=prior,
                           uncertainty=scenario.uncertainty, chain=None, convergence=convergence,

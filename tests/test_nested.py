@@ -109,6 +109,17 @@ def test_stopped_and_resumed_on_two_workers_gives_the_straight_draws(nested):
     assert np.array_equal(resumed.draw_blobs, nested.draw_blobs)
 
 
+def test_a_run_stopped_inside_a_block_resumes_to_the_same_blocks(nested):
+    # stopped with 3 runs saved (blocks are of 2): the resumed run must finish the block and
+    # check the rule at 4 runs, as the uninterrupted one did, not at 3
+    store = MemoryCheckpoint()
+    stopped = sample_nested(speeds_only(), SMALL, checkpoint=store,
+                            should_stop=lambda: len(store.saved) >= 3)  # fmt: skip
+    assert stopped.partial and summarise(stopped)["diagnostics"]["runs"] == 3
+    resumed = sample_nested(speeds_only(), SMALL, checkpoint=store)
+    assert np.array_equal(resumed.draws, nested.draws)
+
+
 def test_posterior_command_with_the_nested_sampler(tmp_path, capsys):
     scenario = speeds_only()
     document = yaml.safe_load(TWIN.read_text())
