@@ -7,7 +7,7 @@
 For each case it runs the very ``crashrecon calibrate`` command a user would
 type (printed in the document), resuming from the twins already finished in
 its output folder, then writes the coverage table against nominal with the
-binomial band, the rank histograms (docs/calibration_<case>.png) and the point
+binomial band, the rank histograms (beside the document: <doc name>_<case>.png) and the point
 method's errors beside the posterior's.  ``--report-only`` writes the document
 from the calibration.json files already there (also partial ones: the
 document says so).
@@ -193,7 +193,7 @@ def convergence_line(record: dict) -> str:
 
 
 def case_section(case: str, record: dict, out: Path, doc: Path, args) -> list[str]:
-    picture = doc.parent / f"calibration_{case}.png"
+    picture = doc.parent / f"{doc.stem}_{case}.png"  # docs/calibration.md: calibration_jari1.png
     source = out / case / "calibration.png"
     if source.exists():
         shutil.copyfile(source, picture)
