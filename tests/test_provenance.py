@@ -52,7 +52,7 @@ def runs(tmp_path_factory) -> dict[str, tuple[list[str], dict]]:
 def test_every_json_output_carries_its_provenance(runs, command):
     argv, record = runs[command]
     assert record["version"] == crashrecon_version()
-    for package in ("pymunk", "numpy", "scipy"):
+    for package in ("pymunk", "numpy", "scipy", "emcee", "dynesty"):  # the samplers too
         assert record["versions"][package] == metadata.version(package)
     assert record["versions"]["python"] == sys.version.split()[0]
     assert record["command_line"] == ["crashrecon", *argv]

@@ -115,7 +115,8 @@ def provenance(
         "version": crashrecon_version(),
         "versions": {
             "python": sys.version.split()[0],
-            **{name: version_of(name) for name in ("pymunk", "numpy", "scipy", "numba")},
+            **{name: version_of(name)
+               for name in ("pymunk", "numpy", "scipy", "numba", "emcee", "dynesty")},
         },
         "command_line": ["crashrecon", *(sys.argv[1:] if _command_line is None else _command_line)],
         "scenario": scenario_path,
