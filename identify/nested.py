@@ -53,8 +53,8 @@ from identify.posterior import (
     R_HAT_MAX,
     Convergence,
     Posterior,
-    PosteriorError,
     RestLikelihood,
+    sampling_space,
 )
 from identify.posterior_options import NestedOptions
 from identify.priors import JointPrior
@@ -218,16 +218,10 @@ def sample_nested(
     started = time.perf_counter()
     checkpoint = checkpoint or NoCheckpoint()
     bounds = dict(bounds or scenario.bounds)
-    space = ParameterSpace.from_bounds(bounds)
-    if space.dimension < 1:
-        raise PosteriorError("every parameter is fixed: there is nothing to sample")
-    if options.live_points < 2 * space.dimension:
-        raise PosteriorError(f"{options.live_points} live points for {space.dimension} free "
-                             f"parameters: the ellipsoid bounds need at least "
-                             f"{2 * space.dimension} per run")  # fmt: skip
-    if scenario.uncertainty is None:
-        raise PosteriorError("the scenario has no error model (uncertainty)")
-    prior = JointPrior.from_specs(space, scenario.priors)
+    space, prior, uncertainty = sampling_space(
+        scenario, bounds, options.live_points,
+        "{count} live points for {d} free parameters: the ellipsoid bounds need at least {need} "
+        "per run")  # fmt: skip
 
     runs: list[NestedRun] = []
     while (saved := checkpoint.load(f"nested-run-{len(runs):03d}")) is not None:
@@ -257,7 +251,7 @@ def sample_nested(
         convergence = _check(runs, prior, options.seed)
 
     posterior = Posterior(options=options, space=space, prior=prior,
-                          uncertainty=scenario.uncertainty, chain=None, convergence=convergence,
+                          uncertainty=uncertainty, chain=None, convergence=convergence,
                           start=None, evaluations=sum(r.evaluations for r in runs), wall_s=0.0,
                           partial=partial)  # fmt: skip
     if runs:

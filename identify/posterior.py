@@ -473,21 +473,33 @@ def sample_posterior(
         set_kernel_threads(previous)
 
 
+def sampling_space(scenario: Scenario, bounds: Mapping[str, tuple[float, float]] | None,
+                   count: int, too_few: str) -> tuple[ParameterSpace, JointPrior, Uncertainty]:
+    """The free parameters, their prior and the error model, after the checks every sampler
+    needs.
+
+    ``count`` walkers or live points must be at least twice the free parameters;
+    ``too_few`` says why, with {count}, {d} and {need} filled in.
+    """
+    space = ParameterSpace.from_bounds(bounds or scenario.bounds)
+    if space.dimension < 1:
+        raise PosteriorError("every parameter is fixed: there is nothing to sample")
+    if count < 2 * space.dimension:
+        raise PosteriorError(too_few.format(count=count, d=space.dimension,
+                                            need=2 * space.dimension))
+    if scenario.uncertainty is None:
+        raise PosteriorError("the scenario has no error model (uncertainty)")
+    return space, JointPrior.from_specs(space, scenario.priors), scenario.uncertainty
+
+
 def _sample(scenario: Scenario, options: PosteriorOptions, *, bounds, seed_rows, should_stop,
             progress, checkpoint) -> Posterior:  # fmt: skip
     started = time.perf_counter()
     checkpoint = checkpoint or NoCheckpoint()
-    space = ParameterSpace.from_bounds(bounds or scenario.bounds)
-    if space.dimension < 1:
-        raise PosteriorError("every parameter is fixed: there is nothing to sample")
-    if options.walkers < 2 * space.dimension:
-        raise PosteriorError(f"{options.walkers} walkers for {space.dimension} free "
-                             f"parameters: an ensemble sampler needs at least "
-                             f"{2 * space.dimension}")  # fmt: skip
-    if scenario.uncertainty is None:
-        raise PosteriorError("the scenario has no error model (uncertainty)")
-    prior = JointPrior.from_specs(space, scenario.priors)
-    likelihood = RestLikelihood(scenario, scenario.uncertainty)
+    space, prior, uncertainty = sampling_space(
+        scenario, bounds, options.walkers,
+        "{count} walkers for {d} free parameters: an ensemble sampler needs at least {need}")
+    likelihood = RestLikelihood(scenario, uncertainty)
     transform = BoxTransform(space)
     log_posterior = LogPosterior(likelihood, prior, transform)
     sampler = _new_sampler(log_posterior, options, space.dimension)
@@ -531,7 +543,7 @@ def _sample(scenario: Scenario, options: PosteriorOptions, *, bounds, seed_rows,
     convergence = check_convergence(chain, transform) if chain.steps >= 8 else None
 
     posterior = Posterior(options=options, space=space, prior=prior,
-                          uncertainty=scenario.uncertainty, chain=chain, convergence=convergence,
+                          uncertainty=uncertainty, chain=chain, convergence=convergence,
                           start=start,
                           evaluations=start.sobol_evaluations + log_posterior.evaluations,
                           wall_s=0.0, partial=partial)  # fmt: skip
