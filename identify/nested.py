@@ -37,12 +37,14 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections import Counter
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from identify.batched_walk import is_random_walk, walk_together
 from identify.diagnostics import ess_bulk, rhat_rank
 from identify.driver import Checkpoint, NoCheckpoint
 from identify.lockstep import run_lockstep
@@ -83,16 +85,25 @@ class UnitCubePool:
         self.size = QUEUE
         self.calls = 0
         self._fits: dict[bytes, tuple[float, np.ndarray]] = {}
+        self._prefetched: Counter[bytes] = Counter()  # a multiset: stuck walks share starts
         self._local = threading.local()
 
     def log_likelihood(self, unit: np.ndarray) -> tuple[float, np.ndarray]:
         unit = np.asarray(unit, dtype=float)
+        key = unit.tobytes()
         ask = getattr(self._local, "ask", None)
-        if ask is None:  # outside map: a single call
+        if self._prefetched[key] > 0:  # evaluated in walk_together's round: read it back
+            self._prefetched[key] -= 1
+        elif ask is None:  # outside map: a single call
             self.values(unit[None, :])
         else:
             ask(unit)
-        return self._fits[unit.tobytes()]
+        return self._fits[key]
+
+    def prefetch(self, units: np.ndarray) -> None:
+        self.values(units)
+        self._prefetched.update(u.tobytes() for u in np.asarray(units, dtype=float))
+        self._prefetched += Counter()  # drop the keys read back to zero
 
     def values(self, units: np.ndarray) -> np.ndarray:
         self.calls += units.shape[0]
@@ -105,6 +116,9 @@ class UnitCubePool:
         return value
 
     def map(self, function, iterable):
+        if is_random_walk(function):
+            return walk_together(list(iterable), self.prefetch)
+
         def task(item):
             def run(objective):
                 self._local.ask = objective

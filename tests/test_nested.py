@@ -169,3 +169,38 @@ def test_a_calibration_twin_with_the_nested_sampler():
     assert "steps" not in twin["convergence"]  # emcee's budget; the nested sampler has runs
     for name, (low, high) in SPEEDS.items():
         assert low <= twin["truth"][name] <= high  # drawn from the 2-D prior
+
+
+def test_walks_together_take_dynestys_own_steps():
+    # walk_together batches the likelihood calls of the queued walks; each walk must still take
+    # exactly the steps of dynesty's RWalkSampler.sample: near a corner most proposals leave the
+    # unit cube, and a walk above the highest likelihood never moves (its start re-evaluated)
+    from dynesty.internal_samplers import RWalkSampler, SamplerArgument
+    from dynesty.utils import LogLikelihood
+
+    from identify.batched_walk import walk_together
+
+    def gauss(x):
+        return -0.5 * float(np.sum(((x - 0.3) / 0.1) ** 2))
+
+    rng = np.random.default_rng(4)
+    dimension, calls, rounds = 5, [], []
+    log_l = LogLikelihood(lambda x: (calls.append(1), gauss(x))[1], dimension)
+    arguments = []
+    for k in range(7):
+        start = rng.uniform(0.0, 0.05, dimension) if k % 2 else rng.uniform(0.2, 0.4, dimension)
+        arguments.append(SamplerArgument(
+            u=start, loglstar=1.0 if k == 3 else gauss(start) - 2.0,
+            axes=np.diag(rng.uniform(0.05, 0.3, dimension)), scale=1.0 + k / 7,
+            prior_transform=lambda u: u, loglikelihood=log_l, rseed=1000 + k,
+            kwargs={"walks": 25}))  # fmt: skip
+    alone = [RWalkSampler.sample(argument) for argument in arguments]
+    alone_calls, calls[:] = len(calls), []
+    together = walk_together(arguments, lambda points: rounds.append(len(points)))
+    for one, other in zip(alone, together, strict=True):
+        assert np.array_equal(one.u, other.u) and float(one.logl) == float(other.logl)
+        assert one.ncalls == other.ncalls and one.tuning_info == other.tuning_info
+        assert len(one.evaluation_history) == len(other.evaluation_history)
+    assert together[3].tuning_info["accept"] == 0  # the stuck walk
+    assert sum(r["reject"] for r in (w.tuning_info for w in together)) > 100  # outside the cube
+    assert len(calls) == alone_calls == sum(rounds) and max(rounds) <= len(arguments)

@@ -1,0 +1,118 @@
+"""dynesty's random walk for a whole queue at once: the same walks, one batch per round.
+
+dynesty's ``RWalkSampler.sample`` walks one live point at a time, calling the
+likelihood once per step. ``walk_together`` runs the queued walks side by side
+instead: each walk keeps the generator dynesty seeds it with and draws its
+proposals with dynesty's own ``propose_ball_point``, in the same order, so it
+takes exactly the steps it would take alone; only the likelihood calls are
+gathered, one batch of the engine per round.
+
+Until this module, ``identify.lockstep`` did the gathering with one thread per
+walk. The answers are the same bit for bit; the threads cost more than the
+crashes: about 80 % of the proposals of a JARI 1 run land outside the unit cube
+and are redrawn without a crash, and every thread hand-off took some 0.1 ms.
+
+The loop mirrors ``dynesty.internal_samplers.generic_random_walk`` (dynesty
+3.2) line for line; ``tests/test_nested.py`` checks the two give equal results.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+
+def is_random_walk(function: Callable) -> bool:
+    """Whether dynesty's pool was handed its random-walk sampler."""
+    from dynesty.internal_samplers import RWalkSampler
+
+    return function is RWalkSampler.sample
+
+
+class _Walk:
+    """One walk's state: where it is, what it has counted, its own generator."""
+
+    def __init__(self, argument) -> None:
+        from dynesty.utils import get_random_generator
+
+        self.argument = argument
+        self.rstate = get_random_generator(argument.rseed)
+        self.u = argument.u
+        self.v = None
+        self.logl = None
+        self.walks = argument.kwargs["walks"]
+        self.periodic = argument.kwargs.get("periodic")
+        self.n_accept = self.n_reject = self.ncall = 0
+        self.history: list = []
+
+    def propose(self):
+        """The next proposal inside the unit cube, or None when the walk ran out of steps.
+
+        A proposal outside the cube is a step without a likelihood call, as in dynesty.
+        """
+        from dynesty.internal_samplers import propose_ball_point
+
+        argument = self.argument
+        while self.ncall < self.walks:
+            u_prop, fail = propose_ball_point(self.u, argument.scale, argument.axes, len(self.u),
+                                              argument.axes.shape[0], rstate=self.rstate,
+                                              periodic=self.periodic)  # fmt: skip
+            if fail:
+                self.n_reject += 1
+                self.ncall += 1
+                continue
+            return u_prop
+        return None
+
+    def take(self, u_prop, v_prop, logl_prop) -> None:
+        from dynesty.utils import SamplerHistoryItem
+
+        self.ncall += 1
+        self.history.append(SamplerHistoryItem(u=u_prop, v=v_prop, logl=logl_prop))
+        if logl_prop > self.argument.loglstar:
+            self.u, self.v, self.logl = u_prop, v_prop, logl_prop
+            self.n_accept += 1
+        else:
+            self.n_reject += 1
+
+    def result(self):
+        from dynesty.internal_samplers import SamplerReturn
+
+        return SamplerReturn(u=self.u, v=self.v, logl=self.logl, ncalls=self.ncall,
+                             tuning_info={"accept": self.n_accept, "reject": self.n_reject,
+                                          "scale": self.argument.scale},
+                             evaluation_history=self.history,
+                             proposal_stats={"n_accept": self.n_accept,
+                                             "n_reject": self.n_reject})  # fmt: skip
+
+
+def walk_together(arguments: Sequence, prefetch: Callable[[np.ndarray], None]) -> list:
+    """dynesty's ``RWalkSampler.sample`` over every argument, the likelihood calls batched.
+
+    ``prefetch(points)`` evaluates the (n, d) points of one round in one batch, so that
+    each walk's own call of dynesty's likelihood wrapper (which keeps the blob) only reads
+    the answer back.
+    """
+    walks = [_Walk(argument) for argument in arguments]
+    active = walks
+    while active:
+        round_ = []
+        for walk in active:
+            u_prop = walk.propose()
+            if u_prop is not None:
+                round_.append((walk, u_prop, walk.argument.prior_transform(u_prop)))
+        if round_:
+            prefetch(np.array([v_prop for _, _, v_prop in round_]))
+            for walk, u_prop, v_prop in round_:
+                walk.take(u_prop, v_prop, walk.argument.loglikelihood(v_prop))
+        active = [walk for walk in active if walk.ncall < walk.walks]
+    # A walk that never moved ends where it started, its likelihood recomputed (as dynesty).
+    stuck = [walk for walk in walks if walk.n_accept == 0]
+    if stuck:
+        starts = [walk.argument.prior_transform(walk.u) for walk in stuck]
+        prefetch(np.array(starts))
+        for walk, v in zip(stuck, starts, strict=True):
+            walk.v, walk.logl = v, walk.argument.loglikelihood(v)
+            walk.ncall += 1
+    return [walk.result() for walk in walks]
