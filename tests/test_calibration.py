@@ -37,9 +37,9 @@ from tools.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 JARI1 = ROOT / "scenarios" / "jari1.yaml"
-TINY = ["--twins", "3", "--walkers", "24", "--max-steps", "16", "--sobol-points", "256",
-        "--draws", "200", "--identify-samples", "256", "--identify-evaluations", "20",
-        "--seed", "3", "--quiet"]  # fmt: skip
+TINY = ["--twins", "3", "--sampler", "emcee", "--walkers", "24", "--max-steps", "16",
+        "--sobol-points", "256", "--draws", "200", "--identify-samples", "256",
+        "--identify-evaluations", "20", "--seed", "3", "--quiet"]  # fmt: skip
 DASK = Path(sys.executable).parent / "dask"
 
 

@@ -145,7 +145,11 @@ def test_posterior_command_with_the_nested_sampler(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (("--sampler", "nested", "--from", "x.json"), "drop --from"),
+    (("--sampler", "nested", "--from", "x.json"), "--from: an option of --sampler emcee"),
+    (("--walkers", "32", "--max-steps", "80"), "--walkers, --max-steps: an option of --sampler "
+     "emcee, not of --sampler nested; add --sampler emcee or drop them"),
+    (("--sampler", "emcee", "--live-points", "12"), "--live-points: an option of --sampler "
+     "nested"),
     (("--live-points", "1"), "at least 2"),
     (("--max-runs", "1"), "R-hat compares runs"),
     (("--walks", "0"), "--walks 0: must be at least 1"),

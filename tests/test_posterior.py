@@ -311,9 +311,9 @@ def write_twin(path: Path) -> Path:
 def test_posterior_command_writes_every_file_and_key(tmp_path):
     scenario_path = write_twin(tmp_path / "twin.yaml")
     out = tmp_path / "out"
-    done = cli("posterior", str(scenario_path), "--out", str(out), "--walkers", "24",
-               "--max-steps", "24", "--draws", "300", "--start-points", "256", "--exceed",
-               "V_A=10", "--quiet")  # fmt: skip
+    done = cli("posterior", str(scenario_path), "--out", str(out), "--sampler", "emcee",
+               "--walkers", "24", "--max-steps", "24", "--draws", "300", "--start-points", "256",
+               "--exceed", "V_A=10", "--quiet")  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert "NOT CONVERGED" in done.stdout  # 24 steps cannot converge, and it says so
     record = json.loads((out / "posterior.json").read_text())
@@ -346,7 +346,8 @@ def test_resume_extends_an_unconverged_chain_to_the_uninterrupted_draws(tmp_path
     # in-process (tools.cli.main, as the console script calls it): three runs without
     # paying three interpreter starts; the command line itself is tested above
     scenario_path = write_twin(tmp_path / "twin.yaml")
-    common = ["--walkers", "24", "--draws", "200", "--start-points", "256", "--quiet"]
+    common = ["--sampler", "emcee", "--walkers", "24", "--draws", "200", "--start-points", "256",
+              "--quiet"]  # fmt: skip
     straight, pieces = tmp_path / "straight", tmp_path / "pieces"
     assert main(["posterior", str(scenario_path), "--out", str(straight), "--max-steps", "32",
                  *common]) == 0  # fmt: skip
@@ -361,8 +362,8 @@ def test_resume_extends_an_unconverged_chain_to_the_uninterrupted_draws(tmp_path
     (("--exceed", "V_A"), "expected NAME=VALUE"),
     (("--exceed", "speed=3"), "unknown parameter"),
     (("--exceed", "V_A=nan"), "not a finite number"),
-    (("--walkers", "7"), "even number"),
-    (("--start-points", "100"), "power of two"),
+    (("--sampler", "emcee", "--walkers", "7"), "even number"),
+    (("--sampler", "emcee", "--start-points", "100"), "power of two"),
     (("--target-ess", "-1"), "positive"),
 ])  # fmt: skip
 def test_bad_options_exit_2_with_a_message(tmp_path, capsys, argv, message):

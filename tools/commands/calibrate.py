@@ -21,6 +21,7 @@ from identify.posterior_options import NestedOptions, PosteriorOptions
 from sim.conditions import PARAMETER_NAMES
 from sim.scenario import Scenario, load_scenario
 from tools.commands.identify import StopFlag
+from tools.commands.sampler_choice import add_sampler_argument, settle_sampler_options
 from tools.output import UsageError, provenance, read_json, save_figure, write_json
 from tools.progress import ProgressBar
 
@@ -60,21 +61,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     budget = parser.add_argument_group("posterior budget of each twin (crashrecon posterior's "
                                        "options; smaller is faster and less converged)")
-    budget.add_argument("--sampler", choices=("emcee", "nested"), default="emcee",
-                        help="the posterior's sampler, as crashrecon posterior --sampler "
-                        "(default emcee)")  # fmt: skip
-    budget.add_argument("--live-points", type=int, default=_NESTED.live_points,
+    add_sampler_argument(budget)
+    budget.add_argument("--live-points", type=int, default=None,
                         help=f"nested: live points per run (default {_NESTED.live_points})")
-    budget.add_argument("--max-runs", type=int, default=_NESTED.max_runs,
+    budget.add_argument("--max-runs", type=int, default=None,
                         help=f"nested: budget of runs (default {_NESTED.max_runs})")
-    budget.add_argument("--walkers", type=int, default=DEFAULTS["walkers"],
-                        help=f"ensemble walkers (default {_POSTERIOR.walkers})")  # fmt: skip
-    budget.add_argument("--max-steps", type=int, default=DEFAULTS["max_steps"],
-                        help=f"budget of ensemble steps (default {_POSTERIOR.max_steps})")
+    budget.add_argument("--walkers", type=int, default=None,
+                        help=f"emcee: ensemble walkers (default {_POSTERIOR.walkers})")
+    budget.add_argument("--max-steps", type=int, default=None,
+                        help=f"emcee: budget of ensemble steps (default {_POSTERIOR.max_steps})")
     budget.add_argument("--target-ess", type=float, default=DEFAULTS["target_ess"],
                         help="bulk ESS every free parameter must reach (default 1000)")
-    budget.add_argument("--sobol-points", type=int, default=DEFAULTS["sobol_points"],
-                        help="the posterior's starting pass over the prior, a power of two "
+    budget.add_argument("--sobol-points", type=int, default=None,
+                        help="emcee: the starting pass over the prior, a power of two "
                         "(default 4096)")  # fmt: skip
     point = parser.add_argument_group("the point identification on each twin")
     point.add_argument("--identify-samples", type=int, default=DEFAULTS["identify_samples"],
@@ -84,7 +83,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        help="Nelder-Mead evaluations per start (default 800)")  # fmt: skip
 
 
+OWN_OPTIONS = {
+    "emcee": {"--walkers": ("walkers", _POSTERIOR.walkers),
+              "--max-steps": ("max_steps", _POSTERIOR.max_steps),
+              "--sobol-points": ("sobol_points", _POSTERIOR.sobol_points)},
+    "nested": {"--live-points": ("live_points", _NESTED.live_points),
+               "--max-runs": ("max_runs", _NESTED.max_runs)},
+}
+
+
 def check_options(args: argparse.Namespace) -> None:
+    settle_sampler_options(args, OWN_OPTIONS)
     if args.twins < 1:
         raise UsageError(f"--twins {args.twins}: must be at least 1")
     if args.draws < 1:

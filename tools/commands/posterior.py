@@ -18,6 +18,7 @@ from sim.conditions import PARAMETER_NAMES, PARAMETER_UNITS
 from sim.scenario import Scenario, load_scenario
 from tools.checkpoint import FileCheckpoint
 from tools.commands.identify import choose_bounds
+from tools.commands.sampler_choice import add_sampler_argument, settle_sampler_options
 from tools.interrupt import stop_on_signals
 from tools.outdir import claim_output_folder
 from tools.output import (
@@ -39,25 +40,28 @@ _DEFAULT = PosteriorOptions()
 _NESTED = NestedOptions()
 DEFAULTS = {"draws": _DEFAULT.draws, "walkers": _DEFAULT.walkers, "max_steps": _DEFAULT.max_steps,
             "target_ess": _DEFAULT.target_ess}  # fmt: skip
-SAMPLERS = ("emcee", "nested")
+OWN_OPTIONS = {
+    "emcee": {"--walkers": ("walkers", _DEFAULT.walkers), "--max-steps": ("max_steps",
+              _DEFAULT.max_steps), "--start-points": ("start_points", _DEFAULT.sobol_points),
+              "--from": ("from_result", None)},
+    "nested": {"--live-points": ("live_points", _NESTED.live_points),
+               "--walks": ("walks", _NESTED.walks), "--max-runs": ("max_runs", _NESTED.max_runs)},
+}  # fmt: skip
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", help="scenario YAML file (priors: and uncertainty: are read)")
     parser.add_argument("--draws", type=int, default=DEFAULTS["draws"],
                         help=f"kept draws written to draws.csv (default {_DEFAULT.draws})")
-    parser.add_argument("--sampler", choices=SAMPLERS, default="emcee",
-                        help="emcee: ensemble MCMC (default); nested: independent dynesty runs, "
-                        "merged and checked against each other, with the evidence log Z "
-                        "(identify.nested)")  # fmt: skip
-    parser.add_argument("--live-points", type=int, default=_NESTED.live_points,
+    add_sampler_argument(parser)
+    parser.add_argument("--live-points", type=int, default=None,
                         help=f"nested: live points per run (default {_NESTED.live_points})")
-    parser.add_argument("--walks", type=int, default=_NESTED.walks,
+    parser.add_argument("--walks", type=int, default=None,
                         help=f"nested: steps of each random walk (default {_NESTED.walks})")
-    parser.add_argument("--max-runs", type=int, default=_NESTED.max_runs,
+    parser.add_argument("--max-runs", type=int, default=None,
                         help=f"nested: budget of runs, added {_NESTED.runs} at a time (default "
                         f"{_NESTED.max_runs})")  # fmt: skip
-    parser.add_argument("--walkers", type=int, default=DEFAULTS["walkers"],
+    parser.add_argument("--walkers", type=int, default=None,
                         help=f"emcee: ensemble walkers (default {_DEFAULT.walkers}, at least "
                         "twice the free parameters)")  # fmt: skip
     parser.add_argument("--seed", type=int, default=0, help="seed of every random choice")
@@ -69,12 +73,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "the starting pass")  # fmt: skip
     parser.add_argument("--exceed", action="append", default=[], metavar="NAME=VALUE",
                         help="report P(NAME > VALUE), e.g. V_A=13.89 (50 km/h); repeatable")
-    parser.add_argument("--max-steps", type=int, default=DEFAULTS["max_steps"],
+    parser.add_argument("--max-steps", type=int, default=None,
                         help=f"emcee: budget of ensemble steps (default {_DEFAULT.max_steps})")
     parser.add_argument("--target-ess", type=float, default=DEFAULTS["target_ess"],
                         help="bulk ESS every free parameter must reach (default "
                         f"{_DEFAULT.target_ess:.0f})")  # fmt: skip
-    parser.add_argument("--start-points", type=int, default=4096,
+    parser.add_argument("--start-points", type=int, default=None,
                         help="emcee: Sobol' points of the starting pass over the prior, a power "
                         "of two (default 4096)")  # fmt: skip
     parser.add_argument("--bounds", choices=("scenario", "auto"), default=None,
@@ -90,6 +94,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def check_options(args: argparse.Namespace) -> None:
+    settle_sampler_options(args, OWN_OPTIONS)
     if args.draws < 1:
         raise UsageError(f"--draws {args.draws}: must be at least 1")
     if args.walkers < 4 or args.walkers % 2:
@@ -114,9 +119,6 @@ def check_options(args: argparse.Namespace) -> None:
         raise UsageError(f"--max-runs {args.max_runs}: must be at least 2 (R-hat compares runs)")
     if args.walks < 1:
         raise UsageError(f"--walks {args.walks}: must be at least 1")
-    if args.sampler == "nested" and args.from_result:
-        raise UsageError("--from seeds emcee's starting pass; the nested sampler starts from the "
-                         "prior itself: drop --from or use --sampler emcee")  # fmt: skip
 
 
 def seed_rows_from(path: str, scenario: Scenario) -> np.ndarray:

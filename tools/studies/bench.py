@@ -7,9 +7,9 @@ run-out (the same JARI-like post-impact states for both), nanoseconds per
 vehicle-step of the batch kernel (all kernel threads, and one), their ratio;
 ``sim.case.simulate_cases`` on 64 rows and on one; the full default
 identification (4096 samples, 10 starts) with all cores and with one worker;
-``posterior_wall_s`` (the default posterior of crashrecon posterior, converged or not:
-its diagnostics are printed beside it) and ``posterior_nested_wall_s`` (the same with
-``--sampler nested``); the largest rest-pose shift of the default dt
+``posterior_wall_s`` (the default posterior of crashrecon posterior, the nested sampler,
+converged or not: its diagnostics are printed beside it) and ``posterior_emcee_wall_s``
+(the same with ``--sampler emcee``); the largest rest-pose shift of the default dt
 against 0.25 ms (tools/studies/dt_budget.py, 200 cases per scenario with ``--quick``,
 else 1000); the whole ``crashrecon momentum`` (runout method); without ``--quick`` also the
 pymunk-engine identification (many minutes) and the sampling stage alone for
@@ -139,25 +139,7 @@ def dt_budget_figures(cases: int) -> dict[str, Any]:
 
 
 def posterior_figures(path: str) -> dict[str, Any]:
-    """The default posterior of ``path`` (crashrecon posterior's defaults, all cores)."""
-    from identify.posterior import PosteriorOptions, sample_posterior, summarise
-
-    started = time.perf_counter()
-    posterior = sample_posterior(load_scenario(path),
-                                 PosteriorOptions(workers=os.cpu_count() or 1))  # fmt: skip
-    wall = time.perf_counter() - started
-    summary = summarise(posterior)
-    d = summary["diagnostics"]
-    return {"posterior_wall_s": wall, "posterior_evaluations": posterior.evaluations,
-            "posterior_steps": d["steps"], "posterior_ess_min": d["ess_min"],
-            "posterior_ess_V_A": summary["parameters"]["V_A"]["ess"],
-            "posterior_ess_V_B": summary["parameters"]["V_B"]["ess"],
-            "posterior_r_hat_max": d["r_hat_max"],
-            "posterior_converged": str(d["converged"])}  # fmt: skip
-
-
-def nested_posterior_figures(path: str) -> dict[str, Any]:
-    """crashrecon posterior --sampler nested at its defaults, one process per core."""
+    """``crashrecon posterior``'s default, the nested sampler, one process per core."""
     from identify.nested import sample_nested
     from identify.posterior import summarise
     from identify.posterior_options import NestedOptions
@@ -167,10 +149,28 @@ def nested_posterior_figures(path: str) -> dict[str, Any]:
     wall = time.perf_counter() - started
     summary = summarise(posterior)
     d = summary["diagnostics"]
-    return {"posterior_nested_wall_s": wall, "posterior_nested_evaluations": posterior.evaluations,
-            "posterior_nested_runs": d["runs"], "posterior_nested_ess_min": d["ess_min"],
-            "posterior_nested_r_hat_max": d["r_hat_max"],
-            "posterior_nested_converged": str(d["converged"])}  # fmt: skip
+    return {"posterior_wall_s": wall, "posterior_evaluations": posterior.evaluations,
+            "posterior_runs": d["runs"], "posterior_ess_min": d["ess_min"],
+            "posterior_ess_V_A": summary["parameters"]["V_A"]["ess"],
+            "posterior_ess_V_B": summary["parameters"]["V_B"]["ess"],
+            "posterior_r_hat_max": d["r_hat_max"],
+            "posterior_converged": str(d["converged"])}  # fmt: skip
+
+
+def emcee_posterior_figures(path: str) -> dict[str, Any]:
+    """``crashrecon posterior --sampler emcee`` at its defaults, all kernel threads."""
+    from identify.posterior import PosteriorOptions, sample_posterior, summarise
+
+    started = time.perf_counter()
+    posterior = sample_posterior(load_scenario(path),
+                                 PosteriorOptions(workers=os.cpu_count() or 1))  # fmt: skip
+    wall = time.perf_counter() - started
+    summary = summarise(posterior)
+    d = summary["diagnostics"]
+    return {"posterior_emcee_wall_s": wall, "posterior_emcee_evaluations": posterior.evaluations,
+            "posterior_emcee_steps": d["steps"], "posterior_emcee_ess_min": d["ess_min"],
+            "posterior_emcee_r_hat_max": d["r_hat_max"],
+            "posterior_emcee_converged": str(d["converged"])}  # fmt: skip
 
 
 def main() -> None:
@@ -195,7 +195,7 @@ def main() -> None:
     print(f"identify_batch_1_worker_cost: {one['cost']:.9g}")
     for name, value in posterior_figures(args.scenario).items():
         print(f"{name}: {value:.6g}" if isinstance(value, float) else f"{name}: {value}")
-    for name, value in nested_posterior_figures(args.scenario).items():
+    for name, value in emcee_posterior_figures(args.scenario).items():
         print(f"{name}: {value:.6g}" if isinstance(value, float) else f"{name}: {value}")
     for name, value in bench_momentum(args.scenario).items():
         print(f"{name}: {value:.4g}")

@@ -1,6 +1,6 @@
 """Calibration study of the posterior on two geometries: writes docs/calibration.md.
 
-    python tools/studies/calibration.py [--twins 100] [--budget default|reduced]
+    python tools/studies/calibration.py [--twins 100] [--budget default|emcee|reduced]
         [--workers K | --scheduler ADDRESS] [--cases jari1,tbone] [--out DIR]
         [--doc FILE] [--report-only]
 
@@ -14,18 +14,17 @@ document says so).
 
 Budgets, stated in the document beside every number:
 
-* ``default``: the posterior's and the identification's own defaults (24
-  walkers, up to 12000 steps to a bulk ESS of 1000, a 4096-point start;
-  identify with 4096 samples and 10 starts of 800 evaluations): the issue's
-  target, 100 twins in 30 minutes on 2 cores;
-* ``reduced``: 32 walkers, 400 steps, a 1024-point start, identify with 1024
-  samples and 200 evaluations per start: what fits in an hour on a 2-core
-  machine shared with other work.  Such chains are not converged (R-hat well
-  above 1.01), so the table measures that budget, not the posterior's
-  calibration at its defaults;
-* ``nested``: ``--sampler nested`` at its defaults (identify.nested: runs of 64
-  live points, walks of 100 steps, 4 runs at a time up to 16); write it to its own
-  ``--out`` and ``--doc`` (docs/calibration_runs_nested, docs/calibration_nested.md).
+* ``default``: ``crashrecon calibrate``'s own defaults, the nested sampler's
+  (identify.nested: runs of 64 live points, walks of 100 steps, 4 runs at a
+  time up to 16) and identify with 4096 samples and 10 starts of 800
+  evaluations; written to docs/calibration_runs_nested and docs/calibration.md;
+* ``emcee``: ``--sampler emcee`` at its defaults (24 walkers, up to 12000 steps
+  to a bulk ESS of 1000, a 4096-point start); written to docs/calibration_runs
+  and docs/calibration_emcee.md (``--out``, ``--doc``);
+* ``reduced``: emcee with 32 walkers, 400 steps, a 1024-point start, identify
+  with 1024 samples and 200 evaluations per start. Such chains are not
+  converged (R-hat well above 1.01), so the table measures that budget, not
+  the posterior's calibration at its defaults.
 
 Printed targets (issue 11): the wall time for 100 twins and the coverage of
 the 90 % intervals of V_A and V_B.
@@ -51,10 +50,11 @@ from tools.commands.calibrate import coverage_cells
 from tools.output import write_atomic
 
 BUDGETS: dict[str, list[str]] = {
-    "default": [],
-    "reduced": ["--walkers", "32", "--max-steps", "400", "--sobol-points", "1024", "--draws",
-                "2000", "--identify-samples", "1024", "--identify-evaluations", "200"],
-    "nested": ["--sampler", "nested"],  # crashrecon posterior --sampler nested's defaults
+    "default": [],  # crashrecon calibrate's defaults: the nested sampler's
+    "emcee": ["--sampler", "emcee"],
+    "reduced": ["--sampler", "emcee", "--walkers", "32", "--max-steps", "400", "--sobol-points",
+                "1024", "--draws", "2000", "--identify-samples", "1024",
+                "--identify-evaluations", "200"],
 }  # fmt: skip
 CASES = {"jari1": "scenarios/jari1.yaml", "tbone": "scenarios/tbone.yaml"}
 SHOWN = ("V_A", "V_B", "a_deg", "e", "lambda", "f_A", "f_B", "dir_A_deg", "dir_B_deg",
@@ -269,8 +269,7 @@ def is_nested(record: dict) -> bool:
 def write_doc(records: dict[str, dict], out: Path, doc: Path, args) -> None:
     lines = [INTRO]
     nested = all(is_nested(r) for r in records.values())
-    if nested:
-        lines += [NESTED, ""]
+    lines += [NESTED if nested else EMCEE, ""]
     budget = "reduced" if any(r["options"]["posterior"].get("max_steps", 12000) < 12000
                               for r in records.values()) else "default"  # fmt: skip
     if budget == "reduced":
@@ -291,11 +290,17 @@ def write_doc(records: dict[str, dict], out: Path, doc: Path, args) -> None:
     write_atomic(doc, ("\n".join(lines).rstrip() + "\n").encode())
 
 
-NESTED = """**Sampler: `--sampler nested`** (`identify/nested.py`, not the default). Each twin's
-posterior is made of independent dynesty runs, merged; R-hat compares the runs and the ESS is
-the smaller of Kish's and the runs' bulk ESS (README, "The nested sampler"). The twins are
-the same as in `docs/calibration.md` (the same truths and noisy rest poses for the same seed
-and index), so the two samplers can be compared twin by twin."""
+NESTED = """**Sampler: the nested sampler** (`identify/nested.py`, the default since its
+calibration: this one). Each twin's posterior is made of independent dynesty runs, merged;
+R-hat compares the runs and the ESS is the smaller of Kish's and the runs' bulk ESS (README,
+"The nested sampler"). The twins are the same as in `docs/calibration_emcee.md` (the same
+truths and noisy rest poses for the same seed and index), so the two samplers can be compared
+twin by twin; the twins of this document were computed with `--sampler nested` given
+explicitly, which is the default's manifest exactly."""
+
+EMCEE = """**Sampler: `--sampler emcee`** (`identify/posterior.py`, the default until the nested
+sampler's calibration, `docs/calibration.md`, measured it better converged at a fifth of the
+crashes)."""
 
 WHY = """## Reading the results
 
@@ -359,7 +364,7 @@ def main(argv: list[str] | None = None) -> int:
     where.add_argument("--workers", type=int, default=None)
     where.add_argument("--scheduler", default=None)
     parser.add_argument("--cases", default=",".join(CASES))
-    parser.add_argument("--out", default="out/calibration")
+    parser.add_argument("--out", default="docs/calibration_runs_nested")
     parser.add_argument("--doc", default="docs/calibration.md")
     parser.add_argument("--note", default="",
                         help="a paragraph on how this run was made (machine, load, stops)")

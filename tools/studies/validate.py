@@ -75,8 +75,8 @@ def run_posterior(case: str, out: Path, seed: int, max_steps: int | None) -> dic
             "--restart", "--quiet"]  # fmt: skip
     if measured is not None:
         args += ["--exceed", f"V_A={measured:g}"]
-    if max_steps is not None:
-        args += ["--max-steps", str(max_steps)]
+    if max_steps is not None:  # a step budget is emcee's
+        args += ["--sampler", "emcee", "--max-steps", str(max_steps)]
     return run_command(args, folder / "posterior.json")
 
 
@@ -321,6 +321,15 @@ def case_section(case: str, runs: dict[str, list[dict]], momentum: dict,
     return lines
 
 
+def sampler_budget(diagnostics: dict) -> str:
+    """What the sampler spent, in its own terms (posterior.json's diagnostics)."""
+    if "runs" in diagnostics:  # nested
+        return (f"nested sampler, {diagnostics['runs']} runs x "
+                f"{diagnostics['live_points_per_run']} live points, log Z "
+                f"{diagnostics['log_evidence']:.2f}")  # fmt: skip
+    return f"emcee, {diagnostics['steps']} steps x {diagnostics['walkers']} walkers"
+
+
 def posterior_section(run: dict, reference: dict[str, float]) -> list[str]:
     record = run["result"]
     if not record:
@@ -339,8 +348,8 @@ def posterior_section(run: dict, reference: dict[str, float]) -> list[str]:
                      f"{p['interval_95'][1]:.3g} | {p['ess']:.0f} | {p['r_hat']:.3f} |")
     lines += ["", f"- fit: {fit['message']} (best cost {fit['best_cost']:.3g}, median "
               f"{fit['median_cost']:.3g})", f"- clusters: {record['clusters']['message']}",
-              f"- diagnostics: {d['steps']} steps x {d['walkers']} walkers, {d['evaluations']} "
-              f"simulated cases, R-hat max {d['r_hat_max']:.3f}, ESS min {d['ess_min']:.0f}: "
+              f"- diagnostics: {sampler_budget(d)}, {d['evaluations']} simulated cases, R-hat "
+              f"max {d['r_hat_max']:.3f}, ESS min {d['ess_min']:.0f}: "
               f"{'converged' if d['converged'] else 'NOT converged'}; {record['wall_s']:.0f} s"]
     for question, probability in record.get("exceedance", {}).items():
         lines.append(f"- P({question}) = {probability:.3f} (the measured speed's place in the "
@@ -359,7 +368,8 @@ def main() -> None:
     parser.add_argument("--stability-case", default="jari1",
                         help="case whose posterior is run with a second seed")  # fmt: skip
     parser.add_argument("--posterior-max-steps", type=int, default=None,
-                        help="step budget of the posteriors (default: the command's)")
+                        help="run the posteriors with --sampler emcee and this step budget "
+                        "(default: the command's own sampler and budget)")
     args = parser.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
     out = Path(args.out)
@@ -417,8 +427,8 @@ def main() -> None:
         "identified value's error means the rest positions alone do not pin that speed down.",
         "",
     ]
-    budget = ("" if args.posterior_max_steps is None else
-              f" Posteriors ran with --max-steps {args.posterior_max_steps}.")  # fmt: skip
+    budget = ("" if args.posterior_max_steps is None else " Posteriors ran with --sampler "
+              f"emcee --max-steps {args.posterior_max_steps}.")  # fmt: skip
     head += ["Summary, V_A (m/s; the paper gives no measured V_B):" + budget, "", *summary["A"],
              "", "Summary, V_B (m/s):", "", *summary["B"], "", *stability]  # fmt: skip
     head += momentum_summary(estimates)

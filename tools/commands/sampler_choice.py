@@ -1,0 +1,47 @@
+"""Which sampler a posterior runs, and the options that belong to one sampler only.
+
+``crashrecon posterior`` and ``crashrecon calibrate`` both offer the two samplers.
+Each sampler's own options default to None on the command line, so that one given
+to the other sampler (``--walkers`` to the nested sampler, ``--live-points`` to
+emcee) is an error naming it rather than silently ignored; once checked, the
+chosen sampler's own options get their defaults.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Mapping
+from typing import Any
+
+from tools.output import UsageError
+
+SAMPLERS = ("nested", "emcee")
+DEFAULT_SAMPLER = "nested"
+SAMPLER_HELP = ("nested (default): independent dynesty runs, merged and checked against each "
+                "other, with the evidence log Z (identify.nested); emcee: an ensemble MCMC "
+                "chain (identify.posterior)")  # fmt: skip
+
+
+def add_sampler_argument(parser) -> None:
+    parser.add_argument("--sampler", choices=SAMPLERS, default=DEFAULT_SAMPLER, help=SAMPLER_HELP)
+
+
+def settle_sampler_options(args: argparse.Namespace,
+                           own: Mapping[str, Mapping[str, tuple[str, Any]]]) -> None:  # fmt: skip
+    """Refuse the other sampler's options; give the chosen sampler's their defaults.
+
+    ``own[sampler]`` maps each option's flag to (its dest on ``args``, its default).
+    """
+    for sampler, options in own.items():
+        if sampler == args.sampler:
+            continue
+        given = [flag for flag, (dest, _) in options.items() if getattr(args, dest) is not None]
+        if given:
+            raise UsageError(f"{', '.join(given)}: an option of --sampler {sampler}, not of "
+                             f"--sampler {args.sampler}; add --sampler {sampler} or drop "
+                             f"{'it' if len(given) == 1 else 'them'}")  # fmt: skip
+        for dest, default in options.values():
+            setattr(args, dest, default)
+    for dest, default in own[args.sampler].values():
+        if getattr(args, dest) is None:
+            setattr(args, dest, default)
