@@ -4,7 +4,7 @@
         [--runs 4] [--nlive 64] [--workers 2] [--out nested_sbc_jari1.jsonl]
 
 Before dynesty can replace emcee in ``crashrecon posterior`` it must pass the
-test emcee is held to (docs/calibration.md): over twins whose truth is known,
+test emcee is held to (docs/calibration_emcee.md): over twins whose truth is known,
 do its 90 % intervals hold the truth 90 % of the time?  The twins are those of
 ``crashrecon calibrate`` (``identify.calibration.make_twin``, seed 0): the same
 truths and the same noisy rest poses, so each can be set beside the emcee
