@@ -32,10 +32,8 @@ HELP = ("Simulation-based calibration of the posterior: N synthetic crashes of k
 TWINS_FOLDER = "twins"
 _POSTERIOR = PosteriorOptions()
 _NESTED = NestedOptions()
-DEFAULTS = {"draws": _POSTERIOR.draws, "walkers": _POSTERIOR.walkers,
-            "max_steps": _POSTERIOR.max_steps, "target_ess": _POSTERIOR.target_ess,
-            "sobol_points": _POSTERIOR.sobol_points, "identify_samples": 4096,
-            "identify_evaluations": 800}  # fmt: skip
+DEFAULTS = {"draws": _POSTERIOR.draws, "target_ess": _POSTERIOR.target_ess,
+            "identify_samples": 4096, "identify_evaluations": 800}  # fmt: skip
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

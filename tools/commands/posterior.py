@@ -38,8 +38,7 @@ HELP = ("Sample the posterior distribution of the pre-impact conditions given th
         "medians, 90-percent intervals, probabilities, diagnostics and a fit check.")
 _DEFAULT = PosteriorOptions()
 _NESTED = NestedOptions()
-DEFAULTS = {"draws": _DEFAULT.draws, "walkers": _DEFAULT.walkers, "max_steps": _DEFAULT.max_steps,
-            "target_ess": _DEFAULT.target_ess}  # fmt: skip
+DEFAULTS = {"draws": _DEFAULT.draws, "target_ess": _DEFAULT.target_ess}
 OWN_OPTIONS = {
     "emcee": {"--walkers": ("walkers", _DEFAULT.walkers), "--max-steps": ("max_steps",
               _DEFAULT.max_steps), "--start-points": ("start_points", _DEFAULT.sobol_points),

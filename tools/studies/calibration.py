@@ -295,8 +295,8 @@ calibration: this one). Each twin's posterior is made of independent dynesty run
 R-hat compares the runs and the ESS is the smaller of Kish's and the runs' bulk ESS (README,
 "The nested sampler"). The twins are the same as in `docs/calibration_emcee.md` (the same
 truths and noisy rest poses for the same seed and index), so the two samplers can be compared
-twin by twin; the twins of this document were computed with `--sampler nested` given
-explicitly, which is the default's manifest exactly."""
+twin by twin. The first twins were computed with `--sampler nested` given explicitly, before
+it became the default: the same options, the same manifest, the same twins."""
 
 EMCEE = """**Sampler: `--sampler emcee`** (`identify/posterior.py`, the default until the nested
 sampler's calibration, `docs/calibration.md`, measured it better converged at a fifth of the
