@@ -94,6 +94,8 @@ class UnitCubePool:
         ask = getattr(self._local, "ask", None)
         if self._prefetched[key] > 0:  # evaluated in walk_together's round: read it back
             self._prefetched[key] -= 1
+            if not self._prefetched[key]:
+                del self._prefetched[key]
         elif ask is None:  # outside map: a single call
             self.values(unit[None, :])
         else:
@@ -103,7 +105,6 @@ class UnitCubePool:
     def prefetch(self, units: np.ndarray) -> None:
         self.values(units)
         self._prefetched.update(u.tobytes() for u in np.asarray(units, dtype=float))
-        self._prefetched += Counter()  # drop the keys read back to zero
 
     def values(self, units: np.ndarray) -> np.ndarray:
         self.calls += units.shape[0]
