@@ -30,7 +30,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -46,7 +46,7 @@ from identify.posterior import (
     sample_posterior,
 )
 from identify.posterior_options import NestedOptions
-from identify.priors import JointPrior
+from identify.priors import JointPrior, Prior
 from identify.space import ParameterSpace
 from sim.case import simulate_cases
 from sim.conditions import PARAMETER_NAMES
@@ -258,6 +258,25 @@ def rank_counts(ranks: Sequence[int], draws: int, bins: int = RANK_BINS) -> list
     edges = np.linspace(0, draws + 1, bins + 1)
     counts, _ = np.histogram(np.asarray(ranks, float), bins=edges)
     return [int(c) for c in counts]
+
+
+def prior_coverage(priors: Mapping[str, Prior], twins: Sequence[dict[str, Any]]
+                   ) -> dict[str, dict[str, int]]:  # fmt: skip
+    """How many truths each central interval *of the prior itself* would have covered.
+
+    The reference for a weakly identified parameter, whose posterior is close to its prior:
+    the twins' truths are a finite sample of the prior, and when more of them than usual lie
+    in its tails, even the prior used as the posterior (calibrated by construction) covers
+    them less often than nominal. A posterior coverage near this count is that chance, not
+    the sampler.
+    """
+    counts: dict[str, dict[str, int]] = {}
+    for name, prior in priors.items():
+        q = prior.cdf(np.array([t["truth"][name] for t in twins]))
+        counts[name] = {str(round(level * 100)): int(np.sum((q >= (1 - level) / 2)
+                                                            & (q <= (1 + level) / 2)))
+                        for level in INTERVALS}  # fmt: skip
+    return counts
 
 
 def _error_stats(error: np.ndarray) -> dict[str, Any]:

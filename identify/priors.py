@@ -33,6 +33,9 @@ class Uniform:
     def ppf(self, q: np.ndarray) -> np.ndarray:
         return self.low + np.asarray(q) * (self.high - self.low)
 
+    def cdf(self, x: np.ndarray) -> np.ndarray:
+        return np.clip((np.asarray(x) - self.low) / (self.high - self.low), 0.0, 1.0)
+
     def to_dict(self) -> dict:
         return {"kind": "uniform", "low": self.low, "high": self.high}
 
@@ -63,6 +66,9 @@ class TruncatedNormal:
 
     def ppf(self, q: np.ndarray) -> np.ndarray:
         return self._dist.ppf(q)
+
+    def cdf(self, x: np.ndarray) -> np.ndarray:
+        return self._dist.cdf(x)
 
     def to_dict(self) -> dict:
         return {"kind": "normal", "mean": self.mean, "sd": self.sd, "low": self.low,

@@ -25,11 +25,13 @@ import pytest
 from identify.calibration import (
     coverage_band,
     make_twin,
+    prior_coverage,
     rank_counts,
     ranks_of,
     summarise_calibration,
     thinned,
 )
+from identify.priors import TruncatedNormal, Uniform
 from sim.case import simulate_cases
 from sim.conditions import PARAMETER_NAMES
 from sim.scenario import load_scenario
@@ -150,6 +152,19 @@ def test_summary_counts_coverage_and_errors():
     assert v["point_error"]["median"] == pytest.approx(1.5)
     assert v["posterior_median_error"]["median_abs"] == pytest.approx(1.5)
     assert summary["converged"] == 2 and summary["redraws"] == 4
+
+
+def test_the_prior_alone_covers_truths_by_their_prior_quantiles():
+    # truths placed at known quantiles of each prior: 0.01 and 0.985 lie outside the central
+    # 95 % (0.025-0.975), 0.03 inside it but outside the 90 % (0.05-0.95), 0.2 and 0.8 inside
+    # the 90 % but outside the 50 % (0.25-0.75), 0.5 and 0.7 inside all three
+    quantiles = [0.01, 0.03, 0.2, 0.5, 0.7, 0.8, 0.985]
+    normal = TruncatedNormal(90.0, 4.0, 70.0, 110.0)
+    uniform = Uniform(3.0, 20.0)
+    twins = [{"truth": {"dir_B_deg": float(normal.ppf(q)), "V_B": float(uniform.ppf(q))}}
+             for q in quantiles]  # fmt: skip
+    counts = prior_coverage({"dir_B_deg": normal, "V_B": uniform}, twins)
+    assert counts == {name: {"50": 2, "90": 4, "95": 5} for name in ("dir_B_deg", "V_B")}
 
 
 # ---- the command and its fan-out --------------------------------------------------------------

@@ -44,7 +44,10 @@ from typing import Any
 
 import numpy as np
 
-from identify.calibration import OVERCONFIDENT, TOO_WIDE
+from identify.calibration import OVERCONFIDENT, TOO_WIDE, prior_coverage
+from identify.priors import build_priors
+from identify.space import ParameterSpace
+from sim.scenario_priors import PriorSpec
 from tools.cli import main as crashrecon
 from tools.commands.calibrate import coverage_cells
 from tools.output import write_atomic
@@ -86,14 +89,19 @@ def run_case(case: str, out: Path, args: argparse.Namespace) -> int:
 def coverage_rows(record: dict) -> list[str]:
     cal = record["calibration"]
     n = cal["twins"]
-    rows = ["| parameter | 50 % | 90 % | 95 % | rank uniformity p |", "|---|---|---|---|---|"]
+    specs = {name: PriorSpec(**saved) for name, saved in record["priors"].items()}
+    priors = build_priors(ParameterSpace.from_bounds(record["bounds"]), specs)
+    reference = prior_coverage(priors, record["twins"])
+    rows = ["| parameter | 50 % | 90 % | 95 % | rank uniformity p | the prior alone: 50/90/95 % |",
+            "|---|---|---|---|---|---|"]  # fmt: skip
     for name in SHOWN:
         p = cal["parameters"].get(name)
         if p is None:
             continue
         cells = coverage_cells(p, n, {OVERCONFIDENT: " (low)", TOO_WIDE: " (high)"})
         uniform = "-" if p["rank_uniform_p"] is None else f"{p['rank_uniform_p']:.3f}"
-        rows.append(f"| {name} | " + " | ".join(cells) + f" | {uniform} |")
+        alone = "/".join(str(reference[name][label]) for label in ("50", "90", "95"))
+        rows.append(f"| {name} | " + " | ".join(cells) + f" | {uniform} | {alone} |")
     any_p = next(iter(cal["parameters"].values()))["coverage"]
     bands = ", ".join(f"{label} %: {any_p[label]['band'][0]}-{any_p[label]['band'][1]}"
                       for label in ("50", "90", "95"))  # fmt: skip
@@ -101,7 +109,13 @@ def coverage_rows(record: dict) -> list[str]:
     rows.append(f"Binomial 95 % band of the covered count for {n} twins: {bands}. "
                 "(low) = below the band, too many truths outside: overconfident intervals; "
                 "(high) = above it: needlessly wide ones. The rank uniformity p is a "
-                "chi-square test of the 10-bin rank histogram (shown from 50 twins on).")
+                "chi-square test of the 10-bin rank histogram (shown from 50 twins on). The "
+                "last column is the coverage the prior itself, used as the posterior, would "
+                "have on these twins' truths: calibrated by construction, it strays from "
+                "nominal only because the truths are a finite sample of the prior. Where the "
+                "data say little about a parameter its posterior is close to its prior, and "
+                "its coverage should be read against this column as much as against the "
+                "band.")
     return rows
 
 
