@@ -294,3 +294,17 @@ def test_bad_scheduler_through_the_real_command_has_no_traceback(tmp_path):
                           capture_output=True, text=True, timeout=120)  # fmt: skip
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert done.stderr.startswith("error: --scheduler 'tcp://'")
+
+
+def test_conditional_evidence_quantile_of_a_normal_marginal():
+    # the study joins log densities piecewise-linearly: points one sd apart of a normal's log
+    # density give its CDF within the interpolation error (a few thousandths at 1 sd spacing)
+    from scipy.stats import norm
+
+    from tools.studies.conditional_evidence import truth_quantile
+
+    values = 90.0 + 3.0 * np.arange(-5, 6)
+    log_density = norm.logpdf(values, 90.0, 3.0) + 7.0  # any constant: densities are relative
+    for truth, expected in ((90.0, 0.5), (84.0, norm.cdf(-2.0)), (96.6, norm.cdf(2.2))):
+        assert truth_quantile(values, log_density, truth, 70.0, 110.0) == pytest.approx(
+            expected, abs=0.01)

@@ -273,6 +273,13 @@ draws (ranks 0-99, 10 bins); the 50/90/95 % central intervals come from all kept
 same twins are identified with the paper's point method (`crashrecon identify`), whose error
 is shown beside the posterior median's. Each twin is one task of `dask.distributed`
 (`tools/fanout.py`); the results do not depend on the number or kind of workers.
+
+The twins' random streams depend on the seed and the index alone, not on the scenario, and both
+geometries here have 11 free parameters in the same order: twin i of JARI 1 and twin i of the
+T-bone have their truths at the same prior quantiles and the same noise in units of the error
+model's sd. Each geometry's coverage is a test of its own, but the two are not independent
+samples: a truth far in the tail of one geometry's prior (say dir_B at -3 sd) is as far in the
+other's, and both tables feel it. The prior-alone column shows it.
 """
 
 
