@@ -51,6 +51,7 @@ from sim.scenario_priors import PriorSpec
 from tools.cli import main as crashrecon
 from tools.commands.calibrate import coverage_cells
 from tools.output import write_atomic
+from tools.studies.conditional_evidence import marginal_quantiles
 
 BUDGETS: dict[str, list[str]] = {
     "default": [],  # crashrecon calibrate's defaults: the nested sampler's
@@ -255,8 +256,40 @@ def case_section(case: str, record: dict, out: Path, doc: Path, args) -> list[st
         "",
         *error_rows(record),
         "",
+        *evidence_section(case, record, out, doc),
     ]
     return lines
+
+
+def evidence_section(case: str, record: dict, out: Path, doc: Path) -> list[str]:
+    """The conditional-evidence check of the twins' misses, when it was run on these twins."""
+    path = doc.parent / f"conditional_evidence_{case}.json"
+    if not path.exists():
+        return []
+    check = json.loads(path.read_text())
+    if Path(check["runs"]) != out or not check["twins"]:
+        return []
+    name = check["parameter"]
+    low, high = record["bounds"][name]
+    missed = sum(not t["covered"][name]["90"] for t in record["twins"])
+    rows = [f"### {name} without the sampler: the conditional-evidence check", "",
+            f"`python tools/studies/conditional_evidence.py --case {case} --parameter {name}` "
+            f"(results in `{path.name}`): for twins whose {name} interval missed, the marginal "
+            f"posterior of {name} is rebuilt as prior x evidence, with {name} fixed at "
+            f"{len(check['twins'][0]['values'])} values and the other parameters free (each "
+            f"evidence {check['evidence_runs']} nested runs), apart from the posterior the "
+            f"interval came from. Checked: {len(check['twins'])} of the {missed} twins whose "
+            "90 % interval missed (the study is slow: about a million crashes a twin).", "",
+            "| twin | truth | sampler: median [90 %] | sampler rank of 99 | evidences: 5 / 50 / "
+            "95 % | truth's quantile there | crashes |",
+            "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for t in check["twins"]:
+        q05, q50, q95 = marginal_quantiles(t, low, high)
+        rows.append(f"| {t['index']} | {t['truth']:.2f} | {t['median']:.2f} "
+                    f"[{t['interval_90'][0]:.2f}, {t['interval_90'][1]:.2f}] | {t['rank']} | "
+                    f"{q05:.2f} / {q50:.2f} / {q95:.2f} | {t['evidence_quantile']:.3f} | "
+                    f"{t['crashes']} |")  # fmt: skip
+    return rows + [""]
 
 
 INTRO = """# Calibration: does a 90 % interval hold the truth 90 % of the time?

@@ -65,16 +65,31 @@ def log_evidence_at(task: tuple) -> tuple[float, float, int]:
             int(posterior.evaluations))  # fmt: skip
 
 
-def truth_quantile(values: np.ndarray, log_density: np.ndarray, truth: float,
-                   low: float, high: float) -> float:
-    """The truth's quantile in the marginal whose log density is piecewise linear through the
-    points (flat beyond the outermost ones, to the parameter's bounds)."""
+def marginal_cdf(values: np.ndarray, log_density: np.ndarray, low: float,
+                 high: float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """A fine grid over [low, high] and the CDF of the marginal whose log density is piecewise
+    linear through the points (flat beyond the outermost ones, to the parameter's bounds)."""
     order = np.argsort(values)
-    x, f = values[order], log_density[order]
+    x, f = np.asarray(values)[order], np.asarray(log_density)[order]
     fine = np.linspace(low, high, 20001)
     density = np.exp(np.interp(fine, x, f) - np.max(f))
     cdf = np.concatenate([[0.0], np.cumsum((density[1:] + density[:-1]) * np.diff(fine) / 2)])
-    return float(np.interp(truth, fine, cdf / cdf[-1]))
+    return fine, cdf / cdf[-1]
+
+
+def truth_quantile(values: np.ndarray, log_density: np.ndarray, truth: float,
+                   low: float, high: float) -> float:
+    """The truth's quantile in that marginal."""
+    fine, cdf = marginal_cdf(values, log_density, low, high)
+    return float(np.interp(truth, fine, cdf))
+
+
+def marginal_quantiles(twin: dict, low: float, high: float,
+                       levels=(0.05, 0.5, 0.95)) -> list[float]:  # fmt: skip
+    """The quantiles of a checked twin's (``check_twin``'s record) evidence marginal."""
+    fine, cdf = marginal_cdf(np.array(twin["values"]),
+                             np.array(twin["log_prior"]) + np.array(twin["log_z"]), low, high)
+    return [float(np.interp(q, cdf, fine)) for q in levels]
 
 
 def check_twin(case: str, record: dict, name: str, seed: int, points: int,
