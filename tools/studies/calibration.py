@@ -257,8 +257,16 @@ def case_section(case: str, record: dict, out: Path, doc: Path, args) -> list[st
         *error_rows(record),
         "",
         *evidence_section(case, record, out, doc),
+        *findings(case, doc),
     ]
     return lines
+
+
+def findings(case: str, doc: Path) -> list[str]:
+    """What was found out about this geometry's misses: a hand-written file kept beside the
+    document (<doc name>_findings_<case>.md), so that regenerating the tables keeps it."""
+    path = doc.parent / f"{doc.stem}_findings_{case}.md"
+    return [path.read_text().rstrip(), ""] if path.exists() else []
 
 
 def evidence_section(case: str, record: dict, out: Path, doc: Path) -> list[str]:
