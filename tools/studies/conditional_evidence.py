@@ -50,19 +50,21 @@ EVIDENCE_RUNS = 2
 
 def log_evidence_at(task: tuple) -> tuple[float, float, int]:
     """log Z of a twin's data with one parameter fixed; its error; the crashes it took."""
-    case, index, seed, name, value, point = task
-    twin = make_twin(load_scenario(f"scenarios/{case}.yaml"), index, seed)
-    bounds = dict(twin.scenario.bounds)
+    twin_scenario, name, value, seed = task
+    bounds = dict(twin_scenario.bounds)
     bounds[name] = (value, value)
-    priors = {k: p for k, p in twin.scenario.priors.items() if k != name}
-    scenario = dataclasses.replace(twin.scenario, priors=priors)
-    options = NestedOptions(runs=EVIDENCE_RUNS, max_runs=EVIDENCE_RUNS,
-                            seed=int(np.random.SeedSequence([seed, index, 11, point])
-                                     .generate_state(1)[0]))  # fmt: skip
+    priors = {k: p for k, p in twin_scenario.priors.items() if k != name}
+    scenario = dataclasses.replace(twin_scenario, priors=priors)
+    options = NestedOptions(runs=EVIDENCE_RUNS, max_runs=EVIDENCE_RUNS, seed=seed)
     posterior = sample_nested(scenario, options, bounds=bounds)
     record = posterior.sampler_record
     return (float(record["log_evidence"]), float(record["log_evidence_error"]),
             int(posterior.evaluations))  # fmt: skip
+
+
+def evidence_seed(seed: int, index: int, point: int) -> int:
+    """The nested runs' seed of one evidence: a function of the twin and the point alone."""
+    return int(np.random.SeedSequence([seed, index, 11, point]).generate_state(1)[0])
 
 
 def marginal_cdf(values: np.ndarray, log_density: np.ndarray, low: float,
@@ -110,7 +112,8 @@ def check_twin(case: str, record: dict, name: str, seed: int, points: int,
     grid = median + sd * (np.arange(points) - (points - 1) / 2)
     values = np.unique(np.clip(np.append(grid, truth), low, high))
     started = time.perf_counter()
-    tasks = [(case, i, seed, name, float(v), k) for k, v in enumerate(values)]
+    tasks = [(twin.scenario, name, float(v), evidence_seed(seed, i, k))
+             for k, v in enumerate(values)]  # fmt: skip
     results = list(pool.map(log_evidence_at, tasks))
     log_z = np.array([r[0] for r in results])
     log_prior = prior.priors[name].log_pdf(values)
