@@ -246,9 +246,9 @@ def sample_nested(
     def block_end(count: int) -> int:
         return min((count // options.runs + 1) * options.runs, options.max_runs)
 
-    partial, convergence = False, None
+    partial, convergence, merged = False, None, None
     if runs and (len(runs) % options.runs == 0 or len(runs) >= options.max_runs):
-        convergence = _check(runs, prior, options.seed)
+        convergence, merged = _check(runs, prior, options.seed)
     while len(runs) < options.max_runs and not _done(convergence, options):
         todo = range(len(runs), block_end(len(runs)))
         progress("nested runs", len(runs), options.max_runs)
@@ -260,17 +260,18 @@ def sample_nested(
         if len(runs) < todo.stop:  # stopped: keep what finished (checkpointed) and end here
             partial = True
             break
-        convergence = _check(runs, prior, options.seed)
+        convergence, merged = _check(runs, prior, options.seed)
     progress("nested runs", len(runs), options.max_runs)
     if partial and runs:  # the diagnostics of every finished run, between two checks
-        convergence = _check(runs, prior, options.seed)
+        convergence, merged = _check(runs, prior, options.seed)
 
     posterior = Posterior(options=options, space=space, prior=prior,
                           uncertainty=uncertainty, chain=None, convergence=convergence,
                           start=None, evaluations=sum(r.evaluations for r in runs), wall_s=0.0,
                           partial=partial)  # fmt: skip
     if runs:
-        record = _keep_draws(posterior, runs, options)
+        assert merged is not None  # every way out of the loop above checked the final runs
+        record = _keep_draws(posterior, runs, merged, options)
         posterior.sampler_record = nested_diagnostics(posterior, record)
     else:
         posterior.sampler_record = nested_diagnostics(posterior, None)
@@ -323,8 +324,12 @@ def _weights(results) -> np.ndarray:
     return w / w.sum()
 
 
-def _check(runs: list[NestedRun], prior: JointPrior, seed: int) -> Convergence:
-    """R-hat across the runs and ESS (the smaller of Kish's and the resamples' bulk ESS)."""
+def _check(runs: list[NestedRun], prior: JointPrior, seed: int) -> tuple[Convergence, Any]:
+    """R-hat across the runs and ESS (the smaller of Kish's and the resamples' bulk ESS).
+
+    Also returns the merged run it built, which the draws are kept from: merging 16 runs is
+    dynesty's slowest step at the end of a posterior.
+    """
     from dynesty.utils import resample_equal
 
     space = prior.space
@@ -350,15 +355,14 @@ def _check(runs: list[NestedRun], prior: JointPrior, seed: int) -> Convergence:
         mean = float(np.sum(weights * rows[:, i]))
         sd = math.sqrt(float(np.sum(weights * (rows[:, i] - mean) ** 2)))
         mcse[name] = math.sqrt(math.pi / 2.0) * sd / math.sqrt(ess[name])  # a median's MC error
-    return Convergence(burn_in=0, ess=ess, r_hat=r_hat, mc_se_median=mcse)
+    return Convergence(burn_in=0, ess=ess, r_hat=r_hat, mc_se_median=mcse), merged
 
 
-def _keep_draws(posterior: Posterior, runs: list[NestedRun],
+def _keep_draws(posterior: Posterior, runs: list[NestedRun], merged,
                 options: NestedOptions) -> NestedRecord:
-    """``draws`` rows resampled with equal weights from the merged run, with their fit."""
+    """``draws`` rows resampled with equal weights from ``merged`` (``runs`` merged), with fit."""
     from dynesty.utils import resample_equal
 
-    merged = _merged(runs)
     weights = _weights(merged)
     rng = np.random.default_rng([options.seed, 9])
     index = resample_equal(np.arange(weights.size), weights, rstate=rng)[: options.draws]
