@@ -46,7 +46,7 @@ from identify.posterior import (
     sample_posterior,
 )
 from identify.posterior_options import NestedOptions
-from identify.priors import JointPrior, Prior
+from identify.priors import JointPrior, Prior, TruncatedNormal
 from identify.space import ParameterSpace
 from sim.case import simulate_cases
 from sim.conditions import PARAMETER_NAMES
@@ -277,6 +277,52 @@ def prior_coverage(priors: Mapping[str, Prior], twins: Sequence[dict[str, Any]]
                                                             & (q <= (1 + level) / 2)))
                         for level in INTERVALS}  # fmt: skip
     return counts
+
+
+def normal_model_coverage(priors: Mapping[str, Prior], twins: Sequence[dict[str, Any]]
+                          ) -> dict[str, dict[str, dict[str, Any]]]:  # fmt: skip
+    """The coverage a calibrated posterior would have *on these twins' truths*: a normal model.
+
+    For a parameter with a normal prior N(m, s): if the data alone say N(x, t^2) of it, with
+    x ~ N(truth, t^2), the posterior is normal with sd r s, r^2 = t^2 / (s^2 + t^2), centred
+    at m + (1 - r^2)(x - m), and its central interval at level l holds the truth with
+    probability Phi((k - r z) / sqrt(1 - r^2)) - Phi((-k - r z) / sqrt(1 - r^2)), where
+    z = (truth - m) / s and k = Phi^-1((1 + l) / 2). Over truths drawn from the prior that
+    is l, whatever r; for a given set of truths it is not. r is read off each twin's
+    posterior (its 90 % interval's width over the prior's). The sum of the probabilities is
+    the count expected given these truths, and the Poisson-binomial law of the count gives
+    its band. Uniform priors have no such closed form and are left out; the truncation of a
+    normal prior to its bounds is ignored (the scenarios' bounds lie 5 sd or more out).
+    """
+    from scipy.stats import norm
+
+    k90 = norm.ppf(0.95)
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for name, prior in priors.items():
+        if not isinstance(prior, TruncatedNormal):
+            continue
+        z = np.array([(t["truth"][name] - prior.mean) / prior.sd for t in twins])
+        widths = np.array([np.subtract(*t["posterior"][name]["interval_90"][::-1])
+                           for t in twins])  # fmt: skip
+        r = np.clip(widths / (2.0 * k90 * prior.sd), 0.0, 0.999)
+        spread = np.sqrt(1.0 - r * r)
+        out[name] = {}
+        for level in INTERVALS:
+            k = norm.ppf((1.0 + level) / 2.0)
+            p = norm.cdf((k - r * z) / spread) - norm.cdf((-k - r * z) / spread)
+            out[name][str(round(level * 100))] = {"expected": float(p.sum()),
+                                                  "band": poisson_binomial_band(p)}
+    return out
+
+
+def poisson_binomial_band(p: np.ndarray, level: float = BAND_LEVEL) -> list[int]:
+    """The central ``level`` range of a sum of independent Bernoulli(p_i) (as binom.interval)."""
+    law = np.array([1.0])
+    for pi in p:  # the count's distribution, one twin at a time
+        law = np.convolve(law, [1.0 - pi, pi])
+    cdf = np.cumsum(law)
+    tail = (1.0 - level) / 2.0
+    return [int(np.searchsorted(cdf, tail)), int(np.searchsorted(cdf, 1.0 - tail))]
 
 
 def _error_stats(error: np.ndarray) -> dict[str, Any]:

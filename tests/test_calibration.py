@@ -25,6 +25,8 @@ import pytest
 from identify.calibration import (
     coverage_band,
     make_twin,
+    normal_model_coverage,
+    poisson_binomial_band,
     prior_coverage,
     rank_counts,
     ranks_of,
@@ -165,6 +167,45 @@ def test_the_prior_alone_covers_truths_by_their_prior_quantiles():
              for q in quantiles]  # fmt: skip
     counts = prior_coverage({"dir_B_deg": normal, "V_B": uniform}, twins)
     assert counts == {name: {"50": 2, "90": 4, "95": 5} for name in ("dir_B_deg", "V_B")}
+
+
+def test_normal_model_coverage_matches_the_simulated_conjugate_model():
+    # prior N(90, 4), data N(x, t^2) with x ~ N(truth, t^2), posterior width r = 0.7 of the
+    # prior's: the closed form against 40 000 simulated data sets per truth, truths placed
+    # in the middle and in both tails (where a calibrated posterior covers less often)
+    from scipy.stats import norm
+
+    prior = TruncatedNormal(90.0, 4.0, 70.0, 110.0)
+    r = 0.7
+    t = r * prior.sd / math.sqrt(1.0 - r * r)
+    half_90 = norm.ppf(0.95) * r * prior.sd
+    rng = np.random.default_rng(3)
+    for truth in (90.0, 96.0, 79.0):
+        x = rng.normal(truth, t, 40_000)
+        centre = prior.mean + (1.0 - r * r) * (x - prior.mean)
+        twin = {"truth": {"dir_B_deg": truth}, "posterior": {"dir_B_deg": {
+            "interval_90": [90.0 - half_90, 90.0 + half_90]}}}
+        model = normal_model_coverage({"dir_B_deg": prior, "V_B": Uniform(3.0, 20.0)}, [twin])
+        assert set(model) == {"dir_B_deg"}  # uniform priors have no closed form here
+        for label, level in (("50", 0.5), ("90", 0.9), ("95", 0.95)):
+            held = np.abs(truth - centre) <= norm.ppf((1 + level) / 2) * r * prior.sd
+            assert model["dir_B_deg"][label]["expected"] == pytest.approx(held.mean(), abs=0.008)
+
+
+def test_normal_model_coverage_is_nominal_over_truths_from_the_prior():
+    prior = TruncatedNormal(0.0, 0.15, -1.0, 1.0)
+    truths = np.random.default_rng(4).normal(0.0, 0.15, 20_000)
+    twins = [{"truth": {"omega_B": float(v)}, "posterior": {"omega_B": {
+        "interval_90": [-0.1, 0.1]}}} for v in truths]  # r = 0.41
+    model = normal_model_coverage({"omega_B": prior}, twins)["omega_B"]
+    for label, level in (("50", 0.5), ("90", 0.9), ("95", 0.95)):
+        assert model[label]["expected"] / truths.size == pytest.approx(level, abs=0.006)
+
+
+def test_poisson_binomial_band_of_equal_chances_is_the_binomial_band():
+    for n, level in ((100, 0.9), (100, 0.95), (36, 0.5), (7, 0.9)):
+        assert poisson_binomial_band(np.full(n, level)) == coverage_band(n, level)
+    assert poisson_binomial_band(np.array([1.0, 1.0, 0.0])) == [2, 2]
 
 
 # ---- the command and its fan-out --------------------------------------------------------------

@@ -44,7 +44,12 @@ from typing import Any
 
 import numpy as np
 
-from identify.calibration import OVERCONFIDENT, TOO_WIDE, prior_coverage
+from identify.calibration import (
+    OVERCONFIDENT,
+    TOO_WIDE,
+    normal_model_coverage,
+    prior_coverage,
+)
 from identify.priors import build_priors
 from identify.space import ParameterSpace
 from sim.scenario_priors import PriorSpec
@@ -90,9 +95,7 @@ def run_case(case: str, out: Path, args: argparse.Namespace) -> int:
 def coverage_rows(record: dict) -> list[str]:
     cal = record["calibration"]
     n = cal["twins"]
-    specs = {name: PriorSpec(**saved) for name, saved in record["priors"].items()}
-    priors = build_priors(ParameterSpace.from_bounds(record["bounds"]), specs)
-    reference = prior_coverage(priors, record["twins"])
+    reference = prior_coverage(record_priors(record), record["twins"])
     rows = ["| parameter | 50 % | 90 % | 95 % | rank uniformity p | the prior alone: 50/90/95 % |",
             "|---|---|---|---|---|---|"]  # fmt: skip
     for name in SHOWN:
@@ -118,6 +121,38 @@ def coverage_rows(record: dict) -> list[str]:
                 "its coverage should be read against this column as much as against the "
                 "band.")
     return rows
+
+
+def record_priors(record: dict) -> dict:
+    """The calibration's priors, rebuilt from what its record saved."""
+    specs = {name: PriorSpec(**saved) for name, saved in record["priors"].items()}
+    return build_priors(ParameterSpace.from_bounds(record["bounds"]), specs)
+
+
+def normal_model_rows(record: dict) -> list[str]:
+    """Coverage expected on these very truths, for the normal-prior parameters."""
+    model = normal_model_coverage(record_priors(record), record["twins"])
+    if not model:
+        return []
+    cal = record["calibration"]
+    rows = ["Given these twins' truths: the count a calibrated posterior would cover, in a "
+            "normal model (`identify.calibration.normal_model_coverage`: normal prior, normal "
+            "likelihood as wide as each twin's posterior implies; the band is the count's "
+            "95 % range given the truths, from the Poisson-binomial law).", "",
+            "| parameter | 50 %: observed / expected (band) | 90 % | 95 % |",
+            "|---|---|---|---|"]  # fmt: skip
+    for name in SHOWN:
+        if name not in model or name not in cal["parameters"]:
+            continue
+        cells = []
+        for label in ("50", "90", "95"):
+            m = model[name][label]
+            seen = cal["parameters"][name]["coverage"][label]["covered"]
+            outside = "" if m["band"][0] <= seen <= m["band"][1] else " (outside)"
+            cells.append(f"{seen} / {m['expected']:.1f} ({m['band'][0]}-{m['band'][1]})"
+                         f"{outside}")  # fmt: skip
+        rows.append(f"| {name} | " + " | ".join(cells) + " |")
+    return rows + [""]
 
 
 def error_rows(record: dict) -> list[str]:
@@ -249,6 +284,7 @@ def case_section(case: str, record: dict, out: Path, doc: Path, args) -> list[st
         "",
         *verdicts(record),
         "",
+        *normal_model_rows(record),
         f"![rank histograms and coverage]({picture.name})",
         "",
         "Errors against the truth, over the same twins: the identification's point answer "
