@@ -170,10 +170,13 @@ def run_seed(seed: int, j: int) -> int:
 
 def nested_run(scenario: Scenario, bounds: Mapping[str, tuple[float, float]], seed: int,
                live_points: int, should_stop: Callable[[], bool] = lambda: False,
-               walks: int | None = None) -> NestedRun | None:  # fmt: skip
+               walks: int | None = None,
+               proposal: Mapping[str, Any] | None = None) -> NestedRun | None:  # fmt: skip
     """One static nested-sampling run; None when ``should_stop`` cut it short.
 
     ``walks``: steps of each random walk (dynesty's default, d + 20, when None).
+    ``proposal``: dynesty's own proposal options instead (``sample`` and its ``walks``,
+    ``facc`` or ``slices``), for studies of the sampler (tools/studies/sampler_variants.py).
 
     The loop is ``NestedSampler.run_nested``'s (its ``sample`` iterations, then the live
     points added), written out so that a stop ends it between two iterations: an exception
@@ -186,11 +189,11 @@ def nested_run(scenario: Scenario, bounds: Mapping[str, tuple[float, float]], se
     assert scenario.uncertainty is not None  # checked by sample_nested
     pool = UnitCubePool(RestLikelihood(scenario, scenario.uncertainty), prior)
     started = time.perf_counter()
+    moves = {"sample": "rwalk", "walks": walks} if proposal is None else dict(proposal)
     sampler = dynesty.NestedSampler(pool.log_likelihood, _identity, space.dimension,
-                                    nlive=live_points, bound="multi", sample="rwalk",
-                                    pool=pool, queue_size=pool.size, blob=True,
-                                    walks=walks,
-                                    rstate=np.random.default_rng(seed))  # fmt: skip
+                                    nlive=live_points, bound="multi", pool=pool,
+                                    queue_size=pool.size, blob=True,
+                                    rstate=np.random.default_rng(seed), **moves)  # fmt: skip
     for _ in sampler.sample(dlogz=DLOGZ, save_bounds=False):
         if should_stop():
             return None

@@ -76,6 +76,38 @@ def test_nested_posterior_and_evidence_equal_the_grids(nested, grid):
     assert abs(d["log_evidence"] - grid["log_z"]) < 3 * d["log_evidence_error"] + 0.05
 
 
+
+def test_a_slice_proposal_samples_the_same_grid_posterior(grid):
+    # tools/studies/sampler_variants.py compares proposals; dynesty's slice sampler reaches the
+    # engine through identify.lockstep (threads), not walk_together: it must sample the same
+    # posterior, and the default proposal given explicitly must be the default bit for bit
+    import dynesty.utils
+
+    from identify.nested import nested_run
+
+    scenario = speeds_only()
+    # this 2-D posterior is wide enough that dynesty would finish on draws from the whole unit
+    # cube; first_update makes it start proposing (here, slicing) at once
+    slicing = {"sample": "rslice", "first_update": {"min_ncall": 0, "min_eff": 100.0}}
+    runs = [nested_run(scenario, scenario.bounds, seed, 24, proposal=slicing)
+            for seed in (1, 2, 3)]  # fmt: skip
+    assert all(np.max(r.results["ncall"]) > 1 for r in runs)  # points came from slices
+    merged = dynesty.utils.merge_runs([r.dynesty_results() for r in runs], print_progress=False)
+    weights = np.exp(np.asarray(merged["logwt"]) - merged["logz"][-1])
+    weights /= weights.sum()
+    units = np.asarray(merged["samples_u"])
+    kish = 1.0 / np.sum(weights**2)
+    for k, name in enumerate(SPEEDS):  # the free parameters, in PARAMETER_NAMES order
+        low, high = SPEEDS[name]
+        x = low + units[:, k] * (high - low)
+        mean = float(np.sum(weights * x))
+        assert abs(mean - grid["mean"][name]) < 4 * grid["sd"][name] / math.sqrt(kish) + 0.01
+    assert abs(merged["logz"][-1] - grid["log_z"]) < 3 * merged["logzerr"][-1] + 0.05
+    default = nested_run(scenario, scenario.bounds, 5, 12, walks=20)
+    explicit = nested_run(scenario, scenario.bounds, 5, 12,
+                          proposal={"sample": "rwalk", "walks": 20})  # fmt: skip
+    assert np.array_equal(default.results["samples_u"], explicit.results["samples_u"])
+
 def test_each_draw_carries_its_own_fit(nested):
     scenario = speeds_only()
     fit = RestLikelihood(scenario, scenario.uncertainty).evaluate(nested.draws)

@@ -1,0 +1,141 @@
+"""Does another proposal give a calibration twin's marginals another width? Sampler variants.
+
+    python tools/studies/sampler_variants.py [--case tbone] [--twins 1,3] [--runs 8]
+        [--variants default,facc25,rslice] [--parameters dir_B_deg,V_A,V_B] [--seed 0]
+        [--workers 2] [--out FILE]
+
+A calibration twin's interval can miss its truth because the truth lies in the posterior's
+tail (the chance every calibrated interval has) or because the sampler's marginal is too
+narrow. The second leaves a trace: another sampler, run on the same twin, gives wider
+intervals. For each twin (rebuilt with ``identify.calibration.make_twin``: the calibration's
+own truth and noisy rest poses) and each variant, ``--runs`` nested runs of 64 live points
+are made (``identify.nested.nested_run``, seeded as the calibration seeds a twin's runs, so
+the default variant's first runs are the calibration's own), merged, and the weighted 5, 50
+and 95 % points of each parameter printed with the crashes they took.
+
+Variants (dynesty's proposal options; ``default`` is the posterior's):
+  default   random walks of 100 steps, target acceptance 0.5
+  facc25    the same walks, target acceptance 0.25 (larger steps)
+  walks300  random walks of 300 steps
+  rslice    dynesty's random-direction slice sampling (14 slices: dynesty's 3 + d), no step
+            size to tune
+  rslice30  the same, 30 slices
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from identify.calibration import derived_seed, make_twin
+from identify.nested import nested_run, run_seed
+from identify.posterior_options import NestedOptions
+from identify.priors import JointPrior
+from identify.space import ParameterSpace
+from sim.conditions import PARAMETER_NAMES
+from sim.scenario import load_scenario
+from tools.output import write_atomic
+
+VARIANTS: dict[str, dict | None] = {
+    "default": None,  # what the posterior runs
+    "facc25": {"sample": "rwalk", "walks": NestedOptions().walks, "facc": 0.25},
+    "walks300": {"sample": "rwalk", "walks": 300},
+    "rslice": {"sample": "rslice"},
+    "rslice30": {"sample": "rslice", "slices": 30},
+}
+CASES = {"jari1": "scenarios/jari1.yaml", "tbone": "scenarios/tbone.yaml"}
+QUANTILES = (0.05, 0.5, 0.95)
+
+
+def one_run(task: tuple):
+    scenario, seed, variant = task
+    options = NestedOptions()
+    return nested_run(scenario, scenario.bounds, seed, options.live_points, walks=options.walks,
+                      proposal=VARIANTS[variant])  # fmt: skip
+
+
+def weighted_quantiles(values: np.ndarray, weights: np.ndarray) -> list[float]:
+    order = np.argsort(values)
+    cumulative = np.cumsum(weights[order])
+    cumulative /= cumulative[-1]
+    return [float(np.interp(q, cumulative, values[order])) for q in QUANTILES]
+
+
+def summarise(scenario, runs: list, parameters: list[str]) -> dict:
+    """The merged runs' weighted quantiles of ``parameters``, in the prior's own units."""
+    import dynesty.utils
+
+    results = [r.dynesty_results() for r in runs]
+    merged = results[0] if len(results) == 1 else dynesty.utils.merge_runs(
+        results, print_progress=False)  # fmt: skip
+    weights = np.exp(np.asarray(merged["logwt"]) - np.asarray(merged["logz"])[-1])
+    weights /= weights.sum()
+    prior = JointPrior.from_specs(ParameterSpace.from_bounds(scenario.bounds), scenario.priors)
+    rows = prior.rows_from_quantiles(np.asarray(merged["samples_u"]))
+    out = {"crashes": sum(r.evaluations for r in runs),
+           "ess_kish": float(1.0 / np.sum(weights**2)),
+           "log_evidence": float(np.asarray(merged["logz"])[-1])}  # fmt: skip
+    for name in parameters:
+        out[name] = weighted_quantiles(rows[:, PARAMETER_NAMES.index(name)], weights)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--case", default="tbone", choices=sorted(CASES))
+    parser.add_argument("--twins", default="1,3", help="comma-separated indices")
+    parser.add_argument("--runs", type=int, default=8, help="nested runs per twin and variant")
+    parser.add_argument("--variants", default="default,facc25,rslice")
+    parser.add_argument("--parameters", default="dir_B_deg,V_A,V_B")
+    parser.add_argument("--seed", type=int, default=0, help="the calibration's seed")
+    parser.add_argument("--calibration", default="docs/calibration_runs_nested",
+                        help="twin records to print each truth and interval beside")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--out", default=None, help="JSON lines of the results (default: print)")
+    args = parser.parse_args(argv)
+    variants = args.variants.split(",")
+    parameters = args.parameters.split(",")
+    for v in variants:
+        if v not in VARIANTS:
+            parser.error(f"--variants: {v!r} is not one of {', '.join(VARIANTS)}")
+    for name in parameters:
+        if name not in PARAMETER_NAMES:
+            parser.error(f"--parameters: {name!r} is not one of {', '.join(PARAMETER_NAMES)}")
+    if args.runs < 1:
+        parser.error(f"--runs: {args.runs} must be at least 1")
+    base = load_scenario(CASES[args.case])
+    records = {json.loads(Path(f).read_text())["index"]: json.loads(Path(f).read_text())
+               for f in glob.glob(f"{args.calibration}/{args.case}/twins/twin-*.json")}  # fmt: skip
+    lines = []
+    with ProcessPoolExecutor(args.workers) as pool:
+        for i in (int(t) for t in args.twins.split(",")):
+            scenario = make_twin(base, i, args.seed).scenario
+            seed = derived_seed(args.seed, i)  # the calibration's posterior seed of twin i
+            for variant in variants:
+                started = time.perf_counter()
+                tasks = [(scenario, run_seed(seed, j), variant) for j in range(args.runs)]
+                runs = list(pool.map(one_run, tasks))
+                line = {"case": args.case, "twin": i, "variant": variant,
+                        "proposal": VARIANTS[variant], "runs": args.runs, "seed": args.seed,
+                        **summarise(scenario, runs, parameters),
+                        "wall_s": time.perf_counter() - started}  # fmt: skip
+                if i in records:
+                    line["truth"] = {n: records[i]["truth"][n] for n in parameters}
+                lines.append(line)
+                shown = "; ".join(f"{n} {a:.2f} / {b:.2f} / {c:.2f} (width {c - a:.2f})"
+                                  for n in parameters for a, b, c in [line[n]])  # fmt: skip
+                print(f"twin {i} {variant:9s} {line['crashes']:8d} crashes: {shown}", flush=True)
+                if args.out:  # after every variant: a stopped study keeps what it has
+                    text = "".join(json.dumps(x) + "\n" for x in lines)
+                    write_atomic(Path(args.out), text.encode())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
