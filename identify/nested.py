@@ -330,8 +330,8 @@ def _weights(results) -> np.ndarray:
 def _check(runs: list[NestedRun], prior: JointPrior, seed: int) -> tuple[Convergence, Any]:
     """R-hat across the runs and ESS (the smaller of Kish's and the resamples' bulk ESS).
 
-    Also returns the merged run it built, which the draws are kept from: merging 16 runs is
-    dynesty's slowest step at the end of a posterior.
+    Also returns the merged run it built, which the draws are then kept from, so that the
+    runs are merged once rather than twice.
     """
     from dynesty.utils import resample_equal
 
