@@ -314,7 +314,8 @@ def _done(convergence: Convergence | None, options: NestedOptions) -> bool:
             and convergence.ess_min >= options.target_ess)  # fmt: skip
 
 
-def _merged(runs: list[NestedRun]):
+def merge_runs(runs: list[NestedRun]):
+    """The runs as one run of all their live points (dynesty's merge; one run as it is)."""
     import dynesty.utils
 
     results = [r.dynesty_results() for r in runs]
@@ -322,7 +323,8 @@ def _merged(runs: list[NestedRun]):
                                                                          print_progress=False)
 
 
-def _weights(results) -> np.ndarray:
+def importance_weights(results) -> np.ndarray:
+    """The posterior weights of a (merged) run's dead points, summing to 1."""
     w = np.exp(np.asarray(results["logwt"]) - np.asarray(results["logz"])[-1])
     return w / w.sum()
 
@@ -336,14 +338,14 @@ def _check(runs: list[NestedRun], prior: JointPrior, seed: int) -> tuple[Converg
     from dynesty.utils import resample_equal
 
     space = prior.space
-    merged = _merged(runs)
-    weights = _weights(merged)
+    merged = merge_runs(runs)
+    weights = importance_weights(merged)
     kish = float(1.0 / np.sum(weights**2))
     per_run = []
     for j, run in enumerate(runs):
         res = run.results
         rows = prior.rows_from_quantiles(resample_equal(np.asarray(res["samples_u"]),
-                                                        _weights(res),
+                                                        importance_weights(res),
                                                         rstate=np.random.default_rng([seed, 8, j])))
         per_run.append(rows)
     size = min(len(rows) for rows in per_run)
@@ -366,7 +368,7 @@ def _keep_draws(posterior: Posterior, runs: list[NestedRun], merged,
     """``draws`` rows resampled with equal weights from ``merged`` (``runs`` merged), with fit."""
     from dynesty.utils import resample_equal
 
-    weights = _weights(merged)
+    weights = importance_weights(merged)
     rng = np.random.default_rng([options.seed, 9])
     index = resample_equal(np.arange(weights.size), weights, rstate=rng)[: options.draws]
     units = np.asarray(merged["samples_u"])[index]

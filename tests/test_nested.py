@@ -81,9 +81,7 @@ def test_a_slice_proposal_samples_the_same_grid_posterior(grid):
     # tools/studies/sampler_variants.py compares proposals; dynesty's slice sampler reaches the
     # engine through identify.lockstep (threads), not walk_together: it must sample the same
     # posterior, and the default proposal given explicitly must be the default bit for bit
-    import dynesty.utils
-
-    from identify.nested import nested_run
+    from identify.nested import importance_weights, merge_runs, nested_run
 
     scenario = speeds_only()
     # this 2-D posterior is wide enough that dynesty would finish on draws from the whole unit
@@ -92,9 +90,8 @@ def test_a_slice_proposal_samples_the_same_grid_posterior(grid):
     runs = [nested_run(scenario, scenario.bounds, seed, 24, proposal=slicing)
             for seed in (1, 2, 3)]  # fmt: skip
     assert all(np.max(r.results["ncall"]) > 1 for r in runs)  # points came from slices
-    merged = dynesty.utils.merge_runs([r.dynesty_results() for r in runs], print_progress=False)
-    weights = np.exp(np.asarray(merged["logwt"]) - merged["logz"][-1])
-    weights /= weights.sum()
+    merged = merge_runs(runs)
+    weights = importance_weights(merged)
     units = np.asarray(merged["samples_u"])
     kish = 1.0 / np.sum(weights**2)
     for k, name in enumerate(SPEEDS):  # the free parameters, in PARAMETER_NAMES order

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from identify.calibration import derived_seed, make_twin
-from identify.nested import nested_run, run_seed
+from identify.nested import importance_weights, merge_runs, nested_run, run_seed
 from identify.posterior_options import NestedOptions
 from identify.priors import JointPrior
 from identify.space import ParameterSpace
@@ -69,13 +69,8 @@ def weighted_quantiles(values: np.ndarray, weights: np.ndarray) -> list[float]:
 
 def summarise(scenario, runs: list, parameters: list[str]) -> dict:
     """The merged runs' weighted quantiles of ``parameters``, in the prior's own units."""
-    import dynesty.utils
-
-    results = [r.dynesty_results() for r in runs]
-    merged = results[0] if len(results) == 1 else dynesty.utils.merge_runs(
-        results, print_progress=False)  # fmt: skip
-    weights = np.exp(np.asarray(merged["logwt"]) - np.asarray(merged["logz"])[-1])
-    weights /= weights.sum()
+    merged = merge_runs(runs)
+    weights = importance_weights(merged)
     prior = JointPrior.from_specs(ParameterSpace.from_bounds(scenario.bounds), scenario.priors)
     rows = prior.rows_from_quantiles(np.asarray(merged["samples_u"]))
     out = {"crashes": sum(r.evaluations for r in runs),
@@ -110,8 +105,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.runs < 1:
         parser.error(f"--runs: {args.runs} must be at least 1")
     base = load_scenario(CASES[args.case])
-    records = {json.loads(Path(f).read_text())["index"]: json.loads(Path(f).read_text())
-               for f in glob.glob(f"{args.calibration}/{args.case}/twins/twin-*.json")}  # fmt: skip
+    saved = [json.loads(Path(f).read_text())
+             for f in glob.glob(f"{args.calibration}/{args.case}/twins/twin-*.json")]  # fmt: skip
+    records = {record["index"]: record for record in saved}
     lines = []
     with ProcessPoolExecutor(args.workers) as pool:
         for i in (int(t) for t in args.twins.split(",")):
