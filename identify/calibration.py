@@ -253,6 +253,18 @@ def coverage_band(n: int, level: float) -> list[int]:
     return [int(low), int(high)]
 
 
+def chance_outside_band(n: int, level: float) -> float:
+    """The probability that a *calibrated* count of n twins falls outside its band.
+
+    The count is Binomial(n, level); the band is a discrete central range holding at least
+    ``BAND_LEVEL``, so this is at most 1 - BAND_LEVEL and usually less. Summed over the
+    cells of a coverage table it is the number of cells expected to be flagged by chance
+    alone (an expectation: it needs no independence between the cells).
+    """
+    low, high = coverage_band(n, level)
+    return float(binom.cdf(low - 1, n, level) + binom.sf(high, n, level))
+
+
 def rank_counts(ranks: Sequence[int], draws: int, bins: int = RANK_BINS) -> list[int]:
     """Histogram of ranks 0..draws in ``bins`` equal bins (Talts et al. 2018, Fig. 1)."""
     edges = np.linspace(0, draws + 1, bins + 1)

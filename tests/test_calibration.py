@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 
 from identify.calibration import (
+    chance_outside_band,
     coverage_band,
     make_twin,
     normal_model_coverage,
@@ -206,6 +207,17 @@ def test_poisson_binomial_band_of_equal_chances_is_the_binomial_band():
     for n, level in ((100, 0.9), (100, 0.95), (36, 0.5), (7, 0.9)):
         assert poisson_binomial_band(np.full(n, level)) == coverage_band(n, level)
     assert poisson_binomial_band(np.array([1.0, 1.0, 0.0])) == [2, 2]
+
+
+def test_chance_outside_band_is_the_frequency_of_calibrated_counts_outside_it():
+    rng = np.random.default_rng(11)
+    for n, level in ((100, 0.9), (84, 0.95), (150, 0.5)):
+        low, high = coverage_band(n, level)
+        counts = rng.binomial(n, level, size=200_000)
+        frequency = np.mean((counts < low) | (counts > high))
+        chance = chance_outside_band(n, level)
+        assert chance <= 0.05  # the band holds at least 95 % of calibrated counts
+        assert chance == pytest.approx(frequency, abs=0.002)  # 4.5 Monte Carlo sd at 5 %
 
 
 # ---- the command and its fan-out --------------------------------------------------------------

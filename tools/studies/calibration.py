@@ -45,8 +45,10 @@ from typing import Any
 import numpy as np
 
 from identify.calibration import (
+    INTERVALS,
     OVERCONFIDENT,
     TOO_WIDE,
+    chance_outside_band,
     normal_model_coverage,
     prior_coverage,
 )
@@ -120,7 +122,22 @@ def coverage_rows(record: dict) -> list[str]:
                 "data say little about a parameter its posterior is close to its prior, and "
                 "its coverage should be read against this column as much as against the "
                 "band.")
+    rows.extend(["", chance_sentence(cal, n)])
     return rows
+
+
+def chance_sentence(cal: dict, n: int) -> str:
+    """How many of the table's cells a calibrated posterior would flag by chance alone."""
+    chances = [chance_outside_band(n, level) for level in INTERVALS]
+    cells = len(cal["parameters"]) * len(chances)
+    flagged = sum(c["verdict"] in (OVERCONFIDENT, TOO_WIDE)
+                  for p in cal["parameters"].values() for c in p["coverage"].values())
+    return (f"Flagged by chance: even a calibrated posterior falls outside the band with "
+            f"probability {100 * min(chances):.1f}-{100 * max(chances):.1f} % per cell here, so of "
+            f"these "
+            f"{cells} cells {len(cal['parameters']) * sum(chances):.1f} are expected outside "
+            f"by chance alone (an expectation, whatever the cells' correlations); {flagged} "
+            f"are.")
 
 
 def record_priors(record: dict) -> dict:
