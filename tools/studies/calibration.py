@@ -134,10 +134,9 @@ def chance_sentence(cal: dict, n: int) -> str:
                   for p in cal["parameters"].values() for c in p["coverage"].values())
     return (f"Flagged by chance: even a calibrated posterior falls outside the band with "
             f"probability {100 * min(chances):.1f}-{100 * max(chances):.1f} % per cell here, so of "
-            f"these "
-            f"{cells} cells {len(cal['parameters']) * sum(chances):.1f} are expected outside "
-            f"by chance alone (an expectation, whatever the cells' correlations); {flagged} "
-            f"are.")
+            f"these {cells} cells {len(cal['parameters']) * sum(chances):.1f} are expected "
+            f"outside by chance alone (an expectation, whatever the cells' correlations); "
+            f"{flagged} are.")
 
 
 def record_priors(record: dict) -> dict:
