@@ -9,9 +9,10 @@ tail (the chance every calibrated interval has) or because the sampler's margina
 narrow. The second leaves a trace: another sampler, run on the same twin, gives wider
 intervals. For each twin (rebuilt with ``identify.calibration.make_twin``: the calibration's
 own truth and noisy rest poses) and each variant, ``--runs`` nested runs of 64 live points
-are made (``identify.nested.nested_run``, seeded as the calibration seeds a twin's runs, so
-the default variant's first runs are the calibration's own), merged, and the weighted 5, 50
-and 95 % points of each parameter printed with the crashes they took.
+(``live256``: 256) are made (``identify.nested.nested_run``, seeded as the calibration seeds
+a twin's runs, so the default variant's first runs are the calibration's own), merged, and
+the weighted 5, 25, 50, 75 and 95 % points of each parameter printed with the crashes they
+took.
 
 Variants (dynesty's proposal options; ``default`` is the posterior's):
   default   random walks of 100 steps, target acceptance 0.5
@@ -20,6 +21,8 @@ Variants (dynesty's proposal options; ``default`` is the posterior's):
   rslice    dynesty's random-direction slice sampling (14 slices: dynesty's 3 + d), no step
             size to tune
   rslice30  the same, 30 slices
+  live256   the default proposal, 256 live points a run instead of 64: a sampler that loses
+            part of the posterior for want of live points loses less of it with more
 """
 
 from __future__ import annotations
@@ -48,15 +51,19 @@ VARIANTS: dict[str, dict | None] = {
     "walks300": {"sample": "rwalk", "walks": 300},
     "rslice": {"sample": "rslice"},
     "rslice30": {"sample": "rslice", "slices": 30},
+    "live256": None,  # the default proposal with 4 times the live points (LIVE_POINTS)
 }
+# variants that change the number of live points rather than the proposal
+LIVE_POINTS = {"live256": 256}
 CASES = {"jari1": "scenarios/jari1.yaml", "tbone": "scenarios/tbone.yaml"}
-QUANTILES = (0.05, 0.5, 0.95)
+QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)  # the 90 and 50 % central intervals and the median
 
 
 def one_run(task: tuple):
     scenario, seed, variant = task
     options = NestedOptions()
-    return nested_run(scenario, scenario.bounds, seed, options.live_points, walks=options.walks,
+    live_points = LIVE_POINTS.get(variant, options.live_points)
+    return nested_run(scenario, scenario.bounds, seed, live_points, walks=options.walks,
                       proposal=VARIANTS[variant])  # fmt: skip
 
 
@@ -119,13 +126,16 @@ def main(argv: list[str] | None = None) -> int:
                 runs = list(pool.map(one_run, tasks))
                 line = {"case": args.case, "twin": i, "variant": variant,
                         "proposal": VARIANTS[variant], "runs": args.runs, "seed": args.seed,
+                        "live_points": LIVE_POINTS.get(variant, NestedOptions().live_points),
                         **summarise(scenario, runs, parameters),
                         "wall_s": time.perf_counter() - started}  # fmt: skip
                 if i in records:
                     line["truth"] = {n: records[i]["truth"][n] for n in parameters}
                 lines.append(line)
-                shown = "; ".join(f"{n} {a:.2f} / {b:.2f} / {c:.2f} (width {c - a:.2f})"
-                                  for n in parameters for a, b, c in [line[n]])  # fmt: skip
+                shown = "; ".join(f"{n} {q05:.2f} / {q50:.2f} / {q95:.2f} (90 % width "
+                                  f"{q95 - q05:.2f}, 50 % width {q75 - q25:.2f})"
+                                  for n in parameters
+                                  for q05, q25, q50, q75, q95 in [line[n]])  # fmt: skip
                 print(f"twin {i} {variant:9s} {line['crashes']:8d} crashes: {shown}", flush=True)
                 if args.out:  # after every variant: a stopped study keeps what it has
                     text = "".join(json.dumps(x) + "\n" for x in lines)
