@@ -327,6 +327,27 @@ def normal_model_coverage(priors: Mapping[str, Prior], twins: Sequence[dict[str,
     return out
 
 
+def width_scaled_error_spread(twins: Sequence[dict[str, Any]], name: str,
+                              resamples: int = 2000) -> tuple[float, list[float]]:  # fmt: skip
+    """How large the errors are against the widths: sd of (truth - median) / (w90 / 3.29).
+
+    w90 / 3.29 is the posterior's sd when it is normal; a calibrated posterior's errors then
+    have unit spread over twins, more than 1 when its intervals are narrower than its errors
+    (for a non-normal posterior the reading is approximate). Returns the sd and its 95 %
+    range from a bootstrap over twins (seeded: the same twins give the same range).
+    """
+    from scipy.stats import norm
+
+    scale = 2.0 * norm.ppf(0.95)
+    z = np.array([(t["truth"][name] - t["posterior"][name]["median"])
+                  / (np.subtract(*t["posterior"][name]["interval_90"][::-1]) / scale)
+                  for t in twins])  # fmt: skip
+    rng = np.random.default_rng(0)
+    boot = np.std(z[rng.integers(0, z.size, (resamples, z.size))], axis=1)
+    low, high = np.quantile(boot, [(1 - BAND_LEVEL) / 2, (1 + BAND_LEVEL) / 2])
+    return float(np.std(z)), [float(low), float(high)]
+
+
 def poisson_binomial_band(p: np.ndarray, level: float = BAND_LEVEL) -> list[int]:
     """The central ``level`` range of a sum of independent Bernoulli(p_i) (as binom.interval)."""
     law = np.array([1.0])

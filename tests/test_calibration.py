@@ -33,6 +33,7 @@ from identify.calibration import (
     ranks_of,
     summarise_calibration,
     thinned,
+    width_scaled_error_spread,
 )
 from identify.priors import TruncatedNormal, Uniform
 from sim.case import simulate_cases
@@ -218,6 +219,24 @@ def test_chance_outside_band_is_the_frequency_of_calibrated_counts_outside_it():
         chance = chance_outside_band(n, level)
         assert chance <= 0.05  # the band holds at least 95 % of calibrated counts
         assert chance == pytest.approx(frequency, abs=0.002)  # 4.5 Monte Carlo sd at 5 %
+
+
+def test_width_scaled_errors_have_unit_spread_when_the_widths_are_right():
+    # normal posteriors N(m_i, s_i^2) whose truths are drawn from them: calibrated
+    rng = np.random.default_rng(5)
+    m, s = rng.normal(0.0, 3.0, 4000), rng.uniform(0.5, 2.0, 4000)
+    truth = rng.normal(m, s)
+    k = 1.6448536269514722  # the 95 % point of N(0, 1)
+
+    def twins(width_factor):
+        return [{"truth": {"V_A": t}, "posterior": {"V_A": {
+            "median": mi, "interval_90": [mi - k * si * width_factor, mi + k * si * width_factor]}}}
+            for t, mi, si in zip(truth, m, s, strict=True)]  # fmt: skip
+
+    sd, (low, high) = width_scaled_error_spread(twins(1.0), "V_A", resamples=200)
+    assert sd == pytest.approx(1.0, abs=0.04) and low < 1.0 < high
+    sd, (low, _) = width_scaled_error_spread(twins(0.8), "V_A", resamples=200)
+    assert sd == pytest.approx(1.25, abs=0.05) and low > 1.0  # intervals 20 % narrow
 
 
 # ---- the command and its fan-out --------------------------------------------------------------

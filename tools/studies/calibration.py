@@ -51,6 +51,7 @@ from identify.calibration import (
     chance_outside_band,
     normal_model_coverage,
     prior_coverage,
+    width_scaled_error_spread,
 )
 from identify.priors import build_priors
 from identify.space import ParameterSpace
@@ -169,6 +170,22 @@ def normal_model_rows(record: dict) -> list[str]:
                          f"{outside}")  # fmt: skip
         rows.append(f"| {name} | " + " | ".join(cells) + " |")
     return rows + [""]
+
+
+def spread_rows(record: dict) -> list[str]:
+    """The errors in units of the posteriors' own widths, one line per parameter."""
+    twins = record["twins"]
+    if len(twins) < 20:
+        return []
+    cells = []
+    for name in SHOWN:
+        if name in record["calibration"]["parameters"]:
+            sd, (low, high) = width_scaled_error_spread(twins, name)
+            cells.append(f"{name} {sd:.2f} ({low:.2f}-{high:.2f})")
+    return ["Errors against the widths (`identify.calibration.width_scaled_error_spread`): "
+            "the sd over twins of (truth - posterior median) / (90 % width / 3.29), near 1 "
+            "for a calibrated posterior, above 1 when the intervals are narrower than the "
+            "errors (bootstrap 95 % range in brackets): " + "; ".join(cells) + ".", ""]
 
 
 def error_rows(record: dict) -> list[str]:
@@ -301,6 +318,7 @@ def case_section(case: str, record: dict, out: Path, doc: Path, args) -> list[st
         *verdicts(record),
         "",
         *normal_model_rows(record),
+        *spread_rows(record),
         f"![rank histograms and coverage]({picture.name})",
         "",
         "Errors against the truth, over the same twins: the identification's point answer "
