@@ -1,7 +1,7 @@
 """Calibration without a sampler: two parameters free, the posterior by quadrature on a grid.
 
     python tools/studies/grid_calibration.py [--case tbone] [--free dir_B_deg,omega_B]
-        [--twins 40] [--grid 121] [--seed 0]
+        [--twins 40] [--first 0] [--grid 121] [--seed 0] [--out FILE]
 
 The twins of ``crashrecon calibrate`` (``identify.calibration.make_twin``: a truth from
 the prior, its rest simulated, noise added), but each twin's posterior is conditioned on
@@ -11,13 +11,16 @@ the truth of every parameter except the two ``--free`` ones and computed on a gr
 intervals tests what the samplers share: the twins' generation against the likelihood
 and the prior. Prints the covered counts and the 10-bin histogram of the truths'
 posterior quantiles per free parameter; written beside docs/calibration.md when it is
-used there.
+used there. ``--first`` is the first twin's index (twins ``first`` .. ``first + twins - 1``,
+so that two processes can share a range); ``--out`` writes each twin's quantiles as JSON.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -31,7 +34,7 @@ from sim.scenario import load_scenario
 LEVELS = (50, 90, 95)
 
 
-def truth_quantiles(case: str, free: tuple[str, str], twins: int, grid: int,
+def truth_quantiles(case: str, free: tuple[str, str], twins: range, grid: int,
                     seed: int) -> dict[str, list[float]]:  # fmt: skip
     """Per free parameter, each twin's truth's quantile in its grid posterior's marginal."""
     base = load_scenario(f"scenarios/{case}.yaml")
@@ -40,7 +43,7 @@ def truth_quantiles(case: str, free: tuple[str, str], twins: int, grid: int,
     columns = [PARAMETER_NAMES.index(name) for name in free]
     mesh = np.meshgrid(*axes, indexing="ij")
     quantiles: dict[str, list[float]] = {name: [] for name in free}
-    for i in range(twins):
+    for i in twins:
         twin = make_twin(base, i, seed)
         rows = np.tile(twin.truth, (mesh[0].size, 1))
         for column, values in zip(columns, mesh, strict=True):
@@ -52,7 +55,10 @@ def truth_quantiles(case: str, free: tuple[str, str], twins: int, grid: int,
         weight = np.exp(log_post - np.max(log_post)).reshape(mesh[0].shape)
         for k, (name, column) in enumerate(zip(free, columns, strict=True)):
             marginal = weight.sum(axis=1 - k)
-            cdf = np.cumsum(marginal) / marginal.sum()
+            # each grid value holds its cell's mass, centred on it: the cdf at a grid value
+            # is the mass below it plus half its own (a cumulative sum alone puts every
+            # quantile half a cell high, which matters when the posterior spans few cells)
+            cdf = (np.cumsum(marginal) - 0.5 * marginal) / marginal.sum()
             quantiles[name].append(float(np.interp(twin.truth[column], axes[k], cdf)))
     return quantiles
 
@@ -62,6 +68,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--case", default="tbone")
     parser.add_argument("--free", default="dir_B_deg,omega_B")
     parser.add_argument("--twins", type=int, default=40)
+    parser.add_argument("--first", type=int, default=0, help="index of the first twin")
+    parser.add_argument("--out", default=None, help="each twin's quantiles, JSON")
     parser.add_argument("--grid", type=int, default=121)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
@@ -69,9 +77,13 @@ def main(argv: list[str] | None = None) -> int:
     if len(free) != 2 or any(name not in PARAMETER_NAMES for name in free):
         parser.error(f"--free {args.free}: two parameter names, e.g. dir_B_deg,omega_B")
     started = time.perf_counter()
-    quantiles = truth_quantiles(args.case, (free[0], free[1]), args.twins, args.grid, args.seed)
-    print(f"case: {args.case}, free: {', '.join(free)}, twins: {args.twins} (seed {args.seed}), "
-          f"grid {args.grid} x {args.grid}, {time.perf_counter() - started:.0f} s")
+    twins = range(args.first, args.first + args.twins)
+    quantiles = truth_quantiles(args.case, (free[0], free[1]), twins, args.grid, args.seed)
+    print(f"case: {args.case}, free: {', '.join(free)}, twins: {args.twins} (seed {args.seed}, "
+          f"indices {twins.start}-{twins.stop - 1}), grid {args.grid} x {args.grid}, "
+          f"{time.perf_counter() - started:.0f} s")
+    if args.out:
+        Path(args.out).write_text(json.dumps({"twins": list(twins), **quantiles}) + "\n")
     for level in LEVELS:
         low, high = coverage_band(args.twins, level / 100)
         print(f"binomial 95 % band of the {level} % count: {low}-{high}")
