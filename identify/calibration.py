@@ -291,6 +291,12 @@ def prior_coverage(priors: Mapping[str, Prior], twins: Sequence[dict[str, Any]]
     return counts
 
 
+def width_90(twin: dict[str, Any], name: str) -> float:
+    """The width of a twin's 90 % posterior interval of ``name``."""
+    low, high = twin["posterior"][name]["interval_90"]
+    return float(high - low)
+
+
 def normal_model_coverage(priors: Mapping[str, Prior], twins: Sequence[dict[str, Any]]
                           ) -> dict[str, dict[str, dict[str, Any]]]:  # fmt: skip
     """The coverage a calibrated posterior would have *on these twins' truths*: a normal model.
@@ -314,8 +320,7 @@ def normal_model_coverage(priors: Mapping[str, Prior], twins: Sequence[dict[str,
         if not isinstance(prior, TruncatedNormal):
             continue
         z = np.array([(t["truth"][name] - prior.mean) / prior.sd for t in twins])
-        widths = np.array([np.subtract(*t["posterior"][name]["interval_90"][::-1])
-                           for t in twins])  # fmt: skip
+        widths = np.array([width_90(t, name) for t in twins])
         r = np.clip(widths / (2.0 * k90 * prior.sd), 0.0, 0.999)
         spread = np.sqrt(1.0 - r * r)
         out[name] = {}
@@ -339,8 +344,7 @@ def width_scaled_error_spread(twins: Sequence[dict[str, Any]], name: str,
     from scipy.stats import norm
 
     scale = 2.0 * norm.ppf(0.95)
-    z = np.array([(t["truth"][name] - t["posterior"][name]["median"])
-                  / (np.subtract(*t["posterior"][name]["interval_90"][::-1]) / scale)
+    z = np.array([(t["truth"][name] - t["posterior"][name]["median"]) / (width_90(t, name) / scale)
                   for t in twins])  # fmt: skip
     rng = np.random.default_rng(0)
     boot = np.std(z[rng.integers(0, z.size, (resamples, z.size))], axis=1)

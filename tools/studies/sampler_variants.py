@@ -61,10 +61,12 @@ QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)  # the 90 and 50 % central intervals a
 
 def one_run(task: tuple):
     scenario, seed, variant = task
-    options = NestedOptions()
-    live_points = LIVE_POINTS.get(variant, options.live_points)
-    return nested_run(scenario, scenario.bounds, seed, live_points, walks=options.walks,
-                      proposal=VARIANTS[variant])  # fmt: skip
+    return nested_run(scenario, scenario.bounds, seed, live_points_of(variant),
+                      walks=NestedOptions().walks, proposal=VARIANTS[variant])  # fmt: skip
+
+
+def live_points_of(variant: str) -> int:
+    return LIVE_POINTS.get(variant, NestedOptions().live_points)
 
 
 def weighted_quantiles(values: np.ndarray, weights: np.ndarray) -> list[float]:
@@ -126,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
                 runs = list(pool.map(one_run, tasks))
                 line = {"case": args.case, "twin": i, "variant": variant,
                         "proposal": VARIANTS[variant], "runs": args.runs, "seed": args.seed,
-                        "live_points": LIVE_POINTS.get(variant, NestedOptions().live_points),
+                        "live_points": live_points_of(variant),
                         **summarise(scenario, runs, parameters),
                         "wall_s": time.perf_counter() - started}  # fmt: skip
                 if i in records:
