@@ -1,9 +1,10 @@
 """Several sequential searches in lockstep, their objective calls batched into one.
 
-A Nelder-Mead run asks for one point at a time, and one case through the batch
-engine costs almost as much Python overhead as sixty.  ``run_lockstep`` runs
-each search in its own thread; a search that asks for its objective blocks
-until every live search has asked too (or ended), and the whole round is then
+A search written as a plain loop (dynesty's slice samplers) asks for one point
+at a time, and one case through the batch engine costs almost as much Python
+overhead as sixty.  ``run_lockstep`` runs each search in its own thread; a
+search that asks for its objective blocks until every live search has asked
+too (or ended), and the whole round is then
 evaluated by one call of ``evaluate_rows`` in the calling thread.
 
 Each search still sees exactly the values it would see alone: a row's value is
@@ -11,7 +12,10 @@ a pure function of the row (the batch engine advances every case by itself, in
 the same arithmetic, whatever else is in the batch), so running searches in
 lockstep changes the wall time and nothing else.  The threads never run
 numerical work at the same time (each waits while the batch is evaluated), so
-the GIL costs nothing here.
+the GIL costs nothing here.  The hand-offs do cost: about 0.1 ms each, so a search
+that can be written as a generator is better driven without threads (the
+refinement's Nelder-Mead, ``identify.nelder_mead``; dynesty's random walk,
+``identify.batched_walk``).
 """
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """Refinement by the simplex method (paper Table 1, step 5).
 
-Nelder-Mead (``scipy.optimize.minimize``) on the cost of eq. (6), in the unit
+Nelder-Mead (scipy's, as the generator ``identify.nelder_mead``, so that many
+runs can share one batch call per round) on the cost of eq. (6), in the unit
 cube of the free parameters with bounds [0, 1].
 
 Infeasible points are handled explicitly, not left to chance: a point whose
@@ -19,20 +20,15 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import minimize
 
 from identify.evidence import EvidenceSet
-from identify.lockstep import run_lockstep
+from identify.nelder_mead import nelder_mead
 from identify.space import ParameterSpace
 from sim.case import CaseBatch, deformation_energy, simulate_cases
 from sim.scenario import Scenario
 
 INFEASIBLE = 1.0e3  # cost floor of infeasible points, far above any feasible cost
 SIMPLEX_STEP = 0.05  # initial simplex edge, as a fraction of each parameter's range
-
-
-class Stopped(Exception):
-    """Raised inside the objective when the user asked to stop."""
 
 
 def penalised_costs(scenario: Scenario, batch: CaseBatch) -> np.ndarray:
@@ -87,13 +83,15 @@ def refine(
     on_evaluation: Callable[[], None] = lambda: None,
 ) -> RefineResult:
     """Minimise eq. (6) from ``start_row`` with Nelder-Mead; keep the best point seen."""
-
-    def value_of_row(row: np.ndarray) -> float:
-        batch = simulate_cases(scenario, row[None, :], engine=engine)
-        return float(penalised_costs(scenario, batch)[0])
-
-    return _nelder_mead(space, start_row, start_cost, value_of_row, max_evaluations=max_evaluations,
-                        should_stop=should_stop, on_evaluation=on_evaluation)  # fmt: skip
+    search = _Search(space, start_row, start_cost, max_evaluations)
+    while search.row is not None:
+        if should_stop():
+            search.stop()
+            break
+        batch = simulate_cases(scenario, search.row[None, :], engine=engine)
+        search.tell(float(penalised_costs(scenario, batch)[0]))
+        on_evaluation()
+    return search.result
 
 
 def refine_lockstep(
@@ -108,72 +106,83 @@ def refine_lockstep(
 ) -> list[RefineResult]:
     """``refine`` from every ``(start_row, start_cost)`` at once, on the batch engine.
 
-    The runs advance in lockstep (``identify.lockstep``): each round evaluates
-    one point of every unfinished run in one batch call.  Every run returns what
+    The runs advance in lockstep: each round takes the next point of every
+    unfinished run and evaluates them in one batch call.  A row's value is a pure
+    function of the row (the batch engine advances every case by itself, in the
+    same arithmetic, whatever else is in the batch), so every run returns what
     ``refine`` returns for its start alone; only the wall time changes.
-    ``on_finished(index, result)`` is called (from the run's thread) as each run
-    ends, so a finished start can be checkpointed before the others end.
+    ``on_finished(index, result)`` is called as each run ends, so a finished start
+    can be checkpointed before the others end.
+    """
+    searches = [_Search(space, row, cost, max_evaluations) for row, cost in starts]
+    live = []
+    for index, search in enumerate(searches):
+        if search.row is None:
+            on_finished(index, search.result)
+        else:
+            live.append(index)
+    while live:
+        if should_stop():
+            for index in live:
+                searches[index].stop()
+                on_finished(index, searches[index].result)
+            break
+        rows = np.vstack([searches[index].row for index in live])
+        values = penalised_costs(scenario, simulate_cases(scenario, rows, engine="batch"))
+        for index, value in zip(live, values, strict=True):
+            searches[index].tell(float(value))
+            on_evaluation()
+            if searches[index].row is None:
+                on_finished(index, searches[index].result)
+        live = [index for index in live if searches[index].row is not None]
+    return [search.result for search in searches]
+
+
+class _Search:
+    """One Nelder-Mead run (``identify.nelder_mead``) in the unit cube, and its bookkeeping.
+
+    ``row`` is the parameter row the run asks to be evaluated next (None once it
+    has ended); ``tell`` hands it that row's cost.  The result keeps the best
+    point seen and every evaluated row (the evidence set).
     """
 
-    def search(index: int, start: tuple[np.ndarray, float]):
-        def run(value_of_row: Callable[[np.ndarray], float]) -> RefineResult:
-            result = _nelder_mead(space, start[0], start[1], value_of_row,
-                                  max_evaluations=max_evaluations, should_stop=should_stop,
-                                  on_evaluation=on_evaluation)  # fmt: skip
-            on_finished(index, result)
-            return result
+    def __init__(self, space: ParameterSpace, start_row: np.ndarray, start_cost: float,
+                 max_evaluations: int) -> None:  # fmt: skip
+        self.space = space
+        self.result = RefineResult(start_row=start_row, start_cost=start_cost,
+                                   row=start_row.copy(), cost=start_cost, nfev=0, nit=0,
+                                   message="")  # fmt: skip
+        x0 = space.to_unit(start_row[None, :])[0]
+        # adaptive: scales the moves with the dimension (Gao & Han 2012)
+        self._steps = nelder_mead(initial_simplex(x0), np.zeros(x0.size), np.ones(x0.size),
+                                  maxfev=max_evaluations, xatol=1e-4, fatol=1e-4,
+                                  adaptive=True)  # fmt: skip
+        self.row: np.ndarray | None = None
+        self._ask(None)
 
-        return run
+    def _ask(self, value: float | None) -> None:
+        """Advance the run to its next point (``value``: the last point's cost)."""
+        try:
+            unit = next(self._steps) if value is None else self._steps.send(value)
+        except StopIteration as end:
+            self.result.nit, self.result.message = end.value.nit, end.value.message
+            self.row = None
+            return
+        self._points = self.space.from_unit(unit)  # (1, d)
+        self.row = self._points[0]
 
-    def values_of_rows(rows: np.ndarray) -> np.ndarray:
-        return penalised_costs(scenario, simulate_cases(scenario, rows, engine="batch"))
-
-    return run_lockstep([search(i, start) for i, start in enumerate(starts)], values_of_rows)
-
-
-def _nelder_mead(
-    space: ParameterSpace,
-    start_row: np.ndarray,
-    start_cost: float,
-    value_of_row: Callable[[np.ndarray], float],
-    *,
-    max_evaluations: int,
-    should_stop: Callable[[], bool],
-    on_evaluation: Callable[[], None],
-) -> RefineResult:
-    result = RefineResult(start_row=start_row, start_cost=start_cost, row=start_row.copy(),
-                          cost=start_cost, nfev=0, nit=0, message="")  # fmt: skip
-
-    def objective(unit: np.ndarray) -> float:
-        if should_stop():
-            raise Stopped
-        row = space.from_unit(unit)
-        value = value_of_row(row[0])
+    def tell(self, value: float) -> None:
+        """Record the cost of ``row`` and move on to the next point."""
+        result = self.result
         result.nfev += 1
-        result.evidence.add(row, np.array([value]))
+        result.evidence.add(self._points, np.array([value]))
         if value < result.cost:
-            result.cost, result.row = value, row[0].copy()
-        on_evaluation()
-        return value
+            result.cost, result.row = value, self._points[0].copy()
+        self._ask(value)
 
-    x0 = space.to_unit(start_row[None, :])[0]
-    try:
-        outcome = minimize(
-            objective,
-            x0,
-            method="Nelder-Mead",
-            bounds=[(0.0, 1.0)] * space.dimension,
-            options={
-                "initial_simplex": initial_simplex(x0),
-                "maxfev": max_evaluations,
-                "xatol": 1e-4,
-                "fatol": 1e-4,
-                "adaptive": True,  # scales the moves with the dimension (Gao & Han 2012)
-            },
-        )
-        result.nit = int(outcome.nit)
-        result.message = str(outcome.message)
-    except Stopped:
-        result.stopped = True
-        result.message = "stopped by the user"
-    return result
+    def stop(self) -> None:
+        """End the run where it is, at the user's request; its best point so far stands."""
+        self._steps.close()
+        self.row = None
+        self.result.stopped = True
+        self.result.message = "stopped by the user"

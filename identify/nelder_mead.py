@@ -1,0 +1,133 @@
+"""scipy's Nelder-Mead as a generator: it yields each point to evaluate and is sent its value.
+
+``scipy.optimize.minimize(method="Nelder-Mead")`` calls the objective itself, one
+point at a time, so running ten searches side by side took one thread per search
+(``identify.lockstep``), and the thread hand-offs cost more than the crashes: in the
+default JARI 1 identification the caller waited 0.96 s of its 2.2 s of refinement for
+the ten searches to take their turns.  As a generator, a search is advanced by
+whoever holds it: ``identify.refine`` advances every search by one point per round
+and evaluates the round in one batch call, in one thread.
+
+``nelder_mead`` mirrors ``scipy.optimize._optimize._minimize_neldermead`` (scipy
+1.17) line for line, for the options ``identify.refine`` uses (an initial simplex,
+bounds, ``maxfev``, ``xatol``, ``fatol``, ``adaptive``), so it asks for the same
+points in the same order and ends with the same ``nit`` and message;
+``tests/test_nelder_mead.py`` checks it against scipy bit for bit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+from dataclasses import dataclass
+
+import numpy as np
+
+# scipy.optimize's messages (_status_message), so a result reads as it did with scipy
+MAXFEV_MESSAGE = "Maximum number of function evaluations has been exceeded."
+SUCCESS_MESSAGE = "Optimization terminated successfully."
+
+
+@dataclass(frozen=True)
+class SearchEnd:
+    """How a search ended: scipy's ``nit`` and ``message``."""
+
+    nit: int
+    message: str
+
+
+class _OutOfEvaluations(Exception):
+    """scipy's _MaxFuncCallError: the next evaluation would exceed ``maxfev``."""
+
+
+def nelder_mead(
+    initial_simplex: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    *,
+    maxfev: int,
+    xatol: float = 1e-4,
+    fatol: float = 1e-4,
+    adaptive: bool = False,
+) -> Generator[np.ndarray, float, SearchEnd]:
+    """Minimise from ``initial_simplex`` ((N + 1, N), vertex 0 the start) inside the bounds.
+
+    Yields a copy of each point to evaluate; ``send`` it the point's value.  The
+    generator's return value (``StopIteration.value``) is the ``SearchEnd``.
+    """
+    sim = np.asarray(np.atleast_2d(initial_simplex), dtype=float).copy()
+    n = sim.shape[1]
+    if adaptive:
+        dim = float(n)
+        rho, chi, psi, sigma = 1, 1 + 2 / dim, 0.75 - 1 / (2 * dim), 1 - 1 / dim
+    else:
+        rho, chi, psi, sigma = 1, 2, 0.5, 0.5
+    # scipy reflects vertices beyond the upper bound into the box, then clips
+    sim = np.clip(np.where(sim > upper, 2 * upper - sim, sim), lower, upper)
+    fsim = np.full((n + 1,), np.inf, dtype=float)
+    calls = 0
+
+    def evaluate(x: np.ndarray) -> Generator[np.ndarray, float, float]:
+        nonlocal calls
+        if calls >= maxfev:
+            raise _OutOfEvaluations
+        calls += 1
+        return (yield np.copy(x))
+
+    try:
+        for k in range(n + 1):
+            fsim[k] = yield from evaluate(sim[k])
+    except _OutOfEvaluations:
+        pass
+    finally:
+        ind = np.argsort(fsim)
+        sim = np.take(sim, ind, 0)
+        fsim = np.take(fsim, ind, 0)
+    ind = np.argsort(fsim)
+    fsim = np.take(fsim, ind, 0)
+    sim = np.take(sim, ind, 0)
+
+    iterations = 1
+    while calls < maxfev:
+        try:
+            if (np.max(np.ravel(np.abs(sim[1:] - sim[0]))) <= xatol
+                    and np.max(np.abs(fsim[0] - fsim[1:])) <= fatol):  # fmt: skip
+                break
+            xbar = np.add.reduce(sim[:-1], 0) / n
+            xr = np.clip((1 + rho) * xbar - rho * sim[-1], lower, upper)
+            fxr = yield from evaluate(xr)
+            shrink = False
+            if fxr < fsim[0]:
+                xe = np.clip((1 + rho * chi) * xbar - rho * chi * sim[-1], lower, upper)
+                fxe = yield from evaluate(xe)
+                if fxe < fxr:
+                    sim[-1], fsim[-1] = xe, fxe
+                else:
+                    sim[-1], fsim[-1] = xr, fxr
+            elif fxr < fsim[-2]:
+                sim[-1], fsim[-1] = xr, fxr
+            elif fxr < fsim[-1]:  # outside contraction
+                xc = np.clip((1 + psi * rho) * xbar - psi * rho * sim[-1], lower, upper)
+                fxc = yield from evaluate(xc)
+                if fxc <= fxr:
+                    sim[-1], fsim[-1] = xc, fxc
+                else:
+                    shrink = True
+            else:  # inside contraction
+                xcc = np.clip((1 - psi) * xbar + psi * sim[-1], lower, upper)
+                fxcc = yield from evaluate(xcc)
+                if fxcc < fsim[-1]:
+                    sim[-1], fsim[-1] = xcc, fxcc
+                else:
+                    shrink = True
+            if shrink:
+                for j in range(1, n + 1):
+                    sim[j] = np.clip(sim[0] + sigma * (sim[j] - sim[0]), lower, upper)
+                    fsim[j] = yield from evaluate(sim[j])
+            iterations += 1
+        except _OutOfEvaluations:
+            pass
+        ind = np.argsort(fsim)
+        sim = np.take(sim, ind, 0)
+        fsim = np.take(fsim, ind, 0)
+    return SearchEnd(nit=iterations, message=MAXFEV_MESSAGE if calls >= maxfev
+                     else SUCCESS_MESSAGE)  # fmt: skip
