@@ -1,4 +1,4 @@
-"""Compiled batch kernel (numba): one vehicle per loop iteration, both step schemes.
+"""Compiled batch kernel (numba): a few vehicles side by side per loop, both step schemes.
 
 Imported only when numba is installed (see ``sim.batch.run_out_batch``).  The
 tyre law is ``sim.tyres.wheel_force_lean`` itself, compiled (tests prove it
@@ -6,10 +6,11 @@ equals ``sim.tyres.wheel_force``); the loop body repeats ``sim.tyres.body_force`
 and the step of ``sim.engine_pymunk`` operation for operation, so the results
 match the pymunk engine to round-off.
 
-Two entry points share one inlined vehicle loop: ``_advance_serial`` and
-``_advance_parallel`` (``prange`` over vehicles, numba's thread pool).  Each
-vehicle is advanced by itself, in the same arithmetic, so the result does not
-depend on the thread count; tests check it bit for bit.
+Two entry points share one loop over a small group of vehicles
+(``_run_group``): ``_advance_serial`` and ``_advance_parallel`` (``prange`` over
+groups, numba's thread pool).  Each vehicle is advanced by itself, in the same
+arithmetic, so the result does not depend on the thread count or the grouping;
+tests check it bit for bit.
 
 Every function is compiled with ``error_model="numpy"``: numba's default ("python")
 tests each float division for a zero divisor to raise ZeroDivisionError, and those
@@ -56,83 +57,142 @@ def _body_force(k, pa, ux, uy, w, wheel_x, wheel_y, cos_steer, sin_steer, load, 
     return c * fx - s * fy, s * fx + c * fy, mz
 
 
+# columns of a group's state array: pose, velocity, acceleration (trapezoid), 1/m, 1/J
+_X, _Y, _YAW, _VX, _VY, _OMEGA, _AX, _AY, _AW, _INV_M, _INV_J = range(11)
+GROUP = 4  # [vehicles] advanced side by side in one step loop (see _run_group)
+
+
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _run_one(
-    k, wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling, alpha_max,
+def _trapezoid_step(s, g, k, wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling,
+                    alpha_max, dt, v_eps):  # fmt: skip
+    """One "trapezoid" step of vehicle k, row g of the state ``s``, in sim.engine_pymunk's order."""
+    ux, uy, w = s[g, _VX], s[g, _VY], s[g, _OMEGA]
+    ax, ay, aw = s[g, _AX], s[g, _AY], s[g, _AW]
+    qx = ux + ax * dt  # predicted velocity
+    qy = uy + ay * dt
+    qw = w + aw * dt
+    px = s[g, _X] + ((ux + qx) * 0.5) * dt
+    py = s[g, _Y] + ((uy + qy) * 0.5) * dt
+    pa = s[g, _YAW] + ((w + qw) * 0.5) * dt
+    fx, fy, mz = _body_force(k, pa, qx, qy, qw, wheel_x, wheel_y, cos_steer, sin_steer,
+                             load, blocked, mu, rolling, alpha_max, v_eps)  # fmt: skip
+    bx = fx * s[g, _INV_M]
+    by = fy * s[g, _INV_M]
+    bw = mz * s[g, _INV_J]
+    s[g, _VX] = ux + ((ax + bx) * 0.5) * dt
+    s[g, _VY] = uy + ((ay + by) * 0.5) * dt
+    s[g, _OMEGA] = w + ((aw + bw) * 0.5) * dt
+    s[g, _AX], s[g, _AY], s[g, _AW] = bx, by, bw  # the next step's start acceleration
+    s[g, _X], s[g, _Y], s[g, _YAW] = px, py, pa
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _euler_step(s, g, k, wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling,
+                alpha_max, dt, v_eps):  # fmt: skip
+    """One "euler" step (Chipmunk's order) of vehicle k, row g of the state ``s``."""
+    ux, uy, w = s[g, _VX], s[g, _VY], s[g, _OMEGA]
+    px = s[g, _X] + ux * dt
+    py = s[g, _Y] + uy * dt
+    pa = s[g, _YAW] + w * dt
+    fx, fy, mz = _body_force(k, pa, ux, uy, w, wheel_x, wheel_y, cos_steer, sin_steer,
+                             load, blocked, mu, rolling, alpha_max, v_eps)  # fmt: skip
+    s[g, _VX] = ux + (fx * s[g, _INV_M]) * dt
+    s[g, _VY] = uy + (fy * s[g, _INV_M]) * dt
+    s[g, _OMEGA] = w + (mz * s[g, _INV_J]) * dt
+    s[g, _X], s[g, _Y], s[g, _YAW] = px, py, pa
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _run_group(
+    first, count, wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling, alpha_max,
     mass, inertia, x, y, yaw, vx, vy, omega,
     dt, max_steps, rest_speed, rest_yaw_rate, v_eps, scheme, time_out, rest_out,
 ):  # fmt: skip
-    px, py, pa = x[k], y[k], yaw[k]
-    ux, uy, w = vx[k], vy[k], omega[k]
-    inv_m = 1.0 / mass[k]
-    inv_j = 1.0 / inertia[k]
-    rest = False
-    stop = max_steps
-    # trapezoid: the acceleration at the start (then each step's end-of-step one, reused)
-    fx, fy, mz = _body_force(k, pa, ux, uy, w, wheel_x, wheel_y, cos_steer, sin_steer,
-                             load, blocked, mu, rolling, alpha_max, v_eps)  # fmt: skip
-    ax = fx * inv_m
-    ay = fy * inv_m
-    aw = mz * inv_j
+    """Vehicles first .. first + count - 1 to rest, side by side.
+
+    One vehicle's steps form a chain (each needs the last one's velocity), so the
+    CPU waits on its latencies; the steps of a few independent vehicles in one loop
+    fill those waits (4 vehicles: about 15 % less time per vehicle-step than one
+    after another on this machine).  Each vehicle still takes its own steps in its
+    own arithmetic, so its result is the same bit for bit.  (The scheme is chosen
+    once per step for the whole group: a branch inside each vehicle's step made
+    the loop twice as slow.)
+    """
+    s = np.empty((count, 11))
+    live = np.ones(count, dtype=np.bool_)
+    stop = np.full(count, max_steps)
+    for g in range(count):
+        k = first + g
+        s[g, _X], s[g, _Y], s[g, _YAW] = x[k], y[k], yaw[k]
+        s[g, _VX], s[g, _VY], s[g, _OMEGA] = vx[k], vy[k], omega[k]
+        s[g, _INV_M], s[g, _INV_J] = 1.0 / mass[k], 1.0 / inertia[k]
+        # trapezoid: the acceleration at the start (then each step's end-of-step one, reused)
+        fx, fy, mz = _body_force(k, yaw[k], vx[k], vy[k], omega[k], wheel_x, wheel_y,
+                                 cos_steer, sin_steer, load, blocked, mu, rolling, alpha_max,
+                                 v_eps)  # fmt: skip
+        s[g, _AX], s[g, _AY], s[g, _AW] = fx * s[g, _INV_M], fy * s[g, _INV_M], mz * s[g, _INV_J]
+    trapezoid = scheme == _TRAPEZOID
+    moving = count
     for step in range(1, max_steps + 1):
-        if scheme == _TRAPEZOID:
-            qx = ux + ax * dt  # predicted velocity
-            qy = uy + ay * dt
-            qw = w + aw * dt
-            px = px + ((ux + qx) * 0.5) * dt
-            py = py + ((uy + qy) * 0.5) * dt
-            pa = pa + ((w + qw) * 0.5) * dt
-            fx, fy, mz = _body_force(k, pa, qx, qy, qw, wheel_x, wheel_y, cos_steer, sin_steer,
-                                     load, blocked, mu, rolling, alpha_max, v_eps)  # fmt: skip
-            bx = fx * inv_m
-            by = fy * inv_m
-            bw = mz * inv_j
-            ux = ux + ((ax + bx) * 0.5) * dt
-            uy = uy + ((ay + by) * 0.5) * dt
-            w = w + ((aw + bw) * 0.5) * dt
-            ax = bx
-            ay = by
-            aw = bw
-        else:
-            px = px + ux * dt
-            py = py + uy * dt
-            pa = pa + w * dt
-            fx, fy, mz = _body_force(k, pa, ux, uy, w, wheel_x, wheel_y, cos_steer, sin_steer,
-                                     load, blocked, mu, rolling, alpha_max, v_eps)  # fmt: skip
-            ux = ux + (fx * inv_m) * dt
-            uy = uy + (fy * inv_m) * dt
-            w = w + (mz * inv_j) * dt
-        if math.sqrt(ux * ux + uy * uy) < rest_speed and abs(w) < rest_yaw_rate:
-            rest = True
-            stop = step
+        for g in range(count):
+            if live[g] and trapezoid:
+                _trapezoid_step(s, g, first + g, wheel_x, wheel_y, cos_steer, sin_steer, load,
+                                blocked, mu, rolling, alpha_max, dt, v_eps)  # fmt: skip
+            elif live[g]:
+                _euler_step(s, g, first + g, wheel_x, wheel_y, cos_steer, sin_steer, load,
+                            blocked, mu, rolling, alpha_max, dt, v_eps)  # fmt: skip
+        for g in range(count):
+            ux, uy = s[g, _VX], s[g, _VY]
+            if live[g] and (math.sqrt(ux * ux + uy * uy) < rest_speed
+                            and abs(s[g, _OMEGA]) < rest_yaw_rate):  # fmt: skip
+                live[g] = False
+                stop[g] = step
+                moving -= 1
+        if moving == 0:
             break
-    x[k], y[k], yaw[k] = px, py, pa
-    time_out[k] = stop * dt
-    rest_out[k] = rest
+    for g in range(count):
+        k = first + g
+        x[k], y[k], yaw[k] = s[g, _X], s[g, _Y], s[g, _YAW]
+        time_out[k] = stop[g] * dt
+        rest_out[k] = not live[g]
 
 
 @numba.njit(cache=True, error_model="numpy")
 def _advance_serial(
     wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling, alpha_max,
     mass, inertia, x, y, yaw, vx, vy, omega,
-    dt, max_steps, rest_speed, rest_yaw_rate, v_eps, scheme, time_out, rest_out,
+    dt, max_steps, rest_speed, rest_yaw_rate, v_eps, scheme, time_out, rest_out, group,
 ):  # fmt: skip
-    for k in range(x.shape[0]):
-        _run_one(k, wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling,
-                 alpha_max, mass, inertia, x, y, yaw, vx, vy, omega, dt, max_steps, rest_speed,
-                 rest_yaw_rate, v_eps, scheme, time_out, rest_out)  # fmt: skip
+    n = x.shape[0]
+    for first in range(0, n, group):
+        _run_group(first, min(group, n - first), wheel_x, wheel_y, cos_steer, sin_steer, load,
+                   blocked, mu, rolling, alpha_max, mass, inertia, x, y, yaw, vx, vy, omega, dt,
+                   max_steps, rest_speed, rest_yaw_rate, v_eps, scheme, time_out,
+                   rest_out)  # fmt: skip
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
 def _advance_parallel(
     wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling, alpha_max,
     mass, inertia, x, y, yaw, vx, vy, omega,
-    dt, max_steps, rest_speed, rest_yaw_rate, v_eps, scheme, time_out, rest_out,
+    dt, max_steps, rest_speed, rest_yaw_rate, v_eps, scheme, time_out, rest_out, group,
 ):  # fmt: skip
-    for k in numba.prange(x.shape[0]):
-        _run_one(k, wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling,
-                 alpha_max, mass, inertia, x, y, yaw, vx, vy, omega, dt, max_steps, rest_speed,
-                 rest_yaw_rate, v_eps, scheme, time_out, rest_out)  # fmt: skip
+    n = x.shape[0]
+    for j in numba.prange((n + group - 1) // group):
+        first = j * group
+        _run_group(first, min(group, n - first), wheel_x, wheel_y, cos_steer, sin_steer, load,
+                   blocked, mu, rolling, alpha_max, mass, inertia, x, y, yaw, vx, vy, omega, dt,
+                   max_steps, rest_speed, rest_yaw_rate, v_eps, scheme, time_out,
+                   rest_out)  # fmt: skip
+
+
+def _group_size(vehicles: int, threads: int) -> int:
+    """GROUP, or fewer vehicles per group so each thread gets at least four groups.
+
+    prange hands each thread an equal count of groups; with few groups per thread,
+    one long run-out in a thread's share holds the whole call up.
+    """
+    return max(1, min(GROUP, vehicles // (4 * threads))) if threads > 1 else GROUP
 
 
 def run_out_numba(setups, starts, settings: RunoutSettings, threads: int = 1):
@@ -144,7 +204,8 @@ def run_out_numba(setups, starts, settings: RunoutSettings, threads: int = 1):
     time = np.empty(n)
     at_rest = np.zeros(n, dtype=np.bool_)
     if threads > 1:
-        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
+        threads = min(threads, numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+        numba.set_num_threads(threads)
         advance = _advance_parallel
     else:
         advance = _advance_serial
@@ -158,7 +219,7 @@ def run_out_numba(setups, starts, settings: RunoutSettings, threads: int = 1):
         c(starts.vx, np.float64), c(starts.vy, np.float64), c(starts.omega, np.float64),
         float(settings.dt), int(settings.max_steps), float(settings.rest_speed),
         float(settings.rest_yaw_rate), float(settings.regularisation_speed),
-        INTEGRATORS.index(settings.integrator), time, at_rest,
+        INTEGRATORS.index(settings.integrator), time, at_rest, _group_size(n, threads),
     )  # fmt: skip
     # the time cap is reported as max_time exactly, as the other engines do
     time = np.where(at_rest, time, settings.max_time)
@@ -171,6 +232,6 @@ def compile_kernels() -> None:
     signature = (f2, f2, f2, f2, f2, f2, f1, f1, f1, f1, f1, f1, f1, f1, f1, f1, f1,
                  numba.types.float64, numba.types.int64, numba.types.float64,
                  numba.types.float64, numba.types.float64, numba.types.int64, f1,
-                 numba.types.boolean[::1])  # fmt: skip
+                 numba.types.boolean[::1], numba.types.int64)  # fmt: skip
     _advance_serial.compile(signature)
     _advance_parallel.compile(signature)

@@ -9,7 +9,7 @@ The tyre forces are ``sim.tyres``' law and every step repeats the step of
     rest test on the new velocity      (sim.engine_pymunk)
 
 so both engines give the same rest positions to round-off.  Two kernels:
-numba (compiled, one vehicle per loop iteration, on several threads for big
+numba (compiled, a few vehicles side by side per loop, on several threads for big
 batches) when numba is installed, and a pure numpy one (all vehicles in
 lock-step, finished ones dropped every few hundred steps) that is always
 available.

@@ -54,8 +54,9 @@ def same(a, b) -> None:
 
 
 @pytest.mark.parametrize("integrator", ["trapezoid", "euler"])
-def test_one_and_two_threads_give_the_same_bits(make_vehicle, integrator):
-    setups, starts = fleet(make_vehicle, 64)
+@pytest.mark.parametrize("count", [64, 13])  # groups of 4 on both; of 1 on two threads
+def test_one_and_two_threads_give_the_same_bits(make_vehicle, integrator, count):
+    setups, starts = fleet(make_vehicle, count)
     settings = replace(SETTINGS, integrator=integrator)
     same(run_out_batch(setups, starts, settings, threads=1),
          run_out_batch(setups, starts, settings, threads=2))  # fmt: skip
