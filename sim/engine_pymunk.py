@@ -56,8 +56,8 @@ class _TyreCallback:
     Then the rest test.  The batch kernels repeat these operations in this order.
     """
 
-    def __init__(self, setup: TyreSetup, settings: RunoutSettings, start: BodyState) -> None:
-        self.setup = setup
+    def __init__(self, setup: TyreSetup, settings: RunoutSettings, start: BodyState,
+                 stopped: list[int], index: int) -> None:  # fmt: skip
         self.v_eps = settings.regularisation_speed
         self.rest_speed = settings.rest_speed
         self.rest_yaw_rate = settings.rest_yaw_rate
@@ -65,71 +65,84 @@ class _TyreCallback:
         self.inv_inertia = 1.0 / setup.yaw_inertia
         self.dt = settings.dt
         self.at_rest = False
+        self.stopped, self.index = stopped, index  # run_out's list of bodies that came to rest
         # trapezoid state: velocity, acceleration (first step: at the start state), prediction
         self.velocity = (start.vx, start.vy, start.omega)
         self.wheels = wheel_rows(setup)
         self.law = (setup.mu, setup.rolling, setup.alpha_max)
-        fx, fy, mz = self._force(start.yaw, start.vx, start.vy, start.omega)
+        fx, fy, mz = wheels_force(self.wheels, *self.law, start.yaw, start.vx, start.vy,
+                                  start.omega, self.v_eps)  # fmt: skip
         self.accel = (fx * self.inv_mass, fy * self.inv_mass, mz * self.inv_inertia)
         self.predicted = self.velocity
-
-    def _force(self, yaw: float, vx: float, vy: float, omega: float) -> tuple[float, ...]:
-        """sim.tyres.body_force of this vehicle."""
-        return wheels_force(self.wheels, *self.law, yaw, vx, vy, omega, self.v_eps)
 
     def start(self, body: pymunk.Body, integrator: str) -> None:
         """Give the body the velocity of its first position step."""
         if integrator == "trapezoid":
-            self._hand_over(body)
+            (vx, vy, omega), (ax, ay, aw), dt = self.velocity, self.accel, self.dt
+            qx, qy, qw = vx + ax * dt, vy + ay * dt, omega + aw * dt
+            self.predicted = (qx, qy, qw)
+            body.velocity = ((vx + qx) * 0.5, (vy + qy) * 0.5)
+            body.angular_velocity = (omega + qw) * 0.5
             body.velocity_func = self.trapezoid_velocity
         else:
             body.velocity_func = self.euler_velocity
 
-    def _hand_over(self, body: pymunk.Body) -> None:
-        """Predict the end-of-step velocity; the body moves with the mean of both."""
-        (vx, vy, omega), (ax, ay, aw), dt = self.velocity, self.accel, self.dt
-        qx, qy, qw = vx + ax * dt, vy + ay * dt, omega + aw * dt
-        self.predicted = (qx, qy, qw)
-        body.velocity = ((vx + qx) * 0.5, (vy + qy) * 0.5)
-        body.angular_velocity = (omega + qw) * 0.5
+    # The two callbacks run once per body and step, so they are written flat: every
+    # Python call, attribute lookup and pymunk property set costs here (the body's
+    # setters are called through _SET_*, which skips pymunk's __setattr__ wrapper);
+    # 11.9 -> 9 us per step on JARI 1, the same arithmetic.
 
     def trapezoid_velocity(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
+        """Apply the mean of both accelerations; hand the body the next step's velocity."""
         if self.at_rest:
             return
         (vx, vy, omega), (ax, ay, aw) = self.velocity, self.accel
         qx, qy, qw = self.predicted
-        fx, fy, mz = self._force(body.angle, qx, qy, qw)
-        bx, by, bw = fx * self.inv_mass, fy * self.inv_mass, mz * self.inv_inertia
+        mu, rolling, alpha_max = self.law
+        fx, fy, mz = wheels_force(self.wheels, mu, rolling, alpha_max, body.angle, qx, qy, qw,
+                                  self.v_eps)  # fmt: skip
+        inv_mass = self.inv_mass
+        bx, by, bw = fx * inv_mass, fy * inv_mass, mz * self.inv_inertia
         self.accel = (bx, by, bw)
         vx = vx + ((ax + bx) * 0.5) * dt
         vy = vy + ((ay + by) * 0.5) * dt
         omega = omega + ((aw + bw) * 0.5) * dt
-        if self._stops(body, vx, vy, omega):
+        if math.sqrt(vx * vx + vy * vy) < self.rest_speed and abs(omega) < self.rest_yaw_rate:
+            self._stop(body)
             return
         self.velocity = (vx, vy, omega)
-        self._hand_over(body)
+        # predict the end-of-step velocity; the body moves with the mean of both
+        qx, qy, qw = vx + bx * dt, vy + by * dt, omega + bw * dt
+        self.predicted = (qx, qy, qw)
+        _SET_VELOCITY(body, ((vx + qx) * 0.5, (vy + qy) * 0.5))
+        _SET_ANGULAR_VELOCITY(body, (omega + qw) * 0.5)
 
     def euler_velocity(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
         if self.at_rest:
             return
         vx, vy = body.velocity
         omega = body.angular_velocity
-        fx, fy, mz = self._force(body.angle, vx, vy, omega)
+        fx, fy, mz = wheels_force(self.wheels, *self.law, body.angle, vx, vy, omega, self.v_eps)
         # the same arithmetic as Chipmunk's cpBodyUpdateVelocity: v + (f * m_inv) * dt
         vx = vx + (fx * self.inv_mass) * dt
         vy = vy + (fy * self.inv_mass) * dt
         omega = omega + (mz * self.inv_inertia) * dt
-        if not self._stops(body, vx, vy, omega):
-            body.velocity = (vx, vy)
-            body.angular_velocity = omega
-
-    def _stops(self, body: pymunk.Body, vx: float, vy: float, omega: float) -> bool:
-        """Rest test on the new velocity; at rest the body stops for good."""
         if math.sqrt(vx * vx + vy * vy) < self.rest_speed and abs(omega) < self.rest_yaw_rate:
-            self.at_rest = True
-            body.velocity = (0.0, 0.0)
-            body.angular_velocity = 0.0
-        return self.at_rest
+            self._stop(body)
+            return
+        _SET_VELOCITY(body, (vx, vy))
+        _SET_ANGULAR_VELOCITY(body, omega)
+
+    def _stop(self, body: pymunk.Body) -> None:
+        """At rest (the rest test on the new velocity): the body stops for good."""
+        self.at_rest = True
+        self.stopped.append(self.index)
+        _SET_VELOCITY(body, (0.0, 0.0))
+        _SET_ANGULAR_VELOCITY(body, 0.0)
+
+
+_SET_VELOCITY = pymunk.Body.velocity.fset
+_SET_ANGULAR_VELOCITY = pymunk.Body.angular_velocity.fset
 
 
 def run_out(
@@ -139,13 +152,14 @@ def run_out(
     space = pymunk.Space()
     space.gravity = (0.0, 0.0)
     bodies, callbacks = [], []
-    for setup, start in zip(setups, starts, strict=True):
+    stopped: list[int] = []  # indices of bodies that came to rest in the last step
+    for index, (setup, start) in enumerate(zip(setups, starts, strict=True)):
         body = pymunk.Body(setup.mass, setup.yaw_inertia)
         body.position = (start.x, start.y)
         body.angle = start.yaw
         body.velocity = (start.vx, start.vy)
         body.angular_velocity = start.omega
-        callback = _TyreCallback(setup, settings, start)
+        callback = _TyreCallback(setup, settings, start, stopped, index)
         callback.start(body, settings.integrator)
         space.add(body)
         bodies.append(body)
@@ -155,24 +169,24 @@ def run_out(
         [(0.0, s.x, s.y, s.yaw)] for s in starts
     ]
     stop_time = [settings.max_time] * len(bodies)
-    moving = list(range(len(bodies)))
+    moving = len(bodies)
     dt, trace_every = settings.dt, settings.trace_every
     step_space = space.step
     for step in range(1, settings.max_steps + 1):
         step_space(dt)
-        traced = step % trace_every == 0
-        for i in moving:
-            if callbacks[i].at_rest:
+        if stopped:
+            for i in stopped:
                 stop_time[i] = step * dt
                 body = bodies[i]
                 traces[i].append((stop_time[i], body.position.x, body.position.y, body.angle))
-            elif traced:
-                body = bodies[i]
-                traces[i].append((step * dt, body.position.x, body.position.y, body.angle))
-        if any(callbacks[i].at_rest for i in moving):
-            moving = [i for i in moving if not callbacks[i].at_rest]
+            moving -= len(stopped)
+            stopped.clear()
             if not moving:
                 break
+        if step % trace_every == 0:
+            for i, body in enumerate(bodies):
+                if not callbacks[i].at_rest:
+                    traces[i].append((step * dt, body.position.x, body.position.y, body.angle))
 
     results = []
     for i, (body, callback) in enumerate(zip(bodies, callbacks, strict=True)):
