@@ -1,4 +1,4 @@
-"""dynesty's random walk for a whole queue at once: the same walks, one batch per round.
+"""dynesty's samplers for a whole queue at once: the same proposals, one batch per round.
 
 dynesty's ``RWalkSampler.sample`` walks one live point at a time, calling the
 likelihood once per step. ``walk_together`` runs the queued walks side by side
@@ -14,6 +14,11 @@ and are redrawn without a crash, and every thread hand-off took some 0.1 ms.
 
 The loop mirrors ``dynesty.internal_samplers.generic_random_walk`` (dynesty
 3.2) line for line; ``tests/test_nested.py`` checks the two give equal results.
+
+``cube_together`` does the same for ``UnitCubeSampler.sample``, the rejection
+sampling from the whole cube that dynesty runs before its first bound: each
+point keeps drawing from its own generator until it beats the likelihood bound.
+Through the threads it took 1.2 s of a 7.4 s JARI 1 run (288 new points).
 """
 
 from __future__ import annotations
@@ -28,6 +33,53 @@ def is_random_walk(function: Callable) -> bool:
     from dynesty.internal_samplers import RWalkSampler
 
     return function is RWalkSampler.sample
+
+
+def is_unit_cube(function: Callable) -> bool:
+    """Whether dynesty's pool was handed its sampler of the whole unit cube."""
+    from dynesty.internal_samplers import UnitCubeSampler
+
+    return function is UnitCubeSampler.sample
+
+
+def is_log_likelihood(function: Callable) -> bool:
+    """Whether dynesty's pool was handed its likelihood wrapper itself (the first live points)."""
+    from dynesty.utils import LogLikelihood
+
+    return isinstance(function, LogLikelihood)
+
+
+def cube_together(arguments: Sequence, prefetch: Callable[[np.ndarray], None]) -> list:
+    """dynesty's ``UnitCubeSampler.sample`` over every argument, the likelihood calls batched.
+
+    Mirrors dynesty 3.2's loop: a point drawn uniformly (its own generator), its
+    likelihood, until one beats ``loglstar``.  ``prefetch`` as for ``walk_together``.
+    """
+    from dynesty.internal_samplers import SamplerReturn
+    from dynesty.utils import SamplerHistoryItem, get_random_generator
+
+    generators = [get_random_generator(argument.rseed) for argument in arguments]
+    histories: list[list] = [[] for _ in arguments]
+    results: list = [None] * len(arguments)
+    active = list(range(len(arguments)))
+    while active:
+        round_ = []
+        for i in active:
+            u = generators[i].uniform(size=arguments[i].kwargs.get("ndim"))
+            round_.append((i, u, arguments[i].prior_transform(np.asarray(u))))
+        prefetch(np.array([v for _, _, v in round_]))
+        active = []
+        for i, u, v in round_:
+            logl = arguments[i].loglikelihood(np.asarray(v))
+            histories[i].append(SamplerHistoryItem(u=u, v=v, logl=logl))
+            if logl > arguments[i].loglstar:
+                calls = len(histories[i])
+                results[i] = SamplerReturn(u=u, v=v, logl=logl, ncalls=calls, tuning_info=None,
+                                           evaluation_history=histories[i],
+                                           proposal_stats={"n_proposals": calls})  # fmt: skip
+            else:
+                active.append(i)
+    return results
 
 
 class _Walk:

@@ -44,7 +44,13 @@ from typing import Any
 
 import numpy as np
 
-from identify.batched_walk import is_random_walk, walk_together
+from identify.batched_walk import (
+    cube_together,
+    is_log_likelihood,
+    is_random_walk,
+    is_unit_cube,
+    walk_together,
+)
 from identify.diagnostics import ess_bulk, rhat_rank
 from identify.driver import Checkpoint, NoCheckpoint
 from identify.lockstep import run_lockstep
@@ -119,6 +125,12 @@ class UnitCubePool:
     def map(self, function, iterable):
         if is_random_walk(function):
             return walk_together(list(iterable), self.prefetch)
+        if is_unit_cube(function):
+            return cube_together(list(iterable), self.prefetch)
+        if is_log_likelihood(function):  # the first live points, drawn by dynesty
+            points = list(iterable)
+            self.prefetch(np.array(points))
+            return [function(point) for point in points]
 
         def task(item):
             def run(objective):

@@ -237,3 +237,32 @@ def test_walks_together_take_dynestys_own_steps():
     assert together[3].tuning_info["accept"] == 0  # the stuck walk
     assert sum(r["reject"] for r in (w.tuning_info for w in together)) > 100  # outside the cube
     assert len(calls) == alone_calls == sum(rounds) and max(rounds) <= len(arguments)
+
+
+def test_cube_draws_together_take_dynestys_own_draws():
+    # cube_together batches the rejection sampling dynesty runs before its first bound; each
+    # point must still get exactly the draws of UnitCubeSampler.sample from its own generator
+    from dynesty.internal_samplers import SamplerArgument, UnitCubeSampler
+    from dynesty.utils import LogLikelihood
+
+    from identify.batched_walk import cube_together
+
+    def gauss(x):
+        return -0.5 * float(np.sum(((x - 0.3) / 0.2) ** 2))
+
+    dimension, calls, rounds = 3, [], []
+    log_l = LogLikelihood(lambda x: (calls.append(1), gauss(x))[1], dimension)
+    arguments = [SamplerArgument(u=None, loglstar=-0.5 - 0.5 * k, axes=None, scale=1.0,
+                                 prior_transform=lambda u: u, loglikelihood=log_l,
+                                 rseed=2000 + k, kwargs={"ndim": dimension})
+                 for k in range(6)]  # fmt: skip
+    alone = [UnitCubeSampler.sample(argument) for argument in arguments]
+    alone_calls, calls[:] = len(calls), []
+    together = cube_together(arguments, lambda points: rounds.append(len(points)))
+    for one, other in zip(alone, together, strict=True):
+        assert np.array_equal(one.u, other.u) and float(one.logl) == float(other.logl)
+        assert one.ncalls == other.ncalls and one.proposal_stats == other.proposal_stats
+        assert [h.logl for h in one.evaluation_history] == [
+            h.logl for h in other.evaluation_history]  # fmt: skip
+    assert max(r.ncalls for r in together) > 3  # the tight bounds rejected draws
+    assert len(calls) == alone_calls == sum(rounds) and max(rounds) <= len(arguments)
