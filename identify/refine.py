@@ -84,12 +84,13 @@ def refine(
 ) -> RefineResult:
     """Minimise eq. (6) from ``start_row`` with Nelder-Mead; keep the best point seen."""
     search = _Search(space, start_row, start_cost, max_evaluations)
-    while search.row is not None:
+    while search.unit is not None:
         if should_stop():
             search.stop()
             break
-        batch = simulate_cases(scenario, search.row[None, :], engine=engine)
-        search.tell(float(penalised_costs(scenario, batch)[0]))
+        rows = space.from_unit(search.unit)
+        search.tell(rows[0], float(penalised_costs(scenario, simulate_cases(scenario, rows,
+                                                                            engine=engine))[0]))
         on_evaluation()
     return search.result
 
@@ -117,7 +118,7 @@ def refine_lockstep(
     searches = [_Search(space, row, cost, max_evaluations) for row, cost in starts]
     live = []
     for index, search in enumerate(searches):
-        if search.row is None:
+        if search.unit is None:
             on_finished(index, search.result)
         else:
             live.append(index)
@@ -127,28 +128,28 @@ def refine_lockstep(
                 searches[index].stop()
                 on_finished(index, searches[index].result)
             break
-        rows = np.vstack([searches[index].row for index in live])
+        rows = space.from_unit(np.vstack([searches[index].unit for index in live]))
         values = penalised_costs(scenario, simulate_cases(scenario, rows, engine="batch"))
-        for index, value in zip(live, values, strict=True):
-            searches[index].tell(float(value))
+        for index, row, value in zip(live, rows, values, strict=True):
+            searches[index].tell(row, float(value))
             on_evaluation()
-            if searches[index].row is None:
+            if searches[index].unit is None:
                 on_finished(index, searches[index].result)
-        live = [index for index in live if searches[index].row is not None]
+        live = [index for index in live if searches[index].unit is not None]
     return [search.result for search in searches]
 
 
 class _Search:
     """One Nelder-Mead run (``identify.nelder_mead``) in the unit cube, and its bookkeeping.
 
-    ``row`` is the parameter row the run asks to be evaluated next (None once it
-    has ended); ``tell`` hands it that row's cost.  The result keeps the best
-    point seen and every evaluated row (the evidence set).
+    ``unit`` is the point of the unit cube the run asks to be evaluated next (None
+    once it has ended); ``tell`` hands it that point's parameter row and cost (the
+    caller maps the points of a whole round with one ``space.from_unit``).  The
+    result keeps the best point seen and every evaluated row (the evidence set).
     """
 
     def __init__(self, space: ParameterSpace, start_row: np.ndarray, start_cost: float,
                  max_evaluations: int) -> None:  # fmt: skip
-        self.space = space
         self.result = RefineResult(start_row=start_row, start_cost=start_cost,
                                    row=start_row.copy(), cost=start_cost, nfev=0, nit=0,
                                    message="")  # fmt: skip
@@ -157,32 +158,29 @@ class _Search:
         self._steps = nelder_mead(initial_simplex(x0), np.zeros(x0.size), np.ones(x0.size),
                                   maxfev=max_evaluations, xatol=1e-4, fatol=1e-4,
                                   adaptive=True)  # fmt: skip
-        self.row: np.ndarray | None = None
+        self.unit: np.ndarray | None = None
         self._ask(None)
 
     def _ask(self, value: float | None) -> None:
         """Advance the run to its next point (``value``: the last point's cost)."""
         try:
-            unit = next(self._steps) if value is None else self._steps.send(value)
+            self.unit = next(self._steps) if value is None else self._steps.send(value)
         except StopIteration as end:
             self.result.nit, self.result.message = end.value.nit, end.value.message
-            self.row = None
-            return
-        self._points = self.space.from_unit(unit)  # (1, d)
-        self.row = self._points[0]
+            self.unit = None
 
-    def tell(self, value: float) -> None:
-        """Record the cost of ``row`` and move on to the next point."""
+    def tell(self, row: np.ndarray, value: float) -> None:
+        """Record the cost of ``row`` (the parameters of ``unit``) and move on."""
         result = self.result
         result.nfev += 1
-        result.evidence.add(self._points, np.array([value]))
+        result.evidence.add(row[None, :], np.array([value]))
         if value < result.cost:
-            result.cost, result.row = value, self._points[0].copy()
+            result.cost, result.row = value, row.copy()
         self._ask(value)
 
     def stop(self) -> None:
         """End the run where it is, at the user's request; its best point so far stands."""
         self._steps.close()
-        self.row = None
+        self.unit = None
         self.result.stopped = True
         self.result.message = "stopped by the user"

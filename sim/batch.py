@@ -101,28 +101,25 @@ class BatchSetups:
         return cls(**{name: column(name) for name in cls.__dataclass_fields__})
 
     @classmethod
-    def repeat(cls, setup: TyreSetup, mu: np.ndarray) -> BatchSetups:
-        """``len(mu)`` copies of ``setup``, each with its own friction ``mu``.
+    def alternate(cls, setups: list[TyreSetup], mu: np.ndarray) -> BatchSetups:
+        """Vehicle ``i k + j`` is ``setups[j]`` with friction ``mu[i, j]`` (``mu``: (n, k)).
 
-        The same arrays ``stack`` builds from ``[replace(setup, mu=m) for m in mu]``,
-        without a dataclass per row (the forward model's rows differ only in mu).
+        The same arrays ``stack`` builds from ``replace(setups[j], mu=mu[i, j])`` for every
+        i and j, without a dataclass per vehicle: the forward model's rows differ only in
+        friction, and its two sides go in interleaved (A0, B0, A1, B1, ...).
         """
-        mu = np.array(mu, dtype=float).reshape(-1)
-        n = mu.shape[0]
-        wheels = np.empty((len(_WHEEL_FIELDS), n, 4))  # each [i] a C-contiguous (n, 4) block
-        wheels[:] = _wheel_table(setup)[:, None, :]
-        scalars = np.empty((4, n))  # mass, yaw_inertia, rolling, alpha_max
-        scalars[:] = np.array([setup.mass, setup.yaw_inertia, setup.rolling,
-                               setup.alpha_max])[:, None]  # fmt: skip
+        mu = np.array(mu, dtype=float).reshape(-1, len(setups))
+        n, k = mu.shape
+        wheels = np.empty((len(_WHEEL_FIELDS), n, k, 4))
+        wheels[:] = np.stack([_wheel_table(setup) for setup in setups], axis=1)[:, None]
+        wheels = wheels.reshape(len(_WHEEL_FIELDS), n * k, 4)  # each [i] a C-contiguous block
+        scalars = np.empty((4, n, k))  # mass, yaw_inertia, rolling, alpha_max
+        scalars[:] = np.array([[s.mass, s.yaw_inertia, s.rolling, s.alpha_max]
+                               for s in setups]).T[:, None, :]  # fmt: skip
+        scalars = scalars.reshape(4, n * k)
         return cls(mass=scalars[0], yaw_inertia=scalars[1], rolling=scalars[2],
-                   alpha_max=scalars[3], mu=mu,
+                   alpha_max=scalars[3], mu=mu.reshape(-1),
                    **{name: wheels[i] for i, name in enumerate(_WHEEL_FIELDS)})  # fmt: skip
-
-    @classmethod
-    def interleave(cls, parts: list[BatchSetups]) -> BatchSetups:
-        """Equal-sized parts merged vehicle by vehicle: p0[0], p1[0], ..., p0[1], p1[1], ..."""
-        return cls(**{name: _interleave([getattr(p, name) for p in parts])
-                      for name in cls.__dataclass_fields__})  # fmt: skip
 
     def __len__(self) -> int:
         return len(self.mass)
@@ -145,7 +142,7 @@ class BatchStarts:
 
     @classmethod
     def interleave(cls, parts: list[BatchStarts]) -> BatchStarts:
-        """Equal-sized parts merged vehicle by vehicle, as ``BatchSetups.interleave``."""
+        """Equal-sized parts merged vehicle by vehicle: p0[0], p1[0], ..., p0[1], p1[1], ..."""
         return cls(**{name: _interleave([getattr(p, name) for p in parts])
                       for name in cls.__dataclass_fields__})  # fmt: skip
 

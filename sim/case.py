@@ -231,15 +231,12 @@ def _batch_run_outs(scenario, params, post, settings, kernel) -> dict[str, tuple
     Each vehicle is advanced by itself, so the numbers are those of one call per
     side.
     """
-    # rows differ only in friction: one setup per side, repeated (the arrays of
-    # BatchSetups.stack over runout_vehicle(scenario, side, f) for every f)
-    setups = [
-        BatchSetups.repeat(_runout_setup(scenario.vehicles[side]), params[:, COLUMN[f"f_{side}"]])
-        for side in SIDES
-    ]
-    starts = [post.states[side] for side in SIDES]
-    out = run_out_batch(BatchSetups.interleave(setups), BatchStarts.interleave(starts), settings,
-                        kernel=kernel)  # fmt: skip
+    # rows differ only in friction: one setup per side, with each row's friction (the arrays
+    # of BatchSetups.stack over runout_vehicle(scenario, side, f) for every row and side)
+    setups = BatchSetups.alternate([_runout_setup(scenario.vehicles[side]) for side in SIDES],
+                                   params[:, [COLUMN[f"f_{side}"] for side in SIDES]])  # fmt: skip
+    starts = BatchStarts.interleave([post.states[side] for side in SIDES])
+    out = run_out_batch(setups, starts, settings, kernel=kernel)
     return {
         side: tuple(a[i :: len(SIDES)] for a in (out.x, out.y, out.yaw, out.time, out.at_rest))
         for i, side in enumerate(SIDES)

@@ -62,14 +62,17 @@ def test_one_and_two_threads_give_the_same_bits(make_vehicle, integrator, count)
          run_out_batch(setups, starts, settings, threads=2))  # fmt: skip
 
 
-def test_repeat_builds_the_arrays_of_stack(make_vehicle):
-    vehicle = make_vehicle(blocked=("FL",), cg_offset=(0.1, -0.05), steer=(0.1, 0.08))
-    frictions = np.array([0.55, 0.7, 0.93])
-    stacked = BatchSetups.stack([TyreSetup.from_vehicle(vehicle.with_friction(f))
-                                 for f in frictions])  # fmt: skip
-    repeated = BatchSetups.repeat(TyreSetup.from_vehicle(vehicle), frictions)
+def test_alternate_builds_the_arrays_of_stack(make_vehicle):
+    a = make_vehicle(blocked=("FL",), cg_offset=(0.1, -0.05), steer=(0.1, 0.08))
+    b = make_vehicle(blocked=("RL", "RR"), cg_offset=(-0.2, 0.03), steer=(0.0, 0.0))
+    frictions = np.array([[0.55, 0.6], [0.7, 0.81], [0.93, 0.4]])  # (rows, sides)
+    stacked = BatchSetups.stack([TyreSetup.from_vehicle(v.with_friction(f)) for row in frictions
+                                 for v, f in zip((a, b), row, strict=True)])  # fmt: skip
+    alternated = BatchSetups.alternate([TyreSetup.from_vehicle(a), TyreSetup.from_vehicle(b)],
+                                       frictions)  # fmt: skip
     for name in BatchSetups.__dataclass_fields__:
-        np.testing.assert_array_equal(getattr(repeated, name), getattr(stacked, name))
+        np.testing.assert_array_equal(getattr(alternated, name), getattr(stacked, name))
+        assert getattr(alternated, name).flags.c_contiguous
 
 
 def test_kernel_threads_is_settable_and_checked():
