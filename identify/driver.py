@@ -97,6 +97,7 @@ class Identification:
     wall_s: float
     refinement_evaluations: int = 0
     notes: list[str] = field(default_factory=list)
+    phase_wall_s: dict[str, float] = field(default_factory=dict)  # sampling, starts, refinement
 
 
 # ---- step 4 -----------------------------------------------------------------------------------
@@ -351,7 +352,9 @@ def identify(
     checkpoint = checkpoint or NoCheckpoint()
     space = ParameterSpace.from_bounds(bounds or scenario.bounds)  # steps 2-3
     rows = sobol_samples(space, options.samples, options.seed)  # step 4
+    clock = time.perf_counter()
     stage = run_sampling(scenario, rows, options, checkpoint, should_stop, progress)
+    phases = {"sampling": time.perf_counter() - clock}
 
     evidence = EvidenceSet()
     done = stage.finished
@@ -360,11 +363,15 @@ def identify(
     best_sample = int(np.argmin(sampled))  # first of equal minima: deterministic
     partial = not bool(done.all())
 
+    clock = time.perf_counter()
     front, start_indices = choose_starts(scenario, stage, options.starts)  # step 5
+    phases["starts"] = time.perf_counter() - clock
     refinements: list[RefineResult | None] = []
     if not partial and start_indices.size:
+        clock = time.perf_counter()
         refinements = run_refinement(scenario, space, stage, start_indices, options, checkpoint,
                                      should_stop, progress)  # fmt: skip
+        phases["refinement"] = time.perf_counter() - clock
         partial = any(r is None or r.stopped for r in refinements)
 
     best_row, best_cost = rows[best_sample].copy(), float(sampled[best_sample])
@@ -389,4 +396,5 @@ def identify(
         partial=partial,
         wall_s=time.perf_counter() - started,
         refinement_evaluations=sum(r.nfev for r in refinements if r is not None),
+        phase_wall_s=phases,
     )

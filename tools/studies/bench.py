@@ -190,6 +190,8 @@ def main() -> None:
     print(f"identify_batch_wall_s: {batch['wall_s']:.3f}")
     print(f"identify_batch_cost: {batch['cost']:.9g}")
     print(f"identify_batch_simulations: {batch['simulations']}")
+    for phase in ("sampling", "starts", "refinement"):
+        print(f"identify_batch_{phase}_wall_s: {batch[f'{phase}_wall_s']:.3f}")
     one = bench_identification(args.scenario, engine="batch", workers=1)
     print(f"identify_batch_1_worker_wall_s: {one['wall_s']:.3f}")
     print(f"identify_batch_1_worker_cost: {one['cost']:.9g}")

@@ -36,6 +36,7 @@ def bench_identification(path: str, *, samples: int = 4096, starts: int = 10, wo
         "V_A": best["V_A"],
         "V_B": best["V_B"],
         "workers": options.workers,
+        **{f"{phase}_wall_s": seconds for phase, seconds in found.phase_wall_s.items()},
     }
 
 
