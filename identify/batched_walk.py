@@ -3,8 +3,8 @@
 dynesty's ``RWalkSampler.sample`` walks one live point at a time, calling the
 likelihood once per step. ``walk_together`` runs the queued walks side by side
 instead: each walk keeps the generator dynesty seeds it with and draws its
-proposals with dynesty's own ``propose_ball_point``, in the same order, so it
-takes exactly the steps it would take alone; only the likelihood calls are
+proposals as dynesty's ``propose_ball_point`` does (``ball_point``), in the same
+order, so it takes exactly the steps it would take alone; only the likelihood calls are
 gathered, one batch of the engine per round.
 
 Until this module, ``identify.lockstep`` did the gathering with one thread per
@@ -23,6 +23,7 @@ Through the threads it took 1.2 s of a 7.4 s JARI 1 run (288 new points).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -82,6 +83,36 @@ def cube_together(arguments: Sequence, prefetch: Callable[[np.ndarray], None]) -
     return results
 
 
+@functools.cache
+def _nrm2():
+    """The BLAS Euclidean norm scipy.linalg.norm calls for a 1-D float64 array (dynesty's)."""
+    from scipy.linalg import get_blas_funcs
+
+    return get_blas_funcs("nrm2", dtype=np.float64, ilp64="preferred")
+
+
+def ball_point(u: np.ndarray, scale: float, axes: np.ndarray, rstate, periodic=None):
+    """dynesty's ``propose_ball_point``: the same draws in the same order, the same arithmetic.
+
+    A point uniform in the ellipsoid ``scale * axes`` about ``u`` (dynesty's
+    ``randsphere``: a normal direction, radius ``random() ** (1 / n)``), or None when
+    it falls outside the unit cube.  Written out here without dynesty's per-call
+    bookkeeping: 80 % of a JARI 1 run's proposals leave the cube, and each went
+    through five functions (0.68 s of a 5.7 s run).  tests/test_nested.py checks it
+    against dynesty's function draw for draw.
+    """
+    n, n_cluster = len(u), axes.shape[0]
+    rest = rstate.random(n - n_cluster) if n_cluster < n else None  # random(0) draws nothing
+    z = rstate.standard_normal(size=n_cluster)
+    direction = z * (rstate.random() ** (1.0 / n_cluster) / _nrm2()(z))
+    u_prop = u[:n_cluster] + scale * np.dot(axes, direction)
+    if rest is not None:
+        u_prop = np.concatenate([u_prop, rest])
+    if periodic is not None:
+        u_prop[periodic] = np.mod(u_prop[periodic], 1)
+    return u_prop if u_prop.min() > 0 and u_prop.max() < 1 else None
+
+
 class _Walk:
     """One walk's state: where it is, what it has counted, its own generator."""
 
@@ -103,14 +134,10 @@ class _Walk:
 
         A proposal outside the cube is a step without a likelihood call, as in dynesty.
         """
-        from dynesty.internal_samplers import propose_ball_point
-
         argument = self.argument
         while self.ncall < self.walks:
-            u_prop, fail = propose_ball_point(self.u, argument.scale, argument.axes, len(self.u),
-                                              argument.axes.shape[0], rstate=self.rstate,
-                                              periodic=self.periodic)  # fmt: skip
-            if fail:
+            u_prop = ball_point(self.u, argument.scale, argument.axes, self.rstate, self.periodic)
+            if u_prop is None:
                 self.n_reject += 1
                 self.ncall += 1
                 continue

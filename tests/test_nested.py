@@ -266,3 +266,28 @@ def test_cube_draws_together_take_dynestys_own_draws():
             h.logl for h in other.evaluation_history]  # fmt: skip
     assert max(r.ncalls for r in together) > 3  # the tight bounds rejected draws
     assert len(calls) == alone_calls == sum(rounds) and max(rounds) <= len(arguments)
+
+
+@pytest.mark.parametrize("clustered, periodic", [(5, None), (3, None), (5, np.array([1, 4]))])
+def test_ball_point_draws_dynestys_proposals(clustered, periodic):
+    # batched_walk's copy of dynesty's propose_ball_point: the same points (or rejections)
+    # from generators in the same state, and the generators left in the same state
+    from dynesty.internal_samplers import propose_ball_point
+    from dynesty.utils import get_random_generator
+
+    from identify.batched_walk import ball_point
+
+    rng = np.random.default_rng(9)
+    ours, theirs = get_random_generator(77), get_random_generator(77)
+    rejected = 0
+    for _ in range(400):
+        u = rng.uniform(0.0, 1.0, 5)
+        axes = rng.normal(0.0, 0.2, (clustered, clustered))
+        mine = ball_point(u, 1.3, axes, ours, periodic)
+        point, fail = propose_ball_point(u, 1.3, axes, 5, clustered, rstate=theirs,
+                                         periodic=periodic)  # fmt: skip
+        assert fail == (mine is None)
+        rejected += fail
+        if not fail:
+            assert np.array_equal(mine, point)
+    assert 0 < rejected < 400 and ours.random() == theirs.random()

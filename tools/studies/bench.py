@@ -6,14 +6,14 @@ Measures, in one run on this machine: pymunk and batch milliseconds per vehicle
 run-out (the same JARI-like post-impact states for both), nanoseconds per
 vehicle-step of the batch kernel (all kernel threads, and one), their ratio;
 ``sim.case.simulate_cases`` on 64 rows and on one; the full default
-identification (4096 samples, 10 starts) with all cores and with one worker;
+identification (4096 samples, 10 starts) with all cores, its phases, and with one worker;
 ``posterior_wall_s`` (the default posterior of crashrecon posterior, the nested sampler,
 converged or not: its diagnostics are printed beside it) and ``posterior_emcee_wall_s``
 (the same with ``--sampler emcee``); the largest rest-pose shift of the default dt
 against 0.25 ms (tools/studies/dt_budget.py, 200 cases per scenario with ``--quick``,
 else 1000); the whole ``crashrecon momentum`` (runout method); without ``--quick`` also the
 pymunk-engine identification (many minutes) and the sampling stage alone for
-1024, 4096 and 16384 samples.
+1024, 4096 and 16384 samples.  Where the time of each goes: tools/studies/speed_profile.py.
 """
 
 from __future__ import annotations
