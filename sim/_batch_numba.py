@@ -114,9 +114,10 @@ def _run_group(
     CPU waits on its latencies; the steps of a few independent vehicles in one loop
     fill those waits (4 vehicles: about 15 % less time per vehicle-step than one
     after another on this machine).  Each vehicle still takes its own steps in its
-    own arithmetic, so its result is the same bit for bit.  (The scheme is chosen
-    once per step for the whole group: a branch inside each vehicle's step made
-    the loop twice as slow.)
+    own arithmetic, so its result is the same bit for bit.  (The scheme is a flag
+    tested here, beside each step, where the compiler can hoist it out of the loop;
+    tested inside one step function for both schemes, it made the loop almost
+    three times as slow.)
     """
     s = np.empty((count, 11))
     live = np.ones(count, dtype=np.bool_)
