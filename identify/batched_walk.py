@@ -4,8 +4,8 @@ dynesty's ``RWalkSampler.sample`` walks one live point at a time, calling the
 likelihood once per step. ``walk_together`` runs the queued walks side by side
 instead: each walk keeps the generator dynesty seeds it with and draws its
 proposals as dynesty's ``propose_ball_point`` does (``ball_point``), in the same
-order, so it takes exactly the steps it would take alone; only the likelihood calls are
-gathered, one batch of the engine per round.
+order, so it takes exactly the steps it would take alone; only the likelihood
+calls are gathered, one batch of the engine per round.
 
 Until this module, ``identify.lockstep`` did the gathering with one thread per
 walk. The answers are the same bit for bit; the threads cost more than the
@@ -18,7 +18,9 @@ The loop mirrors ``dynesty.internal_samplers.generic_random_walk`` (dynesty
 ``cube_together`` does the same for ``UnitCubeSampler.sample``, the rejection
 sampling from the whole cube that dynesty runs before its first bound: each
 point keeps drawing from its own generator until it beats the likelihood bound.
-Through the threads it took 1.2 s of a 7.4 s JARI 1 run (288 new points).
+The 288 new points it makes in a JARI 1 run took 1.25-1.40 s through the threads
+and take 0.91-1.19 s batched; most of that is the crashes themselves, drawn from
+the whole prior.
 """
 
 from __future__ import annotations
