@@ -83,16 +83,9 @@ def refine(
     on_evaluation: Callable[[], None] = lambda: None,
 ) -> RefineResult:
     """Minimise eq. (6) from ``start_row`` with Nelder-Mead; keep the best point seen."""
-    search = _Search(space, start_row, start_cost, max_evaluations)
-    while search.unit is not None:
-        if should_stop():
-            search.stop()
-            break
-        rows = space.from_unit(search.unit)
-        search.tell(rows[0], float(penalised_costs(scenario, simulate_cases(scenario, rows,
-                                                                            engine=engine))[0]))
-        on_evaluation()
-    return search.result
+    return refine_lockstep(scenario, space, [(start_row, start_cost)],
+                           max_evaluations=max_evaluations, engine=engine,
+                           should_stop=should_stop, on_evaluation=on_evaluation)[0]  # fmt: skip
 
 
 def refine_lockstep(
@@ -101,17 +94,18 @@ def refine_lockstep(
     starts: list[tuple[np.ndarray, float]],
     *,
     max_evaluations: int,
+    engine: str = "batch",
     should_stop: Callable[[], bool] = lambda: False,
     on_evaluation: Callable[[], None] = lambda: None,
     on_finished: Callable[[int, RefineResult], None] = lambda index, result: None,
 ) -> list[RefineResult]:
-    """``refine`` from every ``(start_row, start_cost)`` at once, on the batch engine.
+    """Nelder-Mead from every ``(start_row, start_cost)`` at once (``refine`` is one start).
 
     The runs advance in lockstep: each round takes the next point of every
     unfinished run and evaluates them in one batch call.  A row's value is a pure
     function of the row (the batch engine advances every case by itself, in the
     same arithmetic, whatever else is in the batch), so every run returns what
-    ``refine`` returns for its start alone; only the wall time changes.
+    it returns alone; only the wall time changes.
     ``on_finished(index, result)`` is called as each run ends, so a finished start
     can be checkpointed before the others end.
     """
@@ -129,7 +123,7 @@ def refine_lockstep(
                 on_finished(index, searches[index].result)
             break
         rows = space.from_unit(np.vstack([searches[index].unit for index in live]))
-        values = penalised_costs(scenario, simulate_cases(scenario, rows, engine="batch"))
+        values = penalised_costs(scenario, simulate_cases(scenario, rows, engine=engine))
         for index, row, value in zip(live, rows, values, strict=True):
             searches[index].tell(row, float(value))
             on_evaluation()

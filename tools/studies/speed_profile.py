@@ -70,11 +70,12 @@ def identification_profile(path: str) -> dict[str, float]:
     set_kernel_threads(cores)
     with kernel_clock() as kernel:
         started = time.perf_counter()
-        refine_lockstep(scenario, found.space, starts,
-                        max_evaluations=found.options.max_evaluations)
+        results = refine_lockstep(scenario, found.space, starts,
+                                  max_evaluations=found.options.max_evaluations)
         wall = time.perf_counter() - started
     set_kernel_threads(None)
     rounds = kernel["calls"]
+    crashes = sum(result.nfev for result in results)
     figures.update({
         "identify_refinement_in_process_wall_s": wall,
         "identify_refinement_rounds": rounds,
@@ -82,7 +83,7 @@ def identification_profile(path: str) -> dict[str, float]:
         "identify_refinement_python_s": wall - kernel["seconds"],
         "identify_refinement_kernel_ms_per_round": 1e3 * kernel["seconds"] / rounds,
         "identify_refinement_python_ms_per_round": 1e3 * (wall - kernel["seconds"]) / rounds,
-        "identify_refinement_steps_per_vehicle": kernel["vehicle_steps"] / (2 * 10 * rounds),
+        "identify_refinement_steps_per_vehicle": kernel["vehicle_steps"] / (2 * crashes),
     })  # fmt: skip
     set_kernel_threads(1)
     with kernel_clock() as kernel:
