@@ -22,7 +22,7 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from sim.batch import set_kernel_threads
+from crashrecon.sim.batch import set_kernel_threads
 
 STOP_GRACE = 10.0  # [s] how long stopped workers may take to hand in their partial results
 

@@ -11,8 +11,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
-
-from sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.conditions import PARAMETER_NAMES
 
 
 @dataclass(frozen=True)

@@ -25,9 +25,8 @@ import math
 
 import numba
 import numpy as np
-
-from sim.settings import INTEGRATORS, RunoutSettings
-from sim.tyres import wheel_force_lean
+from crashrecon.sim.settings import INTEGRATORS, RunoutSettings
+from crashrecon.sim.tyres import wheel_force_lean
 
 _wheel_force = numba.njit(cache=True, inline="always", error_model="numpy")(wheel_force_lean)
 _TRAPEZOID = INTEGRATORS.index("trapezoid")
@@ -198,7 +197,7 @@ def _group_size(vehicles: int, threads: int) -> int:
 
 def run_out_numba(setups, starts, settings: RunoutSettings, threads: int = 1):
     """Every vehicle to rest; ``threads`` > 1 runs the vehicles on that many threads."""
-    from sim.batch import BatchRest
+    from crashrecon.sim.batch import BatchRest
 
     x, y, yaw = (np.array(a, dtype=np.float64) for a in (starts.x, starts.y, starts.yaw))
     n = x.shape[0]

@@ -30,9 +30,8 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
-
-from sim.settings import RunoutSettings
-from sim.tyres import TyreSetup, wheel_force
+from crashrecon.sim.settings import RunoutSettings
+from crashrecon.sim.tyres import TyreSetup, wheel_force
 
 _COMPACT_EVERY = 200  # [steps] how often the numpy kernel drops vehicles at rest
 _PARALLEL_FROM = 8  # [vehicles] smaller batches run serially (thread start-up costs more)
@@ -177,7 +176,7 @@ def warm_up(kernel: str = "auto") -> None:
     if kernel == "auto":
         kernel = "numba" if numba_available() else "numpy"
     if kernel == "numba":
-        from sim._batch_numba import compile_kernels
+        from crashrecon.sim._batch_numba import compile_kernels
 
         compile_kernels()
 
@@ -198,7 +197,7 @@ def run_out_batch(
     if kernel == "auto":
         kernel = "numba" if numba_available() else "numpy"
     if kernel == "numba":
-        from sim._batch_numba import run_out_numba
+        from crashrecon.sim._batch_numba import run_out_numba
 
         count = kernel_threads() if threads is None else threads
         if len(setups) < _PARALLEL_FROM:

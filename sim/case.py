@@ -18,16 +18,15 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
-
-from sim import engine_pymunk
-from sim.batch import BatchSetups, BatchStarts, run_out_batch
-from sim.conditions import PARAMETER_NAMES
-from sim.impact import BodyState, ImpactArrays, collide, crush_energy
-from sim.impact_quantities import ImpactQuantities, impact_quantities, quantities_record
-from sim.scenario import SIDES, Scenario
-from sim.settings import RunoutSettings
-from sim.tyres import TyreSetup
-from sim.vehicle import Vehicle, reference_from_cg
+from crashrecon.sim import engine_pymunk
+from crashrecon.sim.batch import BatchSetups, BatchStarts, run_out_batch
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.impact import BodyState, ImpactArrays, collide, crush_energy
+from crashrecon.sim.impact_quantities import ImpactQuantities, impact_quantities, quantities_record
+from crashrecon.sim.scenario import SIDES, Scenario
+from crashrecon.sim.settings import RunoutSettings
+from crashrecon.sim.tyres import TyreSetup
+from crashrecon.sim.vehicle import Vehicle, reference_from_cg
 
 ENGINES = ("batch", "pymunk")
 COLUMN = {name: i for i, name in enumerate(PARAMETER_NAMES)}

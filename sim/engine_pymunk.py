@@ -18,10 +18,9 @@ import math
 from dataclasses import dataclass, field
 
 import pymunk
-
-from sim.impact import BodyState
-from sim.settings import RunoutSettings
-from sim.tyres import TyreSetup, wheel_rows, wheels_force
+from crashrecon.sim.impact import BodyState
+from crashrecon.sim.settings import RunoutSettings
+from crashrecon.sim.tyres import TyreSetup, wheel_rows, wheels_force
 
 
 @dataclass(frozen=True)

@@ -42,13 +42,12 @@ from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-
-from sim.conditions import PARAMETER_NAMES
-from sim.impact import ImpactArrays, crush_energy, point_velocity
-from sim.scenario import SIDES, Scenario
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.impact import ImpactArrays, crush_energy, point_velocity
+from crashrecon.sim.scenario import SIDES, Scenario
 
 if TYPE_CHECKING:  # sim.case imports this module: no import cycle at run time
-    from sim.case import PreImpact
+    from crashrecon.sim.case import PreImpact
 
 __all__ = [
     "KMH_PER_MS",

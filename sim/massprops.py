@@ -27,7 +27,7 @@ import math
 from dataclasses import replace
 from typing import Literal
 
-from sim.vehicle import MassProperties
+from crashrecon.sim.vehicle import MassProperties
 
 __all__ = [
     "CRUSHED_ENDS",

@@ -32,13 +32,12 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-
-from sim.conditions import PARAMETER_NAMES
-from sim.massprops import CRUSHED_ENDS, crashed_mass_properties
-from sim.scenario_priors import PriorSpec, Uncertainty, read_priors, read_uncertainty
-from sim.scenario_reader import Problem, Reader, ScenarioError
-from sim.settings import RunoutSettings
-from sim.vehicle import WHEELS, MassProperties, Vehicle
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.massprops import CRUSHED_ENDS, crashed_mass_properties
+from crashrecon.sim.scenario_priors import PriorSpec, Uncertainty, read_priors, read_uncertainty
+from crashrecon.sim.scenario_reader import Problem, Reader, ScenarioError
+from crashrecon.sim.settings import RunoutSettings
+from crashrecon.sim.vehicle import WHEELS, MassProperties, Vehicle
 
 __all__ = [
     "EDGE_TOLERANCE",

@@ -1,7 +1,7 @@
 """The statistical part of a scenario: ``priors:`` and ``uncertainty:`` (shared/POSTERIOR.md).
 
 Only the *reading* lives here, like the rest of the format: what a prior or an
-error model *does* (densities, sampling) is ``identify.priors`` and
+error model *does* (densities, sampling) is ``identify.posterior.priors`` and
 ``identify.posterior``.  Both keys are optional:
 
 * ``priors:`` maps parameter names to ``uniform`` (the default: flat on the
@@ -18,10 +18,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.scenario_reader import Reader
 from scipy.special import ndtr
-
-from sim.conditions import PARAMETER_NAMES
-from sim.scenario_reader import Reader
 
 PRIOR_KINDS = ("uniform", "normal")
 DEFAULT_SD_SHARE = 0.5  # [-] default sd as a share of the admissible error

@@ -20,8 +20,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
-from sim.vehicle import WHEELS, MassProperties, Vehicle, wheel_loads
+from crashrecon.sim.vehicle import WHEELS, MassProperties, Vehicle, wheel_loads
 
 
 def wheel_force(vcx, vcy, cos_steer, sin_steer, load, mu, rolling, alpha_max, blocked, v_eps):

@@ -37,8 +37,8 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from sim.scenario import SIDES, Scenario
-from sim.vehicle import MassProperties, Vehicle
+from crashrecon.sim.scenario import SIDES, Scenario
+from crashrecon.sim.vehicle import MassProperties, Vehicle
 
 __all__ = [
     "PARAMETERS",

@@ -23,12 +23,11 @@ from pathlib import Path
 
 import pytest
 import yaml
+from crashrecon.sim.scenario import Scenario, load_scenario
+from crashrecon.sim.vehicle import MassProperties, Vehicle
 from fuzzing import FORMS, OUTCOMES, PROFILE, TALLY
 from schemas import check_outputs_under
 from scipy.stats import chi2
-
-from sim.scenario import Scenario, load_scenario
-from sim.vehicle import MassProperties, Vehicle
 
 DATA = Path(__file__).parent / "data"
 TWIN = DATA / "twin.yaml"
@@ -166,8 +165,7 @@ def report_inputs(tmp_path_factory) -> dict[str, Path]:
     import json
 
     import matplotlib.pyplot as plt
-
-    from tools.cli import main
+    from crashrecon.tools.cli import main
 
     root = tmp_path_factory.mktemp("records")
     folders = {kind: root / kind for kind in ("identify", "replay", "posterior")}

@@ -25,14 +25,13 @@ import matplotlib
 matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from crashrecon.tools.cli import main  # noqa: E402
+from crashrecon.tools.render.animation import CrashFigure, frame_order  # noqa: E402
+from crashrecon.tools.render.motion import LEAD_TIME, frame_times, motion_from_traces  # noqa: E402
+from crashrecon.tools.render.plots import COLOURS  # noqa: E402
 from matplotlib.testing.compare import compare_images  # noqa: E402
 from matplotlib.text import Text  # noqa: E402
 from PIL import Image  # noqa: E402
-
-from tools.cli import main  # noqa: E402
-from tools.render.animation import CrashFigure, frame_order  # noqa: E402
-from tools.render.motion import LEAD_TIME, frame_times, motion_from_traces  # noqa: E402
-from tools.render.plots import COLOURS  # noqa: E402
 
 HERE = Path(__file__).parent
 CASE = HERE / "data" / "twin_case.json"

@@ -17,14 +17,13 @@ import math
 
 import numpy as np
 import pytest
-
-from sim.batch import BatchSetups, BatchStarts, numba_available, run_out_batch
-from sim.case import named_to_row, simulate_cases
-from sim.engine_pymunk import run_out
-from sim.impact import BodyState
-from sim.settings import RunoutSettings
-from sim.tyres import TyreSetup
-from sim.vehicle import WHEELS, MassProperties, Vehicle
+from crashrecon.sim.batch import BatchSetups, BatchStarts, numba_available, run_out_batch
+from crashrecon.sim.case import named_to_row, simulate_cases
+from crashrecon.sim.engine_pymunk import run_out
+from crashrecon.sim.impact import BodyState
+from crashrecon.sim.settings import RunoutSettings
+from crashrecon.sim.tyres import TyreSetup
+from crashrecon.sim.vehicle import WHEELS, MassProperties, Vehicle
 
 SEED = 7
 N_CASES = 200  # two vehicles each

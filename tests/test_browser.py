@@ -16,10 +16,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from crashrecon.tools.cli import main
+from crashrecon.tools.render.plots import COLOURS
 from PIL import Image
-
-from tools.cli import main
-from tools.render.plots import COLOURS
 
 CHROMIUM = os.environ.get("CRASHRECON_CHROMIUM", "/usr/bin/chromium")
 # the flags this machine's closed network needs (no sandbox as root, no background traffic)

@@ -21,8 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from identify.calibration import (
+from crashrecon.identify.checks.calibration import (
     chance_outside_band,
     coverage_band,
     make_twin,
@@ -35,11 +34,11 @@ from identify.calibration import (
     thinned,
     width_scaled_error_spread,
 )
-from identify.priors import TruncatedNormal, Uniform
-from sim.case import simulate_cases
-from sim.conditions import PARAMETER_NAMES
-from sim.scenario import load_scenario
-from tools.cli import main
+from crashrecon.identify.posterior.priors import TruncatedNormal, Uniform
+from crashrecon.sim.case import simulate_cases
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.scenario import load_scenario
+from crashrecon.tools.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 JARI1 = ROOT / "scenarios" / "jari1.yaml"
@@ -308,7 +307,8 @@ def test_dask_scheduler_and_worker_give_the_same_calibration(reference, tmp_path
 
 def test_sigterm_stops_cleanly_and_resume_completes_the_same_calibration(reference, tmp_path):
     out = tmp_path / "stopped"
-    command = [sys.executable, "-m", "tools.cli", "calibrate", str(JARI1), *TINY, "--workers",
+    command = [sys.executable, "-m", "crashrecon.tools.cli",
+               "calibrate", str(JARI1), *TINY, "--workers",
                "1", "--out", str(out)]  # fmt: skip
     process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 120
@@ -361,7 +361,8 @@ def test_bad_scheduler_address_is_a_clear_error(tmp_path, capsys, address, messa
 
 
 def test_bad_scheduler_through_the_real_command_has_no_traceback(tmp_path):
-    done = subprocess.run([sys.executable, "-m", "tools.cli", "calibrate", str(JARI1), *TINY,
+    done = subprocess.run([sys.executable, "-m", "crashrecon.tools.cli",
+                           "calibrate", str(JARI1), *TINY,
                            "--scheduler", "tcp://", "--out", str(tmp_path / "x")], cwd=ROOT,
                           capture_output=True, text=True, timeout=120)  # fmt: skip
     assert done.returncode == 2 and "Traceback" not in done.stderr

@@ -13,12 +13,11 @@ import re
 from pathlib import Path
 
 import pytest
-
-from sim.case import simulate_case
-from sim.massprops import crashed_mass_properties
-from sim.scenario import EDGE_TOLERANCE, ScenarioError, load_scenario
-from sim.vehicle import MassProperties
-from tools.cli import main
+from crashrecon.sim.case import simulate_case
+from crashrecon.sim.massprops import crashed_mass_properties
+from crashrecon.sim.scenario import EDGE_TOLERANCE, ScenarioError, load_scenario
+from crashrecon.sim.vehicle import MassProperties
+from crashrecon.tools.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
 JARI1 = ROOT / "tests" / "data" / "jari1_check_base.yaml"  # frozen copy of scenarios/jari1.yaml

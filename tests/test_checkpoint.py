@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from tools.checkpoint import FileCheckpoint
-from tools.output import UsageError
+from crashrecon.tools.checkpoint import FileCheckpoint
+from crashrecon.tools.output import UsageError
 
 MANIFEST = {"seed": 0, "samples": 256}
 

@@ -1,11 +1,10 @@
-"""identify.diagnostics against arviz itself (the reference the issue names) and closed forms."""
+"""identify.checks.diagnostics against arviz itself (the reference) and closed forms."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from identify.diagnostics import ess_bulk, mcse_median, rhat_rank
+from crashrecon.identify.checks.diagnostics import ess_bulk, mcse_median, rhat_rank
 
 az = pytest.importorskip("arviz")  # in the test extra
 

@@ -1,4 +1,4 @@
-"""The warnings (identify.findings): each fires when it should and stays quiet on a clean case.
+"""The warnings (identify.checks.findings): each fires when it should, quiet on a clean case.
 
 The clean case is the synthetic twin scenario at the middle of its bounds: driven
 straight (velocity along the heading, no yaw rate), lambda 0.4, both vehicles at
@@ -13,8 +13,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
-
-from identify.findings import (
+from crashrecon.identify.checks.findings import (
     CODES,
     THRESHOLDS,
     Finding,
@@ -23,9 +22,9 @@ from identify.findings import (
     scenario_findings,
     unique_findings,
 )
-from sim.case import CaseRecord
-from sim.scenario import load_scenario
-from tools.cli import main
+from crashrecon.sim.case import CaseRecord
+from crashrecon.sim.scenario import load_scenario
+from crashrecon.tools.cli import main
 
 
 def case_of(*, cost: float = 0.5, consistent: bool = True,

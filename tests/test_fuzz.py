@@ -31,15 +31,14 @@ from pathlib import Path
 
 import pytest
 import yaml
+from crashrecon.sim.case import simulate_case
+from crashrecon.sim.scenario import Scenario, ScenarioError, load_scenario, parse_scenario
+from crashrecon.tools.cli import main
 from fuzzing import fuzz_settings, tally
 from hypothesis import event, given
 from hypothesis import strategies as st
 from hypothesis.control import currently_in_test_context
 from schemas import assert_valid_scenario
-
-from sim.case import simulate_case
-from sim.scenario import Scenario, ScenarioError, load_scenario, parse_scenario
-from tools.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
 SEED_FILES = [p for p in sorted((ROOT / "scenarios").glob("jari*.yaml"))] + [
@@ -387,7 +386,7 @@ def test_cli_subprocess_exit_code_2_without_traceback(tmp_path, command):
     for name, text in SUBPROCESS_CASES.items():
         paths.append(tmp_path / name)
         paths[-1].write_text(text, encoding="utf-8")
-    argv = [sys.executable, "-m", "tools.cli", command]
+    argv = [sys.executable, "-m", "crashrecon.tools.cli", command]
     if command == "check":
         runs = [argv + [str(p) for p in paths]]  # every file in one run
     else:

@@ -32,14 +32,13 @@ from pathlib import Path
 
 import pytest
 import yaml
+from crashrecon.tools.cli import COMMANDS, build_parser, main
+from crashrecon.tools.outdir import LOCK_NAME, claim_output_folder
 from fuzzing import form, fuzz_settings, outcome, tally
 from hypothesis import given
 from hypothesis import strategies as st
 from schemas import OUTPUT_NAMES, assert_valid_output
 from test_fuzz import mutated_documents, node_paths, parent_of, values
-
-from tools.cli import COMMANDS, build_parser, main
-from tools.outdir import LOCK_NAME, claim_output_folder
 
 pytestmark = pytest.mark.fuzz
 

@@ -12,16 +12,15 @@ import math
 
 import numpy as np
 import pytest
-
-from identify.driver import IdentifyOptions, identify
-from identify.evidence import EvidenceSet
-from identify.lockstep import run_lockstep
-from identify.pareto import nearest_to_utopia, pareto_front
-from identify.refine import refine, refine_lockstep
-from identify.sample import check_sample_count, sobol_samples
-from identify.space import ParameterSpace
-from sim.case import row_to_named, simulate_case
-from sim.scenario import Pose, load_scenario
+from crashrecon.identify.posterior.lockstep import run_lockstep
+from crashrecon.identify.search.driver import IdentifyOptions, identify
+from crashrecon.identify.search.evidence import EvidenceSet
+from crashrecon.identify.search.pareto import nearest_to_utopia, pareto_front
+from crashrecon.identify.search.refine import refine, refine_lockstep
+from crashrecon.identify.search.sample import check_sample_count, sobol_samples
+from crashrecon.identify.space import ParameterSpace
+from crashrecon.sim.case import row_to_named, simulate_case
+from crashrecon.sim.scenario import Pose, load_scenario
 
 TWIN = "tests/data/twin.yaml"
 

@@ -14,8 +14,7 @@ import math
 
 import numpy as np
 import pytest
-
-from sim.impact import collide
+from crashrecon.sim.impact import collide
 
 SEED = 20240611
 N_RANDOM = 5000

@@ -15,17 +15,22 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
-from sim.case import apply_impact, named_to_row, pre_impact, quantities_of_rows, simulate_case
-from sim.conditions import PARAMETER_NAMES
-from sim.impact_quantities import (
+from crashrecon.sim.case import (
+    apply_impact,
+    named_to_row,
+    pre_impact,
+    quantities_of_rows,
+    simulate_case,
+)
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.impact_quantities import (
     clock_direction,
     impact_quantities,
     quantities_record,
     scalar_columns,
     wrap_pdof,
 )
-from sim.scenario import Pose, Scenario
+from crashrecon.sim.scenario import Pose, Scenario
 
 SEED = 20261216
 
@@ -199,7 +204,7 @@ def test_rows_of_a_batch_match_the_single_case_record(twin):
 
 
 def test_terminal_table_shows_ees_with_crush_data_and_says_so_without(twin):
-    from tools.terminal import impact_table
+    from crashrecon.tools.terminal import impact_table
 
     row = named_to_row(parameters(K_A=8e5, K_B=5e5, V_A=12.0, V_B=6.0))
     scenario = posed(replace(twin, crush={"A": 0.25, "B": 0.15}), (-1.8, 0.0, 0.0),

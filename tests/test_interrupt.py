@@ -6,8 +6,7 @@ import os
 import signal
 
 import pytest
-
-from tools.interrupt import stop_on_signals
+from crashrecon.tools.interrupt import stop_on_signals
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=lambda s: s.name)

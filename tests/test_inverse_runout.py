@@ -1,4 +1,4 @@
-"""The inverse run-out (identify.inverse_runout): twins made by replay, both spin senses,
+"""The inverse run-out (identify.estimates.inverse_runout): twins made by replay, both spin senses,
 an unreachable rest pose."""
 
 from __future__ import annotations
@@ -8,9 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from twins import TWIN, TWIN_CASES, replay_twin
-
-from identify.inverse_runout import (
+from crashrecon.identify.estimates.inverse_runout import (
     POSITION_TOLERANCE,
     YAW_TOLERANCE,
     RunoutProblem,
@@ -18,13 +16,14 @@ from identify.inverse_runout import (
     solve_runout,
     solve_runouts,
 )
-from sim import engine_pymunk
-from sim.case import CaseRecord
-from sim.impact import BodyState
-from sim.scenario import SIDES, Pose, Scenario, load_scenario
-from sim.settings import RunoutSettings
-from sim.tyres import TyreSetup
-from sim.vehicle import WHEELS, G
+from crashrecon.sim import engine_pymunk
+from crashrecon.sim.case import CaseRecord
+from crashrecon.sim.impact import BodyState
+from crashrecon.sim.scenario import SIDES, Pose, Scenario, load_scenario
+from crashrecon.sim.settings import RunoutSettings
+from crashrecon.sim.tyres import TyreSetup
+from crashrecon.sim.vehicle import WHEELS, G
+from twins import TWIN, TWIN_CASES, replay_twin
 
 
 def problem(scenario: Scenario, side: str) -> RunoutProblem:

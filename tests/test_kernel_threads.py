@@ -15,9 +15,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
-from identify.parallel import run_ordered
-from sim.batch import (
+from crashrecon.identify.parallel import run_ordered
+from crashrecon.sim.batch import (
     BatchSetups,
     BatchStarts,
     kernel_threads,
@@ -25,9 +24,9 @@ from sim.batch import (
     run_out_batch,
     set_kernel_threads,
 )
-from sim.settings import RunoutSettings
-from sim.tyres import TyreSetup
-from sim.vehicle import WHEELS
+from crashrecon.sim.settings import RunoutSettings
+from crashrecon.sim.tyres import TyreSetup
+from crashrecon.sim.vehicle import WHEELS
 
 pytestmark = pytest.mark.skipif(not numba_available(), reason="numba is not installed")
 SETTINGS = RunoutSettings(max_time=4.0)

@@ -6,17 +6,16 @@ import doctest
 import json
 import math
 
+import crashrecon.sim.massprops
 import pytest
-
-import sim.massprops
-from sim.massprops import (
+from crashrecon.sim.massprops import (
     box_yaw_inertia,
     crashed_mass_properties,
     crush_cg_shift,
     parallel_axis_inertia,
 )
-from sim.vehicle import MassProperties
-from tools.cli import main
+from crashrecon.sim.vehicle import MassProperties
+from crashrecon.tools.cli import main
 
 # the paper's Section 5.1 vehicle: a mid-size car in a 64 km/h frontal test
 MASS = 1550.0  # [kg]
@@ -57,7 +56,7 @@ def test_cg_shift_matches_paper():
 
 
 def test_module_doctests():
-    assert doctest.testmod(sim.massprops).failed == 0
+    assert doctest.testmod(crashrecon.sim.massprops).failed == 0
 
 
 # --- identities --------------------------------------------------------------

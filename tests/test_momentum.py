@@ -1,5 +1,5 @@
-"""The linear-momentum first estimates (identify.momentum: straight; identify.momentum_runout:
-runout) and ``crashrecon momentum``."""
+"""The linear-momentum first estimates (identify.estimates: ``momentum``, the straight method;
+``runout``) and ``crashrecon momentum``."""
 
 from __future__ import annotations
 
@@ -12,15 +12,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from twins import TWIN_CASES, replay_twin
-
-from identify.momentum import (
+from crashrecon.identify.estimates.bounds import auto_bounds
+from crashrecon.identify.estimates.momentum import (
     DIRECTION_SPREAD_DEG,
     SPEED_SPREAD,
     YAW_RATE_SPREAD,
     MomentumError,
     RunOut,
-    auto_bounds,
     condition_number,
     estimate_momentum,
     friction_work,
@@ -30,13 +28,14 @@ from identify.momentum import (
     solve_momentum,
     wrap_angle,
 )
-from identify.momentum_runout import estimate_runout
-from sim.case import PreImpact, post_impact, simulate_case
-from sim.conditions import PARAMETER_NAMES
-from sim.impact import ImpactArrays, collide
-from sim.scenario import SIDES, Scenario, load_scenario
-from sim.vehicle import WHEELS, G, wheel_loads
-from tools.cli import main
+from crashrecon.identify.estimates.runout import estimate_runout
+from crashrecon.sim.case import PreImpact, post_impact, simulate_case
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.impact import ImpactArrays, collide
+from crashrecon.sim.scenario import SIDES, Scenario, load_scenario
+from crashrecon.sim.vehicle import WHEELS, G, wheel_loads
+from crashrecon.tools.cli import main
+from twins import TWIN_CASES, replay_twin
 
 TWIN = Path(__file__).parent / "data" / "twin.yaml"
 
@@ -637,7 +636,7 @@ def test_command_json_has_the_same_fields(capsys, method):
                                           "--method", method]  # fmt: skip
     for key in ("version", "versions", "seed"):
         record.pop(key)
-    # warnings in the {code, message, value} form of every JSON output (identify.findings)
+    # warnings in the {code, message, value} form of every JSON output (identify.checks.findings)
     warnings = record.pop("warnings")
     assert all(set(w) == {"code", "message", "value"} for w in warnings)
     expected.pop("warnings", None)

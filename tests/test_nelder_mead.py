@@ -1,13 +1,12 @@
-"""identify.nelder_mead against scipy.optimize.minimize(method="Nelder-Mead"), bit for bit."""
+"""identify.search.nelder_mead against scipy.optimize.minimize("Nelder-Mead"), bit for bit."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from crashrecon.identify.search.nelder_mead import MAXFEV_MESSAGE, SUCCESS_MESSAGE, nelder_mead
+from crashrecon.identify.search.refine import initial_simplex
 from scipy.optimize import minimize
-
-from identify.nelder_mead import MAXFEV_MESSAGE, SUCCESS_MESSAGE, nelder_mead
-from identify.refine import initial_simplex
 
 
 def rosenbrock(x: np.ndarray) -> float:

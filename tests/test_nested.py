@@ -1,4 +1,4 @@
-"""The nested sampler (identify.nested) against a brute-force grid of the same posterior.
+"""The nested sampler (identify.posterior.nested) against a brute-force grid of the same posterior.
 
 With every parameter but the two speeds fixed at the truth of test_posterior's noisy twin,
 the posterior is 2-D, and a grid of crashes gives it, and its evidence Z, by plain
@@ -16,13 +16,13 @@ import math
 import numpy as np
 import pytest
 import yaml
+from crashrecon.identify.posterior.likelihood import RestLikelihood
+from crashrecon.identify.posterior.nested import sample_nested
+from crashrecon.identify.posterior.options import NestedOptions
+from crashrecon.identify.posterior.summary import summarise
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.tools.cli import main
 from test_posterior import TRUTH, TWIN, noisy_twin
-
-from identify.nested import sample_nested
-from identify.posterior import RestLikelihood, summarise
-from identify.posterior_options import NestedOptions
-from sim.conditions import PARAMETER_NAMES
-from tools.cli import main
 
 SPEEDS = {"V_A": (10.5, 13.5), "V_B": (5.0, 9.0)}  # [m/s] the 2-D prior: uniform on this box
 SMALL = NestedOptions(live_points=12, walks=20, runs=2, max_runs=4, draws=2000, target_ess=1e9)
@@ -79,9 +79,9 @@ def test_nested_posterior_and_evidence_equal_the_grids(nested, grid):
 
 def test_a_slice_proposal_samples_the_same_grid_posterior(grid):
     # tools/studies/sampler_variants.py compares proposals; dynesty's slice sampler reaches the
-    # engine through identify.lockstep (threads), not walk_together: it must sample the same
+    # engine through posterior.lockstep (threads), not walk_together: it must sample the same
     # posterior, and the default proposal given explicitly must be the default bit for bit
-    from identify.nested import importance_weights, merge_runs, nested_run
+    from crashrecon.identify.posterior.nested import importance_weights, merge_runs, nested_run
 
     scenario = speeds_only()
     # this 2-D posterior is wide enough that dynesty would finish on draws from the whole unit
@@ -191,8 +191,8 @@ def test_bad_nested_options_exit_2_with_a_message(tmp_path, capsys, argv, messag
 
 
 def test_a_calibration_twin_with_the_nested_sampler():
-    from identify.calibration import run_twin
-    from identify.driver import IdentifyOptions
+    from crashrecon.identify.checks.calibration import run_twin
+    from crashrecon.identify.search.driver import IdentifyOptions
 
     scenario = speeds_only()
     twin = run_twin(scenario, 0, 0, dataclasses.replace(SMALL, max_runs=2),
@@ -208,10 +208,9 @@ def test_walks_together_take_dynestys_own_steps():
     # walk_together batches the likelihood calls of the queued walks; each walk must still take
     # exactly the steps of dynesty's RWalkSampler.sample: near a corner most proposals leave the
     # unit cube, and a walk above the highest likelihood never moves (its start re-evaluated)
+    from crashrecon.identify.posterior.batched_walk import walk_together
     from dynesty.internal_samplers import RWalkSampler, SamplerArgument
     from dynesty.utils import LogLikelihood
-
-    from identify.batched_walk import walk_together
 
     def gauss(x):
         return -0.5 * float(np.sum(((x - 0.3) / 0.1) ** 2))
@@ -242,10 +241,9 @@ def test_walks_together_take_dynestys_own_steps():
 def test_cube_draws_together_take_dynestys_own_draws():
     # cube_together batches the rejection sampling dynesty runs before its first bound; each
     # point must still get exactly the draws of UnitCubeSampler.sample from its own generator
+    from crashrecon.identify.posterior.batched_walk import cube_together
     from dynesty.internal_samplers import SamplerArgument, UnitCubeSampler
     from dynesty.utils import LogLikelihood
-
-    from identify.batched_walk import cube_together
 
     def gauss(x):
         return -0.5 * float(np.sum(((x - 0.3) / 0.2) ** 2))
@@ -272,10 +270,9 @@ def test_cube_draws_together_take_dynestys_own_draws():
 def test_ball_point_draws_dynestys_proposals(clustered, periodic):
     # batched_walk's copy of dynesty's propose_ball_point: the same points (or rejections)
     # from generators in the same state, and the generators left in the same state
+    from crashrecon.identify.posterior.batched_walk import ball_point
     from dynesty.internal_samplers import propose_ball_point
     from dynesty.utils import get_random_generator
-
-    from identify.batched_walk import ball_point
 
     rng = np.random.default_rng(9)
     ours, theirs = get_random_generator(77), get_random_generator(77)

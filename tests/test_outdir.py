@@ -16,11 +16,10 @@ import time
 from pathlib import Path
 
 import pytest
-
-from tools import outdir
-from tools.cli import main
-from tools.outdir import LOCK_NAME, claim_output_folder
-from tools.output import UsageError
+from crashrecon.tools import outdir
+from crashrecon.tools.cli import main
+from crashrecon.tools.outdir import LOCK_NAME, claim_output_folder
+from crashrecon.tools.output import UsageError
 
 ROOT = Path(__file__).resolve().parent.parent
 TWIN = ROOT / "tests" / "data" / "twin.yaml"
@@ -53,7 +52,8 @@ def test_out_naming_a_file_is_a_usage_error(tmp_path, capsys, command):
 def test_out_naming_a_file_exits_2_without_traceback_in_a_real_process(tmp_path):
     target = tmp_path / "SOMEFILE"
     target.write_text("")
-    done = subprocess.run([sys.executable, "-m", "tools.cli", *identify_argv(target)], cwd=ROOT,
+    done = subprocess.run([sys.executable, "-m", "crashrecon.tools.cli",
+                           *identify_argv(target)], cwd=ROOT,
                           capture_output=True, text=True, timeout=120)  # fmt: skip
     assert done.returncode == 2
     assert "Traceback" not in done.stderr and f"--out {target}: is a file" in done.stderr
@@ -124,7 +124,7 @@ def test_lock_is_released_when_the_command_fails(tmp_path):
 
 HOLDER = textwrap.dedent("""
     import sys, time
-    from tools.outdir import claim_output_folder
+    from crashrecon.tools.outdir import claim_output_folder
     with claim_output_folder(sys.argv[1], "identify"):
         print("held", flush=True)
         time.sleep(60)
@@ -164,7 +164,8 @@ def test_second_command_on_a_folder_in_use_is_refused_with_its_holder(tmp_path, 
 def test_a_running_identify_refuses_a_second_one(tmp_path, capsys):
     """A real identify process, and a second identify (here in-process) naming its id."""
     out = tmp_path / "run"
-    argv = [sys.executable, "-m", "tools.cli", "identify", str(TWIN), "--samples", "1024",
+    argv = [sys.executable, "-m", "crashrecon.tools.cli",
+            "identify", str(TWIN), "--samples", "1024",
             "--starts", "2", "--max-evaluations", "200", "--workers", "1", "--quiet",
             "--out", str(out)]  # fmt: skip
     first = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,

@@ -39,12 +39,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from crashrecon.sim.scenario import Pose  # noqa: E402
+from crashrecon.tools.render import plots as plot  # noqa: E402
 from matplotlib.image import imread  # noqa: E402
 from matplotlib.testing.compare import compare_images  # noqa: E402
 from matplotlib.text import Text  # noqa: E402
-
-from sim.scenario import Pose  # noqa: E402
-from tools.render import plots as plot  # noqa: E402
 
 HERE = Path(__file__).parent
 CASE = HERE / "data" / "twin_case.json"

@@ -15,26 +15,22 @@ import emcee
 import numpy as np
 import pytest
 import yaml
-
-from identify.posterior import (
+from crashrecon.identify.posterior.emcee_sampler import (
     STRANDED_WINDOW,
-    BoxTransform,
     Chain,
-    PosteriorOptions,
-    RestLikelihood,
-    _two_normal_mixture,
-    error_model_check,
     move_stranded_walkers,
-    sample_posterior,
     stranded_walkers,
-    summarise,
 )
-from identify.priors import JointPrior, TruncatedNormal, Uniform
-from identify.space import ParameterSpace
-from sim.case import named_to_row, simulate_case
-from sim.conditions import PARAMETER_NAMES
-from sim.scenario import Pose, ScenarioError, load_scenario
-from tools.cli import main
+from crashrecon.identify.posterior.likelihood import BoxTransform, RestLikelihood
+from crashrecon.identify.posterior.options import EmceeOptions
+from crashrecon.identify.posterior.priors import JointPrior, TruncatedNormal, Uniform
+from crashrecon.identify.posterior.run import sample_posterior
+from crashrecon.identify.posterior.summary import _two_normal_mixture, error_model_check, summarise
+from crashrecon.identify.space import ParameterSpace
+from crashrecon.sim.case import named_to_row, simulate_case
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.scenario import Pose, ScenarioError, load_scenario
+from crashrecon.tools.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
 TWIN = ROOT / "tests" / "data" / "twin.yaml"
@@ -101,7 +97,8 @@ def test_bad_priors_and_uncertainty_name_key_and_value(twin_document, write_vari
         load_scenario(path)
     assert any(p.key == key and message in p.message for p in caught.value.problems), [
         str(p) for p in caught.value.problems]  # fmt: skip
-    done = subprocess.run([sys.executable, "-m", "tools.cli", "check", str(path)], cwd=ROOT,
+    done = subprocess.run([sys.executable, "-m", "crashrecon.tools.cli",
+                           "check", str(path)], cwd=ROOT,
                           capture_output=True, text=True, timeout=60)  # fmt: skip
     assert done.returncode == 2 and key in done.stdout and str(path) in done.stdout
     assert "Traceback" not in done.stdout + done.stderr
@@ -256,7 +253,7 @@ def test_a_stranded_walker_is_moved_next_to_the_bulk_and_the_warm_up_covers_it()
 
 # ---- sampling ---------------------------------------------------------------------------------
 
-SMALL = PosteriorOptions(draws=1000, walkers=32, seed=0, max_steps=400, sobol_points=1024,
+SMALL = EmceeOptions(draws=1000, walkers=32, seed=0, max_steps=400, sobol_points=1024,
                          target_ess=1e9)  # fmt: skip
 
 
@@ -295,7 +292,7 @@ def test_same_seed_same_draws_whatever_the_workers():
 
 
 def cli(*argv: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "tools.cli", *argv], cwd=ROOT,
+    return subprocess.run([sys.executable, "-m", "crashrecon.tools.cli", *argv], cwd=ROOT,
                           capture_output=True, text=True, timeout=timeout)  # fmt: skip
 
 
@@ -398,7 +395,7 @@ def test_error_model_check_flags_a_correct_model_about_one_time_in_a_hundred():
 
 
 class MemoryCheckpoint:
-    """identify.driver.Checkpoint in a dict: what FileCheckpoint keeps, without files."""
+    """identify.search.driver.Checkpoint in a dict: what FileCheckpoint keeps, without files."""
 
     def __init__(self) -> None:
         self.saved: dict[str, dict] = {}
@@ -412,7 +409,7 @@ class MemoryCheckpoint:
 
 def test_a_stopped_chain_is_saved_and_resumes_to_the_uninterrupted_one():
     scenario = load_scenario(TWIN)
-    options = PosteriorOptions(walkers=24, max_steps=48, block=8, sobol_points=256,
+    options = EmceeOptions(walkers=24, max_steps=48, block=8, sobol_points=256,
                                target_ess=1e9, seed=3)  # fmt: skip
     straight = sample_posterior(scenario, options)
     asked = [0]

@@ -16,8 +16,7 @@ from importlib import metadata
 from pathlib import Path
 
 import pytest
-
-from tools.output import crashrecon_version
+from crashrecon.tools.output import crashrecon_version
 
 ROOT = Path(__file__).resolve().parent.parent
 TWIN = ROOT / "tests" / "data" / "twin.yaml"
@@ -26,7 +25,7 @@ IDENTIFY = ["identify", str(TWIN), "--samples", "256", "--starts", "1", "--max-e
 
 
 def crashrecon(*argv: str) -> subprocess.CompletedProcess:
-    done = subprocess.run([sys.executable, "-m", "tools.cli", *argv], cwd=ROOT,
+    done = subprocess.run([sys.executable, "-m", "crashrecon.tools.cli", *argv], cwd=ROOT,
                           capture_output=True, text=True, timeout=120)  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert "Traceback" not in done.stderr

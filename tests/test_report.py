@@ -14,10 +14,9 @@ from pathlib import Path
 
 import pytest
 from conftest import posterior_record
-
-from tools.cli import main
-from tools.render.inputs import kind_of, load_records
-from tools.render.report import exceedance_text, report_html
+from crashrecon.tools.cli import main
+from crashrecon.tools.render.inputs import kind_of, load_records
+from crashrecon.tools.render.report import exceedance_text, report_html
 
 URL = re.compile(r"(?i)\b(https?|ftp):|//[a-z0-9.-]+\.[a-z]{2,}/")
 
@@ -238,8 +237,8 @@ def test_sensitivity_record_alone_and_beside_identify(report_inputs, tmp_path):
 
 def test_the_terminal_says_when_stranded_walkers_were_moved(report_inputs):
     """The posterior's terminal summary names the warm-up moves and where the kept draws start."""
-    from sim.scenario import load_scenario
-    from tools.commands.posterior import terminal_summary
+    from crashrecon.sim.scenario import load_scenario
+    from crashrecon.tools.commands.posterior import terminal_summary
 
     identified = json.loads((report_inputs["identify"] / "result.json").read_text())
     record = posterior_record(identified)

@@ -20,9 +20,8 @@ import time
 from pathlib import Path
 
 import pytest
-
-from tools import output
-from tools.cli import main
+from crashrecon.tools import output
+from crashrecon.tools.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
 TWIN = ROOT / "tests" / "data" / "twin.yaml"
@@ -32,7 +31,8 @@ PROVENANCE = ("version", "versions", "command_line", "scenario", "scenario_sha25
 
 
 def command(out: Path, *extra: str, workers: int = 1) -> list[str]:
-    return [sys.executable, "-m", "tools.cli", "identify", str(TWIN), *OPTIONS, "--workers",
+    return [sys.executable, "-m", "crashrecon.tools.cli",
+            "identify", str(TWIN), *OPTIONS, "--workers",
             str(workers), "--out", str(out), *extra]  # fmt: skip
 
 

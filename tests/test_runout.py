@@ -12,12 +12,11 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
-from sim.engine_pymunk import run_out
-from sim.impact import BodyState
-from sim.settings import RunoutSettings
-from sim.tyres import TyreSetup, wheel_force
-from sim.vehicle import WHEELS, G
+from crashrecon.sim.engine_pymunk import run_out
+from crashrecon.sim.impact import BodyState
+from crashrecon.sim.settings import RunoutSettings
+from crashrecon.sim.tyres import TyreSetup, wheel_force
+from crashrecon.sim.vehicle import WHEELS, G
 
 
 def run_one(vehicle, start: BodyState, settings: RunoutSettings | None = None):

@@ -13,9 +13,8 @@ import re
 from pathlib import Path
 
 import pytest
-
-from sim.scenario import ScenarioError, load_scenario, parse_scenario
-from sim.settings import RunoutSettings
+from crashrecon.sim.scenario import ScenarioError, load_scenario, parse_scenario
+from crashrecon.sim.settings import RunoutSettings
 
 DELETE = object()
 

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 import yaml
+from crashrecon.tools.cli import main
+from crashrecon.tools.output import SCHEMA_VERSIONS
 from jsonschema import Draft202012Validator
 from schemas import (
     SCHEMA_FOLDER,
@@ -21,9 +23,6 @@ from schemas import (
     check_outputs_under,
     problems,
 )
-
-from tools.cli import main
-from tools.output import SCHEMA_VERSIONS
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = sorted((ROOT / "scenarios").glob("*.yaml")) + sorted((ROOT / "tests" / "data").glob(

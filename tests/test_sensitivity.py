@@ -14,11 +14,10 @@ import math
 import re
 from pathlib import Path
 
+import crashrecon.sim.variation
 import pytest
-
-import sim.variation
-from identify.driver import IdentifyOptions
-from identify.sensitivity import (
+from crashrecon.identify.search.driver import IdentifyOptions
+from crashrecon.identify.search.sensitivity import (
     REPORTED,
     cost_ratio,
     cost_study,
@@ -27,11 +26,11 @@ from identify.sensitivity import (
     reidentify_study,
     study_values,
 )
-from sim.case import simulate_case
-from sim.scenario import load_scenario
-from sim.variation import vary_mass_property
-from sim.vehicle import wheel_loads
-from tools.cli import main
+from crashrecon.sim.case import simulate_case
+from crashrecon.sim.scenario import load_scenario
+from crashrecon.sim.variation import vary_mass_property
+from crashrecon.sim.vehicle import wheel_loads
+from crashrecon.tools.cli import main
 
 TWIN = "tests/data/twin.yaml"
 
@@ -53,7 +52,7 @@ def twin():
 
 
 def test_module_doctests():
-    assert doctest.testmod(sim.variation).failed == 0
+    assert doctest.testmod(crashrecon.sim.variation).failed == 0
 
 
 def test_cg_x_moves_the_cg_forward_in_both_phases_and_nothing_else(twin):
@@ -98,7 +97,7 @@ def test_phase_chooses_the_impulse_or_the_run_out(twin):
 
 
 def test_zero_variation_is_the_scenario_itself(twin):
-    for param in sim.variation.PARAMETERS:
+    for param in crashrecon.sim.variation.PARAMETERS:
         assert vary_mass_property(twin, "B", param, 0.0) == twin
 
 

@@ -16,9 +16,8 @@ import math
 
 import numpy as np
 import pytest
-
-from sim.batch import numba_available
-from sim.tyres import wheel_force, wheel_force_lean
+from crashrecon.sim.batch import numba_available
+from crashrecon.sim.tyres import wheel_force, wheel_force_lean
 
 N = 20000
 

@@ -11,9 +11,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import yaml
-
-from sim.case import CaseRecord, simulate_case
-from sim.scenario import SIDES, Scenario, load_scenario
+from crashrecon.sim.case import CaseRecord, simulate_case
+from crashrecon.sim.scenario import SIDES, Scenario, load_scenario
 
 TWIN = Path(__file__).parent / "data" / "twin.yaml"
 

@@ -14,8 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-from tools.output import UsageError, write_atomic
+from crashrecon.tools.output import UsageError, write_atomic
 
 FOLDER = "checkpoint"
 

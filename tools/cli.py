@@ -10,8 +10,8 @@ import argparse
 import importlib
 import sys
 
-from sim.scenario import ScenarioError
-from tools.output import UsageError, set_command_line
+from crashrecon.sim.scenario import ScenarioError
+from crashrecon.tools.output import UsageError, set_command_line
 
 # each module defines NAME, HELP, add_arguments(parser) and run(args) -> int
 COMMANDS = ("replay", "identify", "posterior", "calibrate", "momentum", "massprops", "sensitivity",
@@ -29,9 +29,9 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS if only is None else (only,):
         try:
-            module = importlib.import_module(f"tools.commands.{name}")
+            module = importlib.import_module(f"crashrecon.tools.commands.{name}")
         except ModuleNotFoundError as exc:
-            if exc.name == f"tools.commands.{name}":
+            if exc.name == f"crashrecon.tools.commands.{name}":
                 continue  # a command not built yet is absent, not broken
             raise
         # help strings are %-formatted by argparse, descriptions are not: escape only the former
@@ -43,7 +43,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 
 
 def version() -> str:
-    from tools.output import crashrecon_version
+    from crashrecon.tools.output import crashrecon_version
 
     return crashrecon_version()
 

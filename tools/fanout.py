@@ -28,7 +28,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from tools.output import UsageError
+from crashrecon.tools.output import UsageError
 
 CONNECT_TIMEOUT = 5.0  # [s] how long a --scheduler address may take to answer
 POLL = 0.5  # [s] how often the main process looks at the stop flag while tasks run
@@ -43,10 +43,10 @@ def stop_requested() -> bool:
 
 def single_threaded() -> None:
     """One kernel thread per worker process, where the batch engine has the setting."""
-    import sim.batch
+    import crashrecon.sim.batch
 
-    if hasattr(sim.batch, "set_kernel_threads"):
-        sim.batch.set_kernel_threads(1)
+    if hasattr(crashrecon.sim.batch, "set_kernel_threads"):
+        crashrecon.sim.batch.set_kernel_threads(1)
 
 
 def _call(function: Callable[[Any], Any], task: Any) -> Any:

@@ -8,7 +8,7 @@ with ``"partial": true`` and exits 130; a second signal aborts at once
 
 Use in a command, one line around the work::
 
-    from tools.interrupt import stop_on_signals
+    from crashrecon.tools.interrupt import stop_on_signals
 
     with stop_on_signals() as stop:          # handlers restored on leaving
         found = identify(..., should_stop=stop)   # stop() is True once asked

@@ -2,7 +2,7 @@
 
 Every command that writes a folder claims it first, in one line::
 
-    from tools.outdir import claim_output_folder
+    from crashrecon.tools.outdir import claim_output_folder
 
     with claim_output_folder(out, "posterior"):   # out: the --out Path
         ...all the work and every write_json / save_figure into out...
@@ -44,7 +44,7 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
-from tools.output import UsageError
+from crashrecon.tools.output import UsageError
 
 __all__ = ["LOCK_NAME", "claim_output_folder", "check_output_folder"]
 

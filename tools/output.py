@@ -29,7 +29,7 @@ def finite_number(text: str, context: str) -> float:
 
 def parameter_assignments(texts: list[str], option: str, example: str = "") -> dict[str, float]:
     """``NAME=VALUE`` texts of ``option`` (e.g. ``--set``) as {parameter: finite value}."""
-    from sim.conditions import PARAMETER_NAMES
+    from crashrecon.sim.conditions import PARAMETER_NAMES
 
     values = {}
     for text in texts:

@@ -1,6 +1,6 @@
 """Progress on stderr through tqdm: one bar per stage, with counts, rate and time left.
 
-The search reports progress as ``progress(stage, done, total)`` calls (identify.driver);
+The search reports progress as ``progress(stage, done, total)`` calls (identify.search.driver);
 this adapter turns them into tqdm bars.  Silent when stderr is not a terminal.
 """
 

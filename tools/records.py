@@ -5,10 +5,10 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 
-from identify.findings import Finding, unique_findings
-from sim.case import CaseRecord
-from sim.scenario import SIDES, Scenario
-from sim.vehicle import WHEELS, Vehicle
+from crashrecon.identify.checks.findings import Finding, unique_findings
+from crashrecon.sim.case import CaseRecord
+from crashrecon.sim.scenario import SIDES, Scenario
+from crashrecon.sim.vehicle import WHEELS, Vehicle
 
 
 def vehicle_record(vehicle: Vehicle, friction: float) -> dict:

@@ -6,9 +6,9 @@ import sys
 from collections.abc import Iterable
 from typing import TextIO
 
-from identify.findings import Finding, unique_findings
-from sim.impact_quantities import SPLIT_BY_CRUSH
-from sim.scenario import SIDES
+from crashrecon.identify.checks.findings import Finding, unique_findings
+from crashrecon.sim.impact_quantities import SPLIT_BY_CRUSH
+from crashrecon.sim.scenario import SIDES
 
 
 def _num(value: float | None, fmt: str) -> str:

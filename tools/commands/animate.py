@@ -6,9 +6,9 @@ import argparse
 import time
 from pathlib import Path
 
-from tools.output import UsageError
-from tools.render.inputs import load_records
-from tools.render.motion import (
+from crashrecon.tools.output import UsageError
+from crashrecon.tools.render.inputs import load_records
+from crashrecon.tools.render.motion import (
     LEAD_TIME,
     MOTION_PREFERENCE,
     conditions,
@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else record.path.parent / "crash.gif"
     if out.suffix.lower() not in (".gif", ".mp4"):
         raise UsageError(f"--out {out}: the movie must end in .gif or .mp4")
-    from tools.render.animation import ffmpeg_path, write_movie
+    from crashrecon.tools.render.animation import ffmpeg_path, write_movie
 
     if out.suffix.lower() == ".mp4":
         ffmpeg_path()  # fail before simulating when the extra is missing

@@ -1,6 +1,6 @@
 """crashrecon calibrate: do the posterior's intervals hold the truth as often as they claim?
 
-Simulation-based calibration (identify.calibration) over N twins, one dask task
+Simulation-based calibration (identify.checks.calibration) over N twins, one dask task
 each (tools.fanout).  Every finished twin is one JSON file in DIR/twins/
 (written atomically), so an interrupted run keeps them and ``--resume``
 computes only the rest; SIGINT / SIGTERM stop cleanly and write a partial
@@ -17,20 +17,20 @@ import time
 from pathlib import Path
 from typing import Any
 
-from identify.posterior_options import NestedOptions, PosteriorOptions
-from sim.conditions import PARAMETER_NAMES
-from sim.scenario import Scenario, load_scenario
-from tools.commands.identify import StopFlag
-from tools.commands.sampler_choice import add_sampler_argument, settle_sampler_options
-from tools.output import UsageError, provenance, read_json, save_figure, write_json
-from tools.progress import ProgressBar
+from crashrecon.identify.posterior.options import EmceeOptions, NestedOptions
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.scenario import Scenario, load_scenario
+from crashrecon.tools.commands.identify import StopFlag
+from crashrecon.tools.commands.sampler_choice import add_sampler_argument, settle_sampler_options
+from crashrecon.tools.output import UsageError, provenance, read_json, save_figure, write_json
+from crashrecon.tools.progress import ProgressBar
 
 NAME = "calibrate"
 HELP = ("Simulation-based calibration of the posterior: N synthetic crashes of known truth, "
         "coverage of the 50/90/95-percent intervals, rank histograms, and the point method's "
         "errors on the same crashes (one dask task per twin).")  # fmt: skip
 TWINS_FOLDER = "twins"
-_POSTERIOR = PosteriorOptions()
+_POSTERIOR = EmceeOptions()
 _NESTED = NestedOptions()
 DEFAULTS = {"draws": _POSTERIOR.draws, "target_ess": _POSTERIOR.target_ess,
             "identify_samples": 4096, "identify_evaluations": 800}  # fmt: skip
@@ -126,8 +126,8 @@ def check_options(args: argparse.Namespace) -> None:
 
 def twin_task(task: tuple) -> dict[str, Any] | None:
     """One twin, from everything it needs; a module-level function, sent by reference."""
-    from identify.calibration import run_twin
-    from tools.fanout import stop_requested
+    from crashrecon.identify.checks.calibration import run_twin
+    from crashrecon.tools.fanout import stop_requested
 
     scenario, i, seed, options, identify_options = task
     return run_twin(scenario, i, seed, options, identify_options, should_stop=stop_requested)
@@ -141,7 +141,7 @@ class TwinStore:
 
     def __init__(self, out: Path, manifest: dict[str, Any], *, resume: bool,
                  restart: bool) -> None:  # fmt: skip
-        from tools.checkpoint import claim_folder
+        from crashrecon.tools.checkpoint import claim_folder
 
         self.folder = out / TWINS_FOLDER
         claim_folder(self.folder, manifest, resume=resume, restart=restart,
@@ -166,10 +166,10 @@ class TwinStore:
 
 
 def run(args: argparse.Namespace) -> int:
-    from identify.calibration import CalibrationError, summarise_calibration
-    from identify.driver import IdentifyOptions
-    from identify.posterior import SAMPLER_REVISION
-    from tools.fanout import fan_out
+    from crashrecon.identify.checks.calibration import CalibrationError, summarise_calibration
+    from crashrecon.identify.posterior.emcee_sampler import SAMPLER_REVISION
+    from crashrecon.identify.search.driver import IdentifyOptions
+    from crashrecon.tools.fanout import fan_out
 
     check_options(args)
     scenario = load_scenario(args.scenario)
@@ -178,21 +178,21 @@ def run(args: argparse.Namespace) -> int:
     if scenario.uncertainty is None:
         raise UsageError(f"{args.scenario}: the scenario has no error model (uncertainty)")
     if args.scheduler is not None:
-        from tools.fanout import probe_scheduler
+        from crashrecon.tools.fanout import probe_scheduler
 
         probe_scheduler(args.scheduler)  # a bad address fails here, before any file is written
     workers = args.workers or os.cpu_count() or 1
     out = Path(args.out) if args.out else Path("out") / f"{Path(args.scenario).stem}-calibration"
-    options: PosteriorOptions | NestedOptions
+    options: EmceeOptions | NestedOptions
     if args.sampler == "nested":
-        from identify.nested import NESTED_REVISION
+        from crashrecon.identify.posterior.nested import NESTED_REVISION
 
         options = NestedOptions(draws=args.draws, live_points=args.live_points,
                                 max_runs=args.max_runs, seed=args.seed, workers=1,
                                 target_ess=args.target_ess)  # fmt: skip
         revision = {"posterior_nested_revision": NESTED_REVISION}
     else:
-        options = PosteriorOptions(draws=args.draws, walkers=args.walkers, seed=args.seed,
+        options = EmceeOptions(draws=args.draws, walkers=args.walkers, seed=args.seed,
                                    workers=1, target_ess=args.target_ess,
                                    max_steps=args.max_steps,
                                    sobol_points=args.sobol_points)  # fmt: skip
@@ -278,8 +278,8 @@ def _options_dict(options: Any) -> dict[str, Any]:
 
 
 def write_outputs(out: Path, scenario: Scenario, record: dict) -> None:
-    from tools.render import plots
-    from tools.render.calibration_plots import calibration_figure
+    from crashrecon.tools.render import plots
+    from crashrecon.tools.render.calibration_plots import calibration_figure
 
     write_json(out / "calibration.json", record)
     if record["twins_done"]:
@@ -298,7 +298,10 @@ def coverage_cells(parameter: dict, twins: int, marks: dict[str, str]) -> list[s
 
 
 def terminal_summary(scenario: Scenario, record: dict, out: Path) -> str:
-    from identify.calibration import OVERCONFIDENT, TOO_WIDE  # loaded by the run already
+    from crashrecon.identify.checks.calibration import (  # loaded by the run already
+        OVERCONFIDENT,
+        TOO_WIDE,
+    )
 
     cal = record["calibration"]
     n = record["twins_done"]

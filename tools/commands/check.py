@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import argparse
 
-from sim.conditions import PARAMETER_NAMES
-from sim.scenario import Scenario, ScenarioError, load_scenario
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.scenario import Scenario, ScenarioError, load_scenario
 
 NAME = "check"
 HELP = "Validate scenario files (types, keys, physical plausibility) without running them."

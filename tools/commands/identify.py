@@ -8,20 +8,20 @@ import os
 import sys
 from pathlib import Path
 
-from identify.driver import Identification, IdentifyOptions, identify
-from identify.findings import Finding, findings_for, scenario_findings
-from identify.sample import check_sample_count
-from sim.case import row_to_named, simulate_case, simulate_cases
-from sim.conditions import PARAMETER_NAMES
-from sim.scenario import Scenario, load_scenario
-from tools.checkpoint import FileCheckpoint
-from tools.interrupt import StopFlag, stop_on_signals
-from tools.outdir import claim_output_folder
-from tools.output import UsageError, provenance, save_figure, write_json
-from tools.progress import ProgressBar
-from tools.records import case_record, warnings_record
-from tools.render import plots as plot
-from tools.terminal import impact_table, print_findings
+from crashrecon.identify.checks.findings import Finding, findings_for, scenario_findings
+from crashrecon.identify.search.driver import Identification, IdentifyOptions, identify
+from crashrecon.identify.search.sample import check_sample_count
+from crashrecon.sim.case import row_to_named, simulate_case, simulate_cases
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.scenario import Scenario, load_scenario
+from crashrecon.tools.checkpoint import FileCheckpoint
+from crashrecon.tools.interrupt import StopFlag, stop_on_signals
+from crashrecon.tools.outdir import claim_output_folder
+from crashrecon.tools.output import UsageError, provenance, save_figure, write_json
+from crashrecon.tools.progress import ProgressBar
+from crashrecon.tools.records import case_record, warnings_record
+from crashrecon.tools.render import plots as plot
+from crashrecon.tools.terminal import impact_table, print_findings
 
 NAME = "identify"
 HELP = ("Identify pre-impact speeds, directions, yaw rates and impact parameters from rest "
@@ -75,7 +75,8 @@ def choose_bounds(scenario: Scenario, mode: str) -> tuple[dict, dict]:
     """The bounds of the search and where each came from."""
     if mode == "scenario":
         return dict(scenario.bounds), {name: "scenario" for name in PARAMETER_NAMES}
-    from identify.momentum import MomentumError, auto_bounds
+    from crashrecon.identify.estimates.bounds import auto_bounds
+    from crashrecon.identify.estimates.momentum import MomentumError
 
     try:
         return auto_bounds(scenario)
@@ -159,7 +160,7 @@ def _range(ev: dict, name: str) -> str:
 def confirm_and_record(scenario: Scenario, found: Identification, bounds: dict,
                        bounds_source: dict) -> tuple[dict, list, list[Finding]]:  # fmt: skip
     """Re-simulate the winners with pymunk (the reference) and build result.json; the
-    findings about the answer (identify.findings) are in it under ``warnings`` too."""
+    findings about the answer (identify.checks.findings) are in it under ``warnings`` too."""
     best = row_to_named(found.best_row)
     confirmed = simulate_case(scenario, best, engine="pymunk")
     batch = simulate_cases(scenario, found.best_row, engine="batch")

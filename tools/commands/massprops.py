@@ -6,14 +6,14 @@ import argparse
 import json
 import math
 
-from sim.massprops import (
+from crashrecon.sim.massprops import (
     CRUSHED_ENDS,
     DEFAULT_SHIFT_PER_CRUSH,
     box_yaw_inertia,
     crashed_mass_properties,
 )
-from sim.vehicle import MassProperties
-from tools.output import UsageError, provenance
+from crashrecon.sim.vehicle import MassProperties
+from crashrecon.tools.output import UsageError, provenance
 
 NAME = "massprops"
 HELP = ("Estimate the yaw inertia of a vehicle as a box (paper eq. (7)) and how crush "

@@ -1,8 +1,8 @@
 """crashrecon momentum: the linear-momentum first estimate of the pre-impact speeds.
 
 ``--method runout`` (the default) solves each vehicle's post-impact velocity from
-its rest pose with the run-out model (identify.momentum_runout) and prints the
-``straight`` method (identify.momentum) beside it; ``--method straight`` prints
+its rest pose with the run-out model (identify.estimates.runout) and prints the
+``straight`` method (identify.estimates.momentum) beside it; ``--method straight`` prints
 the straight method alone, as before.
 """
 
@@ -13,12 +13,21 @@ import json
 import math
 import sys
 
-from identify.findings import Finding, scenario_findings
-from identify.momentum import MAX_CONDITION, MomentumError, MomentumEstimate, estimate_momentum
-from identify.momentum_runout import RunoutEstimate, describe_alternatives, estimate_runout
-from sim.scenario import SIDES, load_scenario
-from tools.output import UsageError, provenance
-from tools.records import warnings_record
+from crashrecon.identify.checks.findings import Finding, scenario_findings
+from crashrecon.identify.estimates.momentum import (
+    MAX_CONDITION,
+    MomentumError,
+    MomentumEstimate,
+    estimate_momentum,
+)
+from crashrecon.identify.estimates.runout import (
+    RunoutEstimate,
+    describe_alternatives,
+    estimate_runout,
+)
+from crashrecon.sim.scenario import SIDES, load_scenario
+from crashrecon.tools.output import UsageError, provenance
+from crashrecon.tools.records import warnings_record
 
 NAME = "momentum"
 HELP = (

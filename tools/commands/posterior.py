@@ -11,17 +11,16 @@ import sys
 from pathlib import Path
 
 import numpy as np
-
-from identify.posterior_options import NestedOptions, PosteriorOptions
-from identify.sample import check_sample_count
-from sim.conditions import PARAMETER_NAMES, PARAMETER_UNITS
-from sim.scenario import Scenario, load_scenario
-from tools.checkpoint import FileCheckpoint
-from tools.commands.identify import choose_bounds
-from tools.commands.sampler_choice import add_sampler_argument, settle_sampler_options
-from tools.interrupt import stop_on_signals
-from tools.outdir import claim_output_folder
-from tools.output import (
+from crashrecon.identify.posterior.options import EmceeOptions, NestedOptions
+from crashrecon.identify.search.sample import check_sample_count
+from crashrecon.sim.conditions import PARAMETER_NAMES, PARAMETER_UNITS
+from crashrecon.sim.scenario import Scenario, load_scenario
+from crashrecon.tools.checkpoint import FileCheckpoint
+from crashrecon.tools.commands.identify import choose_bounds
+from crashrecon.tools.commands.sampler_choice import add_sampler_argument, settle_sampler_options
+from crashrecon.tools.interrupt import stop_on_signals
+from crashrecon.tools.outdir import claim_output_folder
+from crashrecon.tools.output import (
     UsageError,
     parameter_assignments,
     provenance,
@@ -30,13 +29,13 @@ from tools.output import (
     write_atomic,
     write_json,
 )
-from tools.progress import ProgressBar
-from tools.terminal import print_findings
+from crashrecon.tools.progress import ProgressBar
+from crashrecon.tools.terminal import print_findings
 
 NAME = "posterior"
 HELP = ("Sample the posterior distribution of the pre-impact conditions given the rest poses: "
         "medians, 90-percent intervals, probabilities, diagnostics and a fit check.")
-_DEFAULT = PosteriorOptions()
+_DEFAULT = EmceeOptions()
 _NESTED = NestedOptions()
 DEFAULTS = {"draws": _DEFAULT.draws, "target_ess": _DEFAULT.target_ess}
 OWN_OPTIONS = {
@@ -122,7 +121,7 @@ def check_options(args: argparse.Namespace) -> None:
 
 def seed_rows_from(path: str, scenario: Scenario) -> np.ndarray:
     """The answer and every refined start of an identification's result.json, as rows."""
-    from tools.commands.replay import parameters_from_result
+    from crashrecon.tools.commands.replay import parameters_from_result
 
     data = read_json(path)
     rows = [parameters_from_result(path, scenario.sha256)]
@@ -150,13 +149,15 @@ def run(args: argparse.Namespace) -> int:
 
 
 def sampler_options(args, scenario: Scenario, bounds: dict,
-                    seed_rows) -> tuple[PosteriorOptions | NestedOptions, dict]:  # fmt: skip
+                    seed_rows) -> tuple[EmceeOptions | NestedOptions, dict]:  # fmt: skip
     """The chosen sampler's options and the checkpoint's manifest (what a resume must match)."""
     common = {"command": "posterior", "scenario_sha256": scenario.sha256,
               "bounds": {k: list(v) for k, v in bounds.items()}, "seed": args.seed,
               "settings": scenario.settings.to_dict()}  # fmt: skip
     if args.sampler == "nested":
-        from identify.nested import NESTED_REVISION  # after the checks: bad input fails fast
+        from crashrecon.identify.posterior.nested import (
+            NESTED_REVISION,  # after the checks: bad input fails fast
+        )
 
         nested = NestedOptions(draws=args.draws, live_points=args.live_points, walks=args.walks,
                                max_runs=args.max_runs, seed=args.seed, workers=args.workers,
@@ -164,9 +165,9 @@ def sampler_options(args, scenario: Scenario, bounds: dict,
         return nested, {**common, "sampler": nested.sampler, "nested_revision": NESTED_REVISION,
                         "live_points": nested.live_points, "walks": nested.walks,
                         "runs": nested.runs}  # fmt: skip
-    from identify.posterior import SAMPLER_REVISION
+    from crashrecon.identify.posterior.emcee_sampler import SAMPLER_REVISION
 
-    options = PosteriorOptions(draws=args.draws, walkers=args.walkers, seed=args.seed,
+    options = EmceeOptions(draws=args.draws, walkers=args.walkers, seed=args.seed,
                                workers=args.workers, target_ess=args.target_ess,
                                max_steps=args.max_steps,
                                sobol_points=args.start_points)  # fmt: skip
@@ -175,7 +176,7 @@ def sampler_options(args, scenario: Scenario, bounds: dict,
                      "seed_rows": None if seed_rows is None else seed_rows.tolist()}  # fmt: skip
 
 
-def options_record(options: PosteriorOptions | NestedOptions, from_result: str | None) -> dict:
+def options_record(options: EmceeOptions | NestedOptions, from_result: str | None) -> dict:
     if isinstance(options, NestedOptions):
         return {"sampler": "nested", "draws": options.draws, "live_points": options.live_points,
                 "walks": options.walks, "runs": options.runs, "max_runs": options.max_runs,
@@ -189,25 +190,16 @@ def options_record(options: PosteriorOptions | NestedOptions, from_result: str |
 
 def sample_and_write(args, scenario, options, bounds, bounds_source, seed_rows, questions,
                      manifest, out: Path, stop) -> int:  # fmt: skip
-    from identify.posterior import (
-        PosteriorError,
-        impact_summary,
-        sample_posterior,
-        summarise,
-    )
+    from crashrecon.identify.posterior.likelihood import PosteriorError
+    from crashrecon.identify.posterior.run import sample_posterior
+    from crashrecon.identify.posterior.summary import impact_summary, summarise
 
     checkpoint = FileCheckpoint(out, manifest, resume=args.resume, restart=args.restart)
     bar = ProgressBar(enabled=False if args.quiet else None)
     try:
-        if isinstance(options, NestedOptions):
-            from identify.nested import sample_nested
-
-            posterior = sample_nested(scenario, options, bounds=bounds, should_stop=stop,
-                                      progress=bar, checkpoint=checkpoint)  # fmt: skip
-        else:
-            posterior = sample_posterior(scenario, options, bounds=bounds, seed_rows=seed_rows,
-                                         should_stop=stop, progress=bar,
-                                         checkpoint=checkpoint)  # fmt: skip
+        posterior = sample_posterior(scenario, options, bounds=bounds, seed_rows=seed_rows,
+                                     should_stop=stop, progress=bar,
+                                     checkpoint=checkpoint)  # fmt: skip
     except PosteriorError as exc:
         raise UsageError(f"{args.scenario}: {exc}") from None
     finally:
@@ -248,11 +240,11 @@ def sample_and_write(args, scenario, options, bounds, bounds_source, seed_rows, 
 def representative_case(scenario: Scenario, posterior, bounds: dict,
                         summary: dict) -> tuple[dict | None, list]:  # fmt: skip
     """The draw of highest posterior density, re-simulated with pymunk, and the warnings:
-    those of that case (identify.findings) and the posterior's own (convergence, fit,
+    those of that case (identify.checks.findings) and the posterior's own (convergence, fit,
     clusters)."""
-    from identify.findings import Finding, findings_for, scenario_findings
-    from identify.posterior import representative_draw
-    from sim.case import row_to_named, simulate_case
+    from crashrecon.identify.checks.findings import Finding, findings_for, scenario_findings
+    from crashrecon.identify.posterior.summary import representative_draw
+    from crashrecon.sim.case import row_to_named, simulate_case
 
     findings = list(scenario_findings(scenario))
     diagnostics, fit = summary["diagnostics"], summary["fit"]
@@ -281,7 +273,7 @@ def representative_case(scenario: Scenario, posterior, bounds: dict,
 
 
 def draws_csv(posterior) -> bytes:
-    from identify.posterior import ERROR_COLUMNS
+    from crashrecon.identify.posterior.likelihood import ERROR_COLUMNS
 
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
@@ -292,8 +284,8 @@ def draws_csv(posterior) -> bytes:
 
 
 def write_outputs(out: Path, scenario: Scenario, posterior, record: dict) -> None:
-    from tools.render import plots
-    from tools.render.posterior_plots import corner_figure, rest_cloud_figure
+    from crashrecon.tools.render import plots
+    from crashrecon.tools.render.posterior_plots import corner_figure, rest_cloud_figure
 
     partial = " (partial)" if posterior.partial else ""
     write_atomic(out / "draws.csv", draws_csv(posterior))

@@ -7,12 +7,12 @@ import math
 import sys
 from pathlib import Path
 
-from identify.findings import findings_for, outside_bounds, scenario_findings
-from sim.case import simulate_case
-from sim.conditions import PARAMETER_NAMES
-from sim.scenario import load_scenario
-from tools.outdir import claim_output_folder
-from tools.output import (
+from crashrecon.identify.checks.findings import findings_for, outside_bounds, scenario_findings
+from crashrecon.sim.case import simulate_case
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.scenario import load_scenario
+from crashrecon.tools.outdir import claim_output_folder
+from crashrecon.tools.output import (
     UsageError,
     check_schema,
     parameter_assignments,
@@ -21,9 +21,9 @@ from tools.output import (
     save_figure,
     write_json,
 )
-from tools.records import case_record, warnings_record
-from tools.render import plots as plot
-from tools.terminal import impact_table, print_findings
+from crashrecon.tools.records import case_record, warnings_record
+from crashrecon.tools.render import plots as plot
+from crashrecon.tools.terminal import impact_table, print_findings
 
 NAME = "replay"
 HELP = "Simulate one case (impulse, run-out to rest) and write replay.json and replay.png."

@@ -7,8 +7,8 @@ import shlex
 import time
 from pathlib import Path
 
-from tools.output import provenance, write_atomic
-from tools.render.inputs import load_records
+from crashrecon.tools.output import provenance, write_atomic
+from crashrecon.tools.render.inputs import load_records
 
 NAME = "report"
 HELP = ("One self-contained HTML page (the answer, the case, the method, the figures, the crash "
@@ -30,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
     first = Path(args.paths[0])
     out = Path(args.out) if args.out else (first if first.is_dir() else first.parent) / (
         "report.html")
-    from tools.render.report import report_html
+    from crashrecon.tools.render.report import report_html
 
     command = shlex.join(provenance(scenario_path=None, scenario_sha256=None)["command_line"])
     html = report_html(records, report_command=command)

@@ -13,12 +13,12 @@ import argparse
 from collections.abc import Mapping
 from typing import Any
 
-from tools.output import UsageError
+from crashrecon.tools.output import UsageError
 
 SAMPLERS = ("nested", "emcee")
 DEFAULT_SAMPLER = "nested"
 SAMPLER_HELP = ("nested (default): independent dynesty runs, merged and checked against each "
-                "other, with the evidence log Z (identify.nested); emcee: an ensemble MCMC "
+                "other, with the evidence log Z (posterior.nested); emcee: an ensemble MCMC "
                 "chain (identify.posterior)")  # fmt: skip
 
 

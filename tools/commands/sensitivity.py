@@ -1,6 +1,6 @@
 """crashrecon sensitivity: how a wrong CG location or yaw inertia corrupts a reconstruction.
 
-The paper's Section 5 as a command (``identify.sensitivity`` does the work):
+The paper's Section 5 as a command (``identify.search.sensitivity`` does the work):
 
 * without ``--reidentify`` (Tables 4, 5, 7): the reference solution's
   pre-impact conditions are run again with one mass property of one vehicle
@@ -29,10 +29,10 @@ import re
 import sys
 from pathlib import Path
 
-from identify.driver import IdentifyOptions, identify
-from identify.findings import findings_for, scenario_findings
-from identify.sample import check_sample_count
-from identify.sensitivity import (
+from crashrecon.identify.checks.findings import findings_for, scenario_findings
+from crashrecon.identify.search.driver import IdentifyOptions, identify
+from crashrecon.identify.search.sample import check_sample_count
+from crashrecon.identify.search.sensitivity import (
     REPORTED,
     CostRow,
     CostStudy,
@@ -42,13 +42,13 @@ from identify.sensitivity import (
     reference_case,
     reidentify_study,
 )
-from sim.case import row_to_named
-from sim.conditions import PARAMETER_NAMES
-from sim.scenario import SIDES, Scenario, load_scenario
-from sim.variation import PARAMETERS, PHASES, format_variation, vary_mass_property
-from tools.interrupt import stop_on_signals
-from tools.outdir import claim_output_folder
-from tools.output import (
+from crashrecon.sim.case import row_to_named
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.scenario import SIDES, Scenario, load_scenario
+from crashrecon.sim.variation import PARAMETERS, PHASES, format_variation, vary_mass_property
+from crashrecon.tools.interrupt import stop_on_signals
+from crashrecon.tools.outdir import claim_output_folder
+from crashrecon.tools.output import (
     UsageError,
     finite_number,
     provenance,
@@ -57,9 +57,9 @@ from tools.output import (
     write_atomic,
     write_json,
 )
-from tools.records import warnings_record
-from tools.render import plots as plot
-from tools.terminal import print_findings
+from crashrecon.tools.records import warnings_record
+from crashrecon.tools.render import plots as plot
+from crashrecon.tools.terminal import print_findings
 
 NAME = "sensitivity"
 HELP = ("Change the CG location or yaw inertia of one vehicle and show how the reconstruction "
@@ -166,7 +166,7 @@ def check_variations(scenario: Scenario, args: argparse.Namespace, values: list[
 
 def read_reference(path: str, scenario: Scenario) -> dict:
     """Parameters, options and bounds of a result.json; missing parameters: ``UsageError``."""
-    from tools.commands.replay import parameters_from_result
+    from crashrecon.tools.commands.replay import parameters_from_result
 
     parameters = parameters_from_result(path)
     data = read_json(path)
@@ -213,7 +213,7 @@ def identify_reference(scenario: Scenario, args: argparse.Namespace, bounds: dic
                        bounds_source: dict, options: IdentifyOptions, out: Path,
                        stop, bar) -> dict[str, float]:  # fmt: skip
     """Identify the unvaried case first and write it like crashrecon identify does."""
-    from tools.commands.identify import confirm_and_record
+    from crashrecon.tools.commands.identify import confirm_and_record
 
     if not args.quiet:
         print(f"{scenario.name}: identifying the reference solution", file=sys.stderr)
@@ -369,8 +369,8 @@ def write_pictures(study: CostStudy | ReidentifyStudy, scenario: Scenario, out: 
 
 
 def run(args: argparse.Namespace) -> int:
-    from tools.commands.identify import choose_bounds
-    from tools.progress import ProgressBar
+    from crashrecon.tools.commands.identify import choose_bounds
+    from crashrecon.tools.progress import ProgressBar
 
     values = check_arguments(args)
     scenario = load_scenario(args.scenario)
@@ -426,7 +426,7 @@ def run(args: argparse.Namespace) -> int:
         record["scenario_name"] = scenario.name
         record["reference_source"] = args.from_result or str(out / "reference" / "result.json")
         record["interrupted_by"] = stop.signal_name or None
-        # the findings about the reference solution (identify.findings), e.g. near a bound
+        # the findings about the reference solution (identify.checks.findings), e.g. near a bound
         findings = findings_for(scenario, study.reference.parameters, bounds,
                                 study.reference.case)  # fmt: skip
         record["warnings"] = warnings_record([*scenario_findings(scenario), *findings])

@@ -22,12 +22,11 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from crashrecon.sim.scenario import SIDES  # noqa: E402
+from crashrecon.tools.output import UsageError, write_atomic  # noqa: E402
+from crashrecon.tools.render.motion import APPROACH_NOTE, HOLD_TIME, Motion, extent  # noqa: E402
+from crashrecon.tools.render.plots import COLOURS, outline_world  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
-
-from sim.scenario import SIDES  # noqa: E402
-from tools.output import UsageError, write_atomic  # noqa: E402
-from tools.render.motion import APPROACH_NOTE, HOLD_TIME, Motion, extent  # noqa: E402
-from tools.render.plots import COLOURS, outline_world  # noqa: E402
 
 FIGURE_SIZE = (6.4, 5.6)  # [in]
 

@@ -9,10 +9,9 @@ one bin's count for uniform ranks (binomial), as in their Fig. 1.
 from __future__ import annotations
 
 import numpy as np
+from crashrecon.sim.conditions import PARAMETER_UNITS
+from crashrecon.tools.render.plots import plt
 from scipy.stats import binom
-
-from sim.conditions import PARAMETER_UNITS
-from tools.render.plots import plt
 
 HISTOGRAM_PARAMETERS = ("V_A", "V_B", "dir_A_deg", "f_A")  # the speeds and two more
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from tools.output import UsageError, read_json
+from crashrecon.tools.output import UsageError, read_json
 
 # file names each command writes, in the order the report shows them
 RECORD_FILES = {

@@ -17,11 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import yaml
-
-from sim.case import named_to_row, pre_impact, simulate_case
-from sim.conditions import PARAMETER_NAMES
-from sim.scenario import SIDES, Scenario, ScenarioError, parse_scenario
-from tools.output import UsageError
+from crashrecon.sim.case import named_to_row, pre_impact, simulate_case
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.scenario import SIDES, Scenario, ScenarioError, parse_scenario
+from crashrecon.tools.output import UsageError
 
 LEAD_TIME = 0.5  # [s] of extrapolated approach shown before the impact
 HOLD_TIME = 1.0  # [s] the rest poses stay on screen at the end of a loop

@@ -13,9 +13,9 @@ import math
 from html import escape
 from importlib import resources
 
-from sim.scenario import SIDES
-from tools.render.motion import APPROACH_NOTE, Motion, extent
-from tools.render.plots import COLOURS, outline_world
+from crashrecon.sim.scenario import SIDES
+from crashrecon.tools.render.motion import APPROACH_NOTE, Motion, extent
+from crashrecon.tools.render.plots import COLOURS, outline_world
 
 WIDTH_PX = 640  # [px] of the drawing on screen
 
@@ -120,4 +120,4 @@ tolerance rectangles (&#177;{tol:g} m), faint outlines the poses at impact.
 </figure>"""
 
 
-PLAYER_SCRIPT = resources.files("tools.render").joinpath("player.js").read_text("utf-8")
+PLAYER_SCRIPT = resources.files("crashrecon.tools.render").joinpath("player.js").read_text("utf-8")

@@ -11,10 +11,9 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from crashrecon.sim.scenario import SIDES, Scenario  # noqa: E402
+from crashrecon.sim.vehicle import Vehicle  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
-
-from sim.scenario import SIDES, Scenario  # noqa: E402
-from sim.vehicle import Vehicle  # noqa: E402
 
 COLOURS = {"A": "#1f5fbf", "B": "#c0392b"}
 INTERMEDIATE_OUTLINES = 4

@@ -7,11 +7,10 @@ Off-screen (Agg, set by ``tools.render.plots``).  The corner plot is the
 from __future__ import annotations
 
 import numpy as np
+from crashrecon.sim.conditions import PARAMETER_NAMES, PARAMETER_UNITS
+from crashrecon.sim.scenario import SIDES, Scenario
+from crashrecon.tools.render.plots import COLOURS, finish_axes, outline_world, plt
 from matplotlib.patches import Polygon
-
-from sim.conditions import PARAMETER_NAMES, PARAMETER_UNITS
-from sim.scenario import SIDES, Scenario
-from tools.render.plots import COLOURS, finish_axes, outline_world, plt
 
 SPEEDS_FIRST = ("V_A", "V_B")
 CLOUD_DRAWS = 300  # [-] rest poses drawn in the cloud picture

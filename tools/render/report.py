@@ -16,15 +16,21 @@ from collections.abc import Callable, Iterable, Mapping
 from html import escape
 from importlib import resources
 
-from sim.conditions import PARAMETER_NAMES, PARAMETER_UNITS
-from sim.scenario import SIDES, Scenario
-from tools.output import UsageError
-from tools.records import vehicle_record
-from tools.render.inputs import Record
-from tools.render.motion import MOTION_PREFERENCE, Motion, conditions, scenario_of, simulate_motion
-from tools.render.player import PLAYER_SCRIPT, player_html
+from crashrecon.sim.conditions import PARAMETER_NAMES, PARAMETER_UNITS
+from crashrecon.sim.scenario import SIDES, Scenario
+from crashrecon.tools.output import UsageError
+from crashrecon.tools.records import vehicle_record
+from crashrecon.tools.render.inputs import Record
+from crashrecon.tools.render.motion import (
+    MOTION_PREFERENCE,
+    Motion,
+    conditions,
+    scenario_of,
+    simulate_motion,
+)
+from crashrecon.tools.render.player import PLAYER_SCRIPT, player_html
 
-STYLE = resources.files("tools.render").joinpath("report.css").read_text("utf-8")
+STYLE = resources.files("crashrecon.tools.render").joinpath("report.css").read_text("utf-8")
 PLAYER_FPS = 25.0  # [1/s] frames of crash time per second in the page's player
 KMH = 3.6  # [km/h per m/s]
 ADMISSIBLE_COST = 1.0  # [-] eq. (6): both vehicles within the admissible errors

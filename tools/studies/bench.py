@@ -25,12 +25,17 @@ import time
 from typing import Any
 
 import numpy as np
-
-from identify.sample import sobol_samples
-from identify.space import ParameterSpace
-from sim import engine_pymunk
-from sim.batch import BatchSetups, BatchStarts, kernel_threads, numba_available, run_out_batch
-from sim.case import (
+from crashrecon.identify.search.sample import sobol_samples
+from crashrecon.identify.space import ParameterSpace
+from crashrecon.sim import engine_pymunk
+from crashrecon.sim.batch import (
+    BatchSetups,
+    BatchStarts,
+    kernel_threads,
+    numba_available,
+    run_out_batch,
+)
+from crashrecon.sim.case import (
     apply_impact,
     is_consistent,
     post_impact,
@@ -38,10 +43,11 @@ from sim.case import (
     runout_vehicle,
     simulate_cases,
 )
-from sim.impact import BodyState
-from sim.scenario import load_scenario
-from sim.settings import RunoutSettings
-from sim.tyres import TyreSetup
+from crashrecon.sim.impact import BodyState
+from crashrecon.sim.scenario import load_scenario
+from crashrecon.sim.settings import RunoutSettings
+from crashrecon.sim.tyres import TyreSetup
+
 from tools.studies.bench_identify import bench_identification
 from tools.studies.bench_momentum import bench_momentum
 
@@ -140,9 +146,9 @@ def dt_budget_figures(cases: int) -> dict[str, Any]:
 
 def posterior_figures(path: str) -> dict[str, Any]:
     """``crashrecon posterior``'s default, the nested sampler, one process per core."""
-    from identify.nested import sample_nested
-    from identify.posterior import summarise
-    from identify.posterior_options import NestedOptions
+    from crashrecon.identify.posterior.nested import sample_nested
+    from crashrecon.identify.posterior.options import NestedOptions
+    from crashrecon.identify.posterior.summary import summarise
 
     started = time.perf_counter()
     posterior = sample_nested(load_scenario(path), NestedOptions(workers=os.cpu_count() or 1))
@@ -159,11 +165,13 @@ def posterior_figures(path: str) -> dict[str, Any]:
 
 def emcee_posterior_figures(path: str) -> dict[str, Any]:
     """``crashrecon posterior --sampler emcee`` at its defaults, all kernel threads."""
-    from identify.posterior import PosteriorOptions, sample_posterior, summarise
+    from crashrecon.identify.posterior.options import EmceeOptions
+    from crashrecon.identify.posterior.run import sample_posterior
+    from crashrecon.identify.posterior.summary import summarise
 
     started = time.perf_counter()
     posterior = sample_posterior(load_scenario(path),
-                                 PosteriorOptions(workers=os.cpu_count() or 1))  # fmt: skip
+                                 EmceeOptions(workers=os.cpu_count() or 1))  # fmt: skip
     wall = time.perf_counter() - started
     summary = summarise(posterior)
     d = summary["diagnostics"]

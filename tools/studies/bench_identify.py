@@ -11,9 +11,9 @@ import argparse
 import os
 import time
 
-from identify.driver import IdentifyOptions, identify
-from sim.case import row_to_named
-from sim.scenario import load_scenario
+from crashrecon.identify.search.driver import IdentifyOptions, identify
+from crashrecon.sim.case import row_to_named
+from crashrecon.sim.scenario import load_scenario
 
 
 def bench_identification(path: str, *, samples: int = 4096, starts: int = 10, workers: int = 0,

@@ -6,7 +6,7 @@
 ``crashrecon`` process: interpreter start, imports, numba's cached kernel, both methods, the
 table), the best of ``--repeat`` runs (default 3) because the machine is shared.  The target
 is 2 s (issue 12).  ``momentum_runout_solve_s`` is the estimate alone in a warm process (the
-part identify.inverse_runout and identify.momentum_runout control) and
+part identify.estimates.inverse_runout and identify.estimates.runout control) and
 ``momentum_runout_runouts`` the run-outs it simulates; the ``_cpu_s`` figures are the
 process's user + system time, and ``momentum_straight_*`` the same command with
 ``--method straight`` (no numba: the floor of interpreter start and imports).
@@ -30,7 +30,8 @@ CRASHRECON = Path(sys.executable).with_name("crashrecon")
 def command_wall(path: str, repeat: int = 3, method: str = "runout") -> tuple[float, float]:
     """[s] best wall time and best CPU time (user + system, less sensitive to other users of
     the machine) of ``crashrecon momentum PATH --method METHOD`` in a new process."""
-    program = [str(CRASHRECON)] if CRASHRECON.exists() else [sys.executable, "-m", "tools.cli"]
+    program = ([str(CRASHRECON)] if CRASHRECON.exists()
+               else [sys.executable, "-m", "crashrecon.tools.cli"])
     command = [*program, "momentum", path, "--method", method]
     best, best_cpu = float("inf"), float("inf")
     for _ in range(repeat):
@@ -46,9 +47,9 @@ def command_wall(path: str, repeat: int = 3, method: str = "runout") -> tuple[fl
 
 def solve_time(path: str) -> tuple[float, int]:
     """[s] the runout estimate in this (warmed) process, and how many run-outs it simulated."""
-    from identify.momentum_runout import estimate_runout
-    from sim.batch import warm_up
-    from sim.scenario import SIDES, load_scenario
+    from crashrecon.identify.estimates.runout import estimate_runout
+    from crashrecon.sim.batch import warm_up
+    from crashrecon.sim.scenario import SIDES, load_scenario
 
     warm_up()
     scenario = load_scenario(path)

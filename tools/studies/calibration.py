@@ -15,7 +15,7 @@ document says so).
 Budgets, stated in the document beside every number:
 
 * ``default``: ``crashrecon calibrate``'s own defaults, the nested sampler's
-  (identify.nested: runs of 64 live points, walks of 100 steps, 4 runs at a
+  (identify.posterior.nested: runs of 64 live points, walks of 100 steps, 4 runs at a
   time up to 16) and identify with 4096 samples and 10 starts of 800
   evaluations; written to docs/calibration_runs_nested and docs/calibration.md;
 * ``emcee``: ``--sampler emcee`` at its defaults (24 walkers, up to 12000 steps
@@ -43,8 +43,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-from identify.calibration import (
+from crashrecon.identify.checks.calibration import (
     INTERVALS,
     OVERCONFIDENT,
     TOO_WIDE,
@@ -53,12 +52,13 @@ from identify.calibration import (
     prior_coverage,
     width_scaled_error_spread,
 )
-from identify.priors import build_priors
-from identify.space import ParameterSpace
-from sim.scenario_priors import PriorSpec
-from tools.cli import main as crashrecon
-from tools.commands.calibrate import coverage_cells
-from tools.output import write_atomic
+from crashrecon.identify.posterior.priors import build_priors
+from crashrecon.identify.space import ParameterSpace
+from crashrecon.sim.scenario_priors import PriorSpec
+from crashrecon.tools.cli import main as crashrecon
+from crashrecon.tools.commands.calibrate import coverage_cells
+from crashrecon.tools.output import write_atomic
+
 from tools.studies.conditional_evidence import marginal_quantiles
 
 BUDGETS: dict[str, list[str]] = {
@@ -153,7 +153,7 @@ def normal_model_rows(record: dict) -> list[str]:
         return []
     cal = record["calibration"]
     rows = ["Given these twins' truths: the count a calibrated posterior would cover, in a "
-            "normal model (`identify.calibration.normal_model_coverage`: normal prior, normal "
+            "normal model (`checks.calibration.normal_model_coverage`: normal prior, normal "
             "likelihood as wide as each twin's posterior implies; the band is the count's "
             "95 % range given the truths, from the Poisson-binomial law).", "",
             "| parameter | 50 %: observed / expected (band) | 90 % | 95 % |",
@@ -182,7 +182,7 @@ def spread_rows(record: dict) -> list[str]:
         if name in record["calibration"]["parameters"]:
             sd, (low, high) = width_scaled_error_spread(twins, name)
             cells.append(f"{name} {sd:.2f} ({low:.2f}-{high:.2f})")
-    return ["Errors against the widths (`identify.calibration.width_scaled_error_spread`): "
+    return ["Errors against the widths (`identify.checks.calibration.width_scaled_error_spread`): "
             "the sd over twins of (truth - posterior median) / (90 % width / 3.29), near 1 "
             "for a calibrated posterior, above 1 when the intervals are narrower than the "
             "errors (bootstrap 95 % range in brackets): " + "; ".join(cells) + ".", ""]
@@ -422,7 +422,7 @@ def write_doc(records: dict[str, dict], out: Path, doc: Path, args) -> None:
     write_atomic(doc, ("\n".join(lines).rstrip() + "\n").encode())
 
 
-NESTED = """**Sampler: the nested sampler** (`identify/nested.py`, the default since its
+NESTED = """**Sampler: the nested sampler** (`identify/posterior/nested.py`, the default since its
 calibration: this one). Each twin's posterior is made of independent dynesty runs, merged;
 R-hat compares the runs and the ESS is the smaller of Kish's and the runs' bulk ESS (README,
 "The nested sampler"). The twins are the same as in `docs/calibration_emcee.md` (the same

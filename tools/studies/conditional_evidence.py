@@ -17,7 +17,7 @@ missed mass there), that quantile would sit well inside (0, 1) while the sampler
 at 0 or 99; if both agree, the truth lies in the posterior's tail and the miss is the chance
 every calibrated interval has.
 
-Twins are rebuilt with ``identify.calibration.make_twin`` and checked against their record
+Twins are rebuilt with ``identify.checks.calibration.make_twin`` and checked against their record
 (the same measured rest poses). Each evidence: 2 runs of 64 live points with walks of 100
 steps (the calibration's run size), seeded by the twin and the point.
 """
@@ -34,15 +34,14 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
-
-from identify.calibration import make_twin
-from identify.nested import sample_nested
-from identify.posterior_options import NestedOptions
-from identify.priors import JointPrior
-from identify.space import ParameterSpace
-from sim.conditions import PARAMETER_NAMES
-from sim.scenario import load_scenario
-from tools.output import write_atomic
+from crashrecon.identify.checks.calibration import make_twin
+from crashrecon.identify.posterior.nested import sample_nested
+from crashrecon.identify.posterior.options import NestedOptions
+from crashrecon.identify.posterior.priors import JointPrior
+from crashrecon.identify.space import ParameterSpace
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.scenario import load_scenario
+from crashrecon.tools.output import write_atomic
 
 Z90 = 1.6448536269514722  # the standard normal's 95th percentile: a 90 % interval is 2 Z90 sd
 EVIDENCE_RUNS = 2

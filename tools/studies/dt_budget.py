@@ -25,11 +25,10 @@ from dataclasses import replace
 from typing import Any
 
 import numpy as np
-
-from identify.sample import sobol_samples
-from identify.space import ParameterSpace
-from sim.case import apply_impact, is_consistent, post_impact, pre_impact, run_outs
-from sim.scenario import SIDES, Scenario, load_scenario
+from crashrecon.identify.search.sample import sobol_samples
+from crashrecon.identify.space import ParameterSpace
+from crashrecon.sim.case import apply_impact, is_consistent, post_impact, pre_impact, run_outs
+from crashrecon.sim.scenario import SIDES, Scenario, load_scenario
 
 SCENARIOS = ("scenarios/jari1.yaml", "scenarios/jari4.yaml", "scenarios/jari5.yaml",
              "tests/data/twin.yaml")  # fmt: skip

@@ -3,7 +3,7 @@
     python tools/studies/grid_calibration.py [--case tbone] [--free dir_B_deg,omega_B]
         [--twins 40] [--first 0] [--grid 121] [--seed 0] [--out FILE]
 
-The twins of ``crashrecon calibrate`` (``identify.calibration.make_twin``: a truth from
+The twins of ``crashrecon calibrate`` (``identify.checks.calibration.make_twin``: a truth from
 the prior, its rest simulated, noise added), but each twin's posterior is conditioned on
 the truth of every parameter except the two ``--free`` ones and computed on a grid of
 ``--grid`` x ``--grid`` crashes over their bounds (prior density times
@@ -23,13 +23,12 @@ import time
 from pathlib import Path
 
 import numpy as np
-
-from identify.calibration import coverage_band, make_twin
-from identify.posterior import RestLikelihood
-from identify.priors import JointPrior
-from identify.space import ParameterSpace
-from sim.conditions import PARAMETER_NAMES
-from sim.scenario import load_scenario
+from crashrecon.identify.checks.calibration import coverage_band, make_twin
+from crashrecon.identify.posterior.likelihood import RestLikelihood
+from crashrecon.identify.posterior.priors import JointPrior
+from crashrecon.identify.space import ParameterSpace
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.scenario import load_scenario
 
 LEVELS = (50, 90, 95)
 

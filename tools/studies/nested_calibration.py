@@ -6,10 +6,10 @@
 Before dynesty can replace emcee in ``crashrecon posterior`` it must pass the
 test emcee is held to (docs/calibration_emcee.md): over twins whose truth is known,
 do its 90 % intervals hold the truth 90 % of the time?  The twins are those of
-``crashrecon calibrate`` (``identify.calibration.make_twin``, seed 0): the same
+``crashrecon calibrate`` (``identify.checks.calibration.make_twin``, seed 0): the same
 truths and the same noisy rest poses, so each can be set beside the emcee
 posterior the committed calibration holds for it.  Each twin gets ``--runs``
-independent dynesty runs of ``--nlive`` live points (``identify.nested.nested_run``),
+independent dynesty runs of ``--nlive`` live points (``identify.posterior.nested.nested_run``),
 merged: a fixed number, where ``crashrecon calibrate --sampler nested`` adds runs
 until its convergence rule holds.  Per twin a JSON line (truth, medians, 90 %
 intervals, which intervals cover the truth, the rank among 99 draws, R-hat
@@ -27,8 +27,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
-
-from identify.calibration import (
+from crashrecon.identify.checks.calibration import (
     RANK_DRAWS,
     coverage_band,
     derived_seed,
@@ -36,14 +35,14 @@ from identify.calibration import (
     ranks_of,
     thinned,
 )
-from identify.diagnostics import rhat_rank
-from identify.nested import nested_run
-from identify.posterior import INTERVALS
-from identify.priors import JointPrior
-from identify.space import ParameterSpace
-from sim.batch import set_kernel_threads
-from sim.conditions import PARAMETER_NAMES
-from sim.scenario import load_scenario
+from crashrecon.identify.checks.diagnostics import rhat_rank
+from crashrecon.identify.posterior.nested import nested_run
+from crashrecon.identify.posterior.priors import JointPrior
+from crashrecon.identify.posterior.summary import INTERVALS
+from crashrecon.identify.space import ParameterSpace
+from crashrecon.sim.batch import set_kernel_threads
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.scenario import load_scenario
 
 
 def nested_twin(path: str, i: int, seed: int, runs: int, nlive: int) -> dict:

@@ -35,9 +35,9 @@ import subprocess
 import time
 from pathlib import Path
 
-from sim.scenario import Scenario, ScenarioError, load_scenario, parse_scenario
-from tools.cli import main as crashrecon
-from tools.output import write_atomic
+from crashrecon.sim.scenario import Scenario, ScenarioError, load_scenario, parse_scenario
+from crashrecon.tools.cli import main as crashrecon
+from crashrecon.tools.output import write_atomic
 
 CASES = ("jari1", "jari4", "jari5")
 TITLES = {"jari1": "JARI 1", "jari4": "JARI 4", "jari5": "JARI 5"}

@@ -11,7 +11,7 @@ Prints ``name: value`` lines per sampler: evaluations, wall time, ESS of V_A
 and V_B, their medians and 90 % intervals, and dynesty's log-evidence.
 
 dynesty runs as ``crashrecon posterior --sampler nested`` runs each of its runs
-(``identify.nested.nested_run``: 24 random walks in lockstep, each round one batch
+(``identify.posterior.nested.nested_run``: 24 random walks in lockstep, each round one batch
 of the engine); ``--runs K`` merges K independent runs of ``--nlive`` live points and
 prints the R-hat across them.  The evaluations count is the fair comparison, the
 wall time the practical one.
@@ -27,15 +27,16 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-
-from identify.diagnostics import rhat_rank
-from identify.nested import nested_run
-from identify.posterior import PosteriorOptions, sample_posterior, summarise
-from identify.priors import JointPrior
-from identify.space import ParameterSpace
-from sim.case import simulate_case
-from sim.conditions import PARAMETER_NAMES
-from sim.scenario import load_scenario
+from crashrecon.identify.checks.diagnostics import rhat_rank
+from crashrecon.identify.posterior.nested import nested_run
+from crashrecon.identify.posterior.options import EmceeOptions
+from crashrecon.identify.posterior.priors import JointPrior
+from crashrecon.identify.posterior.run import sample_posterior
+from crashrecon.identify.posterior.summary import summarise
+from crashrecon.identify.space import ParameterSpace
+from crashrecon.sim.case import simulate_case
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.scenario import load_scenario
 
 SPEEDS = ("V_A", "V_B")
 # the twin: tests/data/twin.yaml driven straight, its rest poses shifted as by measurement error
@@ -63,7 +64,7 @@ def write_twin(folder: Path) -> str:
 def run_emcee(path: str, seed: int) -> dict[str, float]:
     scenario = load_scenario(path)
     started = time.perf_counter()
-    posterior = sample_posterior(scenario, PosteriorOptions(seed=seed))
+    posterior = sample_posterior(scenario, EmceeOptions(seed=seed))
     wall = time.perf_counter() - started
     summary = summarise(posterior)
     figures = {"evaluations": posterior.evaluations, "wall_s": wall,

@@ -7,9 +7,9 @@
 A calibration twin's interval can miss its truth because the truth lies in the posterior's
 tail (the chance every calibrated interval has) or because the sampler's marginal is too
 narrow. The second leaves a trace: another sampler, run on the same twin, gives wider
-intervals. For each twin (rebuilt with ``identify.calibration.make_twin``: the calibration's
+intervals. For each twin (rebuilt with ``identify.checks.calibration.make_twin``: the calibration's
 own truth and noisy rest poses) and each variant, ``--runs`` nested runs of 64 live points
-(``live256``: 256) are made (``identify.nested.nested_run``, seeded as the calibration seeds
+(``live256``: 256) are made (``posterior.nested.nested_run``, seeded as the calibration seeds
 a twin's runs, so the default variant's first runs are the calibration's own), merged, and
 the weighted 5, 25, 50, 75 and 95 % points of each parameter printed with the crashes they
 took.
@@ -35,15 +35,19 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
-
-from identify.calibration import derived_seed, make_twin
-from identify.nested import importance_weights, merge_runs, nested_run, run_seed
-from identify.posterior_options import NestedOptions
-from identify.priors import JointPrior
-from identify.space import ParameterSpace
-from sim.conditions import PARAMETER_NAMES
-from sim.scenario import load_scenario
-from tools.output import write_atomic
+from crashrecon.identify.checks.calibration import derived_seed, make_twin
+from crashrecon.identify.posterior.nested import (
+    importance_weights,
+    merge_runs,
+    nested_run,
+    run_seed,
+)
+from crashrecon.identify.posterior.options import NestedOptions
+from crashrecon.identify.posterior.priors import JointPrior
+from crashrecon.identify.space import ParameterSpace
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.scenario import load_scenario
+from crashrecon.tools.output import write_atomic
 
 VARIANTS: dict[str, dict | None] = {
     "default": None,  # what the posterior runs

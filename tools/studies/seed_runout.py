@@ -13,7 +13,7 @@ friction inside the twin's 0.7-0.9 range), it measures:
   implied restitution and impulse ratio clipped into their bounds, nominal friction), inside
   the runout-centred bounds, against the identification's own best.
 
-The identification is ``identify.driver.identify`` with the CLI's defaults (4096 samples,
+The identification is ``identify.search.driver.identify`` with the CLI's defaults (4096 samples,
 10 starts, batch engine, seed 0).
 """
 
@@ -28,14 +28,14 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-
-from identify.driver import IdentifyOptions, identify
-from identify.momentum import auto_bounds, estimate_momentum
-from identify.momentum_runout import estimate_runout
-from identify.refine import penalised_costs, refine
-from identify.space import ParameterSpace
-from sim.case import named_to_row, row_to_named, simulate_case, simulate_cases
-from sim.scenario import SIDES, Scenario, load_scenario
+from crashrecon.identify.estimates.bounds import auto_bounds
+from crashrecon.identify.estimates.momentum import estimate_momentum
+from crashrecon.identify.estimates.runout import estimate_runout
+from crashrecon.identify.search.driver import IdentifyOptions, identify
+from crashrecon.identify.search.refine import penalised_costs, refine
+from crashrecon.identify.space import ParameterSpace
+from crashrecon.sim.case import named_to_row, row_to_named, simulate_case, simulate_cases
+from crashrecon.sim.scenario import SIDES, Scenario, load_scenario
 
 TWIN = Path("tests/data/twin.yaml")
 TWINS = {  # V_A, V_B [m/s], a_deg, e, lambda, f_A, f_B: a straight approach, no yaw rate

@@ -44,12 +44,11 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-
-from identify.parallel import run_ordered
-from identify.refine import refine
-from identify.sample import sobol_samples
-from identify.space import ParameterSpace
-from sim.case import (
+from crashrecon.identify.parallel import run_ordered
+from crashrecon.identify.search.refine import refine
+from crashrecon.identify.search.sample import sobol_samples
+from crashrecon.identify.space import ParameterSpace
+from crashrecon.sim.case import (
     COLUMN,
     RestArrays,
     cost,
@@ -58,8 +57,8 @@ from sim.case import (
     simulate_cases,
     wrap_degrees,
 )
-from sim.scenario import SIDES, Pose, Scenario, load_scenario
-from sim.vehicle import Vehicle
+from crashrecon.sim.scenario import SIDES, Pose, Scenario, load_scenario
+from crashrecon.sim.vehicle import Vehicle
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -577,7 +576,7 @@ def refine_from(
     evaluations: int,
     extra: np.ndarray | None = None,
 ) -> tuple[float, np.ndarray]:
-    """Nelder-Mead (identify.refine) from the best sampled rows (and ``extra``); best of all."""
+    """Nelder-Mead (search.refine) from the best sampled rows (and ``extra``); best of all."""
     seeds = [(sample.rows[i], float(costs[i])) for i in np.argsort(costs)[:starts]]
     if extra is not None:
         seeds.append((extra, math.inf))
@@ -953,7 +952,7 @@ Every rest reading is judged under every class:
   sampled run-out turning it that way must end within E_θ_adm of the rest yaw reading.
 - **cost** (eq. 6) in each box: best sample; of each class, the {screen_straight} best surviving
   readings in the straight box, the {screen_protocol} best in the protocol box and the
-  {screen_plain} least changed are refined in both boxes (`identify.refine`, {screen_starts} ×
+  {screen_plain} least changed are refined in both boxes (`search.refine`, {screen_starts} ×
   {screen_evaluations} evaluations), then the {final_pairs} leading pairs of the case again
   ({final_starts} × {final_evaluations}, also from the earlier best points).
 

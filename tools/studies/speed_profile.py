@@ -27,21 +27,20 @@ import os
 import time
 import timeit
 
+import crashrecon.sim.case
 import numpy as np
-
-import sim.case
-from identify.driver import IdentifyOptions, identify
-from identify.refine import refine_lockstep
-from sim.batch import set_kernel_threads
-from sim.case import simulate_cases
-from sim.scenario import load_scenario
+from crashrecon.identify.search.driver import IdentifyOptions, identify
+from crashrecon.identify.search.refine import refine_lockstep
+from crashrecon.sim.batch import set_kernel_threads
+from crashrecon.sim.case import simulate_cases
+from crashrecon.sim.scenario import load_scenario
 
 
 @contextlib.contextmanager
 def kernel_clock():
     """Seconds, calls and vehicle-steps spent in the batch engine while the block runs."""
     totals = {"seconds": 0.0, "calls": 0, "vehicle_steps": 0.0}
-    engine = sim.case.run_out_batch
+    engine = crashrecon.sim.case.run_out_batch
 
     def timed(setups, starts, settings, **options):
         started = time.perf_counter()
@@ -51,11 +50,11 @@ def kernel_clock():
         totals["vehicle_steps"] += float(np.sum(np.round(rest.time / settings.dt)))
         return rest
 
-    sim.case.run_out_batch = timed
+    crashrecon.sim.case.run_out_batch = timed
     try:
         yield totals
     finally:
-        sim.case.run_out_batch = engine
+        crashrecon.sim.case.run_out_batch = engine
 
 
 def identification_profile(path: str) -> dict[str, float]:
@@ -100,8 +99,8 @@ def identification_profile(path: str) -> dict[str, float]:
 
 
 def posterior_profile(path: str) -> dict[str, float]:
-    from identify.nested import sample_nested
-    from identify.posterior_options import NestedOptions
+    from crashrecon.identify.posterior.nested import sample_nested
+    from crashrecon.identify.posterior.options import NestedOptions
 
     scenario = load_scenario(path)
     set_kernel_threads(1)
@@ -124,10 +123,10 @@ def posterior_profile(path: str) -> dict[str, float]:
 
 def pymunk_profile(path: str, runouts: int = 30) -> dict[str, float]:
     import pymunk
+    from crashrecon.sim.engine_pymunk import run_out
+    from crashrecon.sim.impact import BodyState
+    from crashrecon.sim.tyres import wheel_rows, wheels_force
 
-    from sim.engine_pymunk import run_out
-    from sim.impact import BodyState
-    from sim.tyres import wheel_rows, wheels_force
     from tools.studies.bench import runout_cases
 
     steps = 2000

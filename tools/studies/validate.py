@@ -26,11 +26,15 @@ import statistics
 from pathlib import Path
 from typing import Any
 
-from identify.momentum import MomentumError, estimate_momentum
-from identify.momentum_runout import RunoutEstimate, describe_alternatives, estimate_runout
-from sim.scenario import load_scenario
-from tools.cli import main as crashrecon
-from tools.output import write_atomic
+from crashrecon.identify.estimates.momentum import MomentumError, estimate_momentum
+from crashrecon.identify.estimates.runout import (
+    RunoutEstimate,
+    describe_alternatives,
+    estimate_runout,
+)
+from crashrecon.sim.scenario import load_scenario
+from crashrecon.tools.cli import main as crashrecon
+from crashrecon.tools.output import write_atomic
 
 # The paper's published figures (Section 4, Tables 3 and 6); None where it gives none.
 PUBLISHED: dict[str, dict[str, Any]] = {

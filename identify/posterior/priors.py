@@ -13,12 +13,11 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from crashrecon.identify.space import ParameterSpace
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.scenario_priors import PriorSpec
 from scipy.special import log_ndtr, ndtr, ndtri_exp
 from scipy.stats import truncnorm
-
-from identify.space import ParameterSpace
-from sim.conditions import PARAMETER_NAMES
-from sim.scenario_priors import PriorSpec
 
 
 @dataclass(frozen=True)

@@ -16,10 +16,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-
-from sim.case import CaseRecord, wrap_degrees
-from sim.scenario import SIDES, Scenario
-from sim.vehicle import G
+from crashrecon.sim.case import CaseRecord, wrap_degrees
+from crashrecon.sim.scenario import SIDES, Scenario
+from crashrecon.sim.vehicle import G
 
 __all__ = [
     "CODES",
@@ -34,7 +33,7 @@ __all__ = [
 
 CODES = (
     "scenario",  # a plausibility warning of the scenario file (sim.scenario)
-    "momentum",  # a warning of the momentum estimate (identify.momentum)
+    "momentum",  # a warning of the momentum estimate (identify.estimates.momentum)
     "not_at_rest",  # a vehicle still moving at the simulated-time cap
     "cost_above_admissible",  # eq. (6) cost above 1
     "near_bound",  # a searched parameter within a few % of a bound of its range
@@ -53,7 +52,7 @@ class Thresholds:
     # [-] fraction of a parameter's search range: the refinement's simplex is clipped to the
     # box (identify.space.from_unit), so an answer this close to an edge was most likely
     # stopped by it; the search "wanted to go further".  2 % is far above the simplex's
-    # final size (xatol 1e-4 of the range, identify.refine), so round-off never triggers it.
+    # final size (xatol 1e-4 of the range, identify.search.refine), so round-off never triggers it.
     bound_fraction: float = 0.02
     # [rad/s] 29 deg/s: in steady cornering the lateral acceleration is v * omega, so at the
     # JARI speeds (13-23 m/s) 0.5 rad/s already needs 6.5-11.5 m/s^2 (0.7-1.2 g), at or past

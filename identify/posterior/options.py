@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 
 @dataclass(frozen=True)
-class PosteriorOptions:
+class EmceeOptions:
     draws: int = 4000  # kept draws (draws.csv), thinned from the post-warm-up chain
     # 24 walkers, just above the 2 x 11 an ensemble needs: R-hat (walkers as chains) needs
     # every walker's own chain to be long, so fewer, longer walkers converge for less
@@ -22,7 +22,7 @@ class PosteriorOptions:
 
 @dataclass(frozen=True)
 class NestedOptions:
-    """crashrecon posterior --sampler nested: independent dynesty runs, merged (identify.nested).
+    """``--sampler nested``: independent dynesty runs, merged (identify.posterior.nested).
 
     The defaults: 4 runs of 64 live points (256 in all, about the 250 of docs/samplers.md)
     per block, so R-hat has 4 chains to compare; blocks are added while R-hat or the ESS

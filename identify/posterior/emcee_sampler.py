@@ -1,19 +1,9 @@
-"""The answer as a distribution: the posterior of the unknowns given the rest poses.
+"""The posterior by emcee's ensemble sampler (``--sampler emcee``).
 
-shared/POSTERIOR.md states the model; here it is in small named pieces:
-
-* ``RestLikelihood``: independent normal errors of the rest poses (sd from the
-  scenario's ``uncertainty``), zero likelihood for a case the physics rejects
-  (no approach at O, energy created, a vehicle that never stops).  One call
-  evaluates a whole ensemble through the batch engine.
-* ``BoxTransform``: the sampler moves in an unbounded space, each free
-  parameter mapped onto its bounds by a logistic function, with the log
-  Jacobian added; boundaries are then infinitely far away and a posterior
-  piled up against a bound costs no rejected proposals.
 * ``initial_walkers``: a scrambled Sobol' pass over the prior, and walkers
   drawn without replacement from it with tempered likelihood weights: spread
   over the whole admissible region, never started from one point.
-* ``sample_posterior``: emcee's ensemble sampler with differential-evolution
+* ``sample_emcee``: emcee's ensemble sampler with differential-evolution
   moves (80 % DE, 20 % DE snooker: ter Braak & Vrugt 2008; these mix across
   separate modes, which the default stretch move does poorly here), in blocks
   of steps until every free parameter reaches the target ESS with R-hat <=
@@ -21,8 +11,7 @@ shared/POSTERIOR.md states the model; here it is in small named pieces:
   warm-up and discarded (``WARM_UP_FRACTION``).  During the warm-up a walker
   stranded far below the rest of the ensemble is moved next to another walker
   (``stranded_walkers``); the kept draws start after the last such move.
-* ``summarise``: medians, central intervals, exceedance probabilities, the
-  fit check and a check for separate clusters, from the kept draws.
+* ``emcee_diagnostics``: what the run did, for posterior.json's ``diagnostics``.
 
 Randomness comes from the seed alone (the Sobol' scramble, the walker choice,
 emcee's generator), and every row's likelihood is a pure function of the row,
@@ -40,21 +29,24 @@ from typing import Any
 
 import emcee
 import numpy as np
-from scipy.cluster.vq import kmeans2
-from scipy.stats import chi2, qmc
-
-from identify.diagnostics import ess_bulk, mcse_median, rhat_rank
-from identify.driver import Checkpoint, NoCheckpoint
-from identify.evidence import ADMISSIBLE_COST
-from identify.posterior_options import NestedOptions, PosteriorOptions
-from identify.priors import JointPrior
-from identify.space import ParameterSpace
-from sim.batch import kernel_threads, set_kernel_threads
-from sim.case import cost, quantities_of_rows, simulate_cases
-from sim.conditions import PARAMETER_NAMES, PARAMETER_UNITS
-from sim.impact_quantities import PDOF_CONVENTION, clock_direction, scalar_columns
-from sim.scenario import Scenario
-from sim.scenario_priors import Uncertainty
+from crashrecon.identify.checkpoint import Checkpoint, NoCheckpoint
+from crashrecon.identify.checks.diagnostics import ess_bulk, mcse_median, rhat_rank
+from crashrecon.identify.posterior.likelihood import (
+    BLOB_WIDTH,
+    BoxTransform,
+    LogPosterior,
+    PosteriorError,
+    RestLikelihood,
+    sampling_space,
+)
+from crashrecon.identify.posterior.options import EmceeOptions
+from crashrecon.identify.posterior.priors import JointPrior
+from crashrecon.identify.posterior.result import ESS_MIN, R_HAT_MAX, Convergence, Posterior
+from crashrecon.identify.search.evidence import ADMISSIBLE_COST
+from crashrecon.sim.batch import kernel_threads, set_kernel_threads
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.scenario import Scenario
+from scipy.stats import qmc
 
 SAMPLER = "emcee"
 # What the sampler does beyond its options, numbered so that stored results (a posterior's
@@ -91,131 +83,7 @@ CHECKPOINT_EVERY_S = 20.0
 STRANDED_WINDOW = 200  # [steps]
 STRANDED_FROM = 1000  # [steps]
 STRANDED_JITTER = 1e-3  # [-] of the bulk's sd: how far from its new neighbour a moved walker lands
-R_HAT_MAX = 1.01  # [-] convergence rule of POSTERIOR.md (Vehtari et al. 2021)
-ESS_MIN = 400  # [-] per free parameter, before calling a posterior converged
-INTERVALS = (0.50, 0.90, 0.95)
-ERROR_COLUMNS = ("e_x_A", "e_y_A", "e_yaw_A_deg", "e_x_B", "e_y_B", "e_yaw_B_deg")
-BLOB_WIDTH = len(ERROR_COLUMNS) + 2  # the 6 errors, log-likelihood, cost (eq. 6)
 QUANTILE_EDGE = 1e-9  # Sobol' quantiles kept this far inside (0, 1): finite logits
-# two clusters whose centres lie this many pooled sd apart along the line joining them
-# are separate modes (Ashman, Bird & Zepf 1994: D > 2 for a clean separation)
-CLUSTER_SEPARATION = 2.0
-MISFIT_P = 0.01  # [-] below it, the best fit's rest errors are not noise of the stated size
-MIN_CLUSTER_SHARE = 0.05  # [-] a "cluster" of fewer draws is an outlier, not a mode
-
-
-# ---- the model --------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Evaluation:
-    """The likelihood of N rows and what it was made of."""
-
-    log_likelihood: np.ndarray  # (N,), -inf where the physics rejects the case
-    errors: np.ndarray  # (N, 6) eq. (5) errors, NaN where not simulated
-    cost: np.ndarray  # (N,) eq. (6), inf where not simulated
-
-
-@dataclass(frozen=True)
-class RestLikelihood:
-    """log L = -1/2 sum over vehicles [(dx^2 + dy^2) / s_p^2 + dyaw^2 / s_yaw^2] (POSTERIOR.md)."""
-
-    scenario: Scenario
-    uncertainty: Uncertainty
-
-    def evaluate(self, rows: np.ndarray) -> Evaluation:
-        rows = np.atleast_2d(rows)
-        n = rows.shape[0]
-        log_l, errors, costs = np.full(n, -np.inf), np.full((n, 6), np.nan), np.full(n, np.inf)
-        if n == 0:
-            return Evaluation(log_l, errors, costs)
-        batch = simulate_cases(self.scenario, rows)
-        if batch.errors is None or batch.rest is None:
-            return Evaluation(log_l, errors, costs)
-        kept = np.flatnonzero(batch.consistent)
-        e = batch.errors.as_matrix()
-        s_p, s_yaw = self.uncertainty.position_sd, math.degrees(self.uncertainty.yaw_sd)
-        value = -0.5 * ((e[:, 0] ** 2 + e[:, 1] ** 2 + e[:, 3] ** 2 + e[:, 4] ** 2) / s_p**2
-                        + (e[:, 2] ** 2 + e[:, 5] ** 2) / s_yaw**2)  # fmt: skip
-        stopped = batch.rest.at_rest["A"] & batch.rest.at_rest["B"]
-        log_l[kept] = np.where(stopped, value, -np.inf)
-        errors[kept] = e
-        costs[kept] = cost(self.scenario, batch.errors)
-        return Evaluation(log_l, errors, costs)
-
-
-@dataclass(frozen=True)
-class BoxTransform:
-    """theta = low + (high - low) * sigmoid(u) for each free parameter; fixed ones stay."""
-
-    space: ParameterSpace
-
-    def rows(self, u: np.ndarray) -> np.ndarray:
-        u = np.atleast_2d(u)
-        free = self.space.free
-        rows = np.tile(self.space.low, (u.shape[0], 1))
-        rows[:, free] = self.space.low[free] + self._span * _sigmoid(u)
-        return rows
-
-    def parameter(self, u: np.ndarray, j: int) -> np.ndarray:
-        """The j-th free parameter from its coordinates ``u`` (any shape), as ``rows`` does."""
-        i = self.space.free[j]
-        return self.space.low[i] + self._span[j] * _sigmoid(u)
-
-    def unbounded(self, rows: np.ndarray) -> np.ndarray:
-        free = self.space.free
-        share = (np.atleast_2d(rows)[:, free] - self.space.low[free]) / self._span
-        return np.log(share) - np.log1p(-share)
-
-    def log_jacobian(self, u: np.ndarray) -> np.ndarray:
-        """log |d theta / d u|, summed over the free parameters."""
-        u = np.atleast_2d(u)
-        # log sigmoid(u) + log(1 - sigmoid(u)), written to stay finite for large |u|
-        return np.sum(np.log(self._span) - np.logaddexp(0.0, u) - np.logaddexp(0.0, -u), axis=1)
-
-    @property
-    def _span(self) -> np.ndarray:
-        free = self.space.free
-        return self.space.high[free] - self.space.low[free]
-
-
-def _sigmoid(u: np.ndarray) -> np.ndarray:
-    return np.exp(-np.logaddexp(0.0, -u))
-
-
-@dataclass
-class LogPosterior:
-    """emcee's vectorised log-probability on the unbounded space; blobs carry the fit."""
-
-    likelihood: RestLikelihood
-    prior: JointPrior
-    transform: BoxTransform
-    evaluations: int = 0
-    on_evaluation: Callable[[int], None] = lambda count: None
-
-    def __call__(self, u: np.ndarray) -> list[tuple[float, np.ndarray]]:
-        rows = self.transform.rows(u)
-        log_p = self.prior.log_pdf(rows) + self.transform.log_jacobian(u)
-        finite = np.flatnonzero(np.isfinite(log_p))
-        blobs = np.full((rows.shape[0], BLOB_WIDTH), np.nan)
-        blobs[:, 6], blobs[:, 7] = -np.inf, np.inf
-        out = np.full(rows.shape[0], -np.inf)
-        if finite.size:
-            fit = self.likelihood.evaluate(rows[finite])
-            out[finite] = log_p[finite] + fit.log_likelihood
-            blobs[finite, :6] = fit.errors
-            blobs[finite, 6] = fit.log_likelihood
-            blobs[finite, 7] = fit.cost
-        self.evaluations += int(finite.size)
-        self.on_evaluation(int(finite.size))
-        return [(float(out[i]), blobs[i]) for i in range(rows.shape[0])]
-
-
-# ---- the start --------------------------------------------------------------------------------
-
-
-class PosteriorError(ValueError):
-    """The posterior cannot be sampled (no physically consistent case to start from)."""
 
 
 @dataclass(frozen=True)
@@ -241,7 +109,7 @@ class InitialWalkers:
 
 
 def initial_walkers(likelihood: RestLikelihood, prior: JointPrior, transform: BoxTransform,
-                    options: PosteriorOptions,
+                    options: EmceeOptions,
                     seed_rows: np.ndarray | None = None) -> InitialWalkers:  # fmt: skip
     """Walkers spread over the region the evidence allows, drawn from a Sobol' pass.
 
@@ -288,9 +156,6 @@ def _temperature(log_l: np.ndarray, wanted: float) -> float:
         if w.sum() ** 2 / np.sum(w * w) >= min(wanted, log_l.size) or temperature > 1e12:
             return temperature
         temperature *= 1.25
-
-
-# ---- the sampler ------------------------------------------------------------------------------
 
 
 @dataclass
@@ -379,27 +244,6 @@ def move_stranded_walkers(chain: Chain, state: emcee.State, seed: int,
     return emcee.State(coords, log_prob=log_prob, blobs=blobs, random_state=state.random_state)
 
 
-@dataclass(frozen=True)
-class Convergence:
-    burn_in: int
-    ess: dict[str, float]  # bulk ESS per free parameter (post warm-up)
-    r_hat: dict[str, float]
-    mc_se_median: dict[str, float]
-
-    @property
-    def ess_min(self) -> float:
-        return min(self.ess.values())
-
-    @property
-    def r_hat_max(self) -> float:
-        return max(self.r_hat.values())
-
-    @property
-    def converged(self) -> bool:
-        """POSTERIOR.md: R-hat <= 1.01 and ESS >= 400 for every free parameter."""
-        return self.r_hat_max <= R_HAT_MAX and self.ess_min >= ESS_MIN
-
-
 def check_convergence(chain: Chain, transform: BoxTransform) -> Convergence:
     """Diagnostics of every free parameter over the chain after its warm-up.
 
@@ -421,37 +265,16 @@ def check_convergence(chain: Chain, transform: BoxTransform) -> Convergence:
     return Convergence(burn_in, ess, r_hat, mcse)
 
 
-@dataclass
-class Posterior:
-    """What ``sample_posterior`` found; ``summarise`` turns it into posterior.json's content."""
-
-    options: PosteriorOptions | NestedOptions
-    space: ParameterSpace
-    prior: JointPrior
-    uncertainty: Uncertainty
-    chain: Chain | None  # emcee's; None for the nested sampler (identify.nested)
-    convergence: Convergence | None
-    start: InitialWalkers | None  # emcee's start; None for the nested sampler
-    evaluations: int
-    wall_s: float
-    partial: bool
-    draws: np.ndarray = field(default_factory=lambda: np.zeros((0, 13)))  # kept rows (N, 13)
-    draw_blobs: np.ndarray = field(default_factory=lambda: np.zeros((0, BLOB_WIDTH)))
-    thin: int = 1
-    # the diagnostics of a sampler other than emcee, made by that sampler (identify.nested)
-    sampler_record: dict[str, Any] | None = None
-
-
-def _new_sampler(log_posterior: LogPosterior, options: PosteriorOptions,
+def _new_sampler(log_posterior: LogPosterior, options: EmceeOptions,
                  dimension: int) -> emcee.EnsembleSampler:  # fmt: skip
     moves = [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)]
     return emcee.EnsembleSampler(options.walkers, dimension, log_posterior, moves=moves,
                                  vectorize=True)  # fmt: skip
 
 
-def sample_posterior(
+def sample_emcee(
     scenario: Scenario,
-    options: PosteriorOptions = PosteriorOptions(),
+    options: EmceeOptions = EmceeOptions(),
     *,
     bounds: Mapping[str, tuple[float, float]] | None = None,
     seed_rows: np.ndarray | None = None,
@@ -473,26 +296,7 @@ def sample_posterior(
         set_kernel_threads(previous)
 
 
-def sampling_space(scenario: Scenario, bounds: Mapping[str, tuple[float, float]] | None,
-                   count: int, too_few: str) -> tuple[ParameterSpace, JointPrior, Uncertainty]:
-    """The free parameters, their prior and the error model, after the checks every sampler
-    needs.
-
-    ``count`` walkers or live points must be at least twice the free parameters;
-    ``too_few`` says why, with {count}, {d} and {need} filled in.
-    """
-    space = ParameterSpace.from_bounds(bounds or scenario.bounds)
-    if space.dimension < 1:
-        raise PosteriorError("every parameter is fixed: there is nothing to sample")
-    if count < 2 * space.dimension:
-        raise PosteriorError(too_few.format(count=count, d=space.dimension,
-                                            need=2 * space.dimension))
-    if scenario.uncertainty is None:
-        raise PosteriorError("the scenario has no error model (uncertainty)")
-    return space, JointPrior.from_specs(space, scenario.priors), scenario.uncertainty
-
-
-def _sample(scenario: Scenario, options: PosteriorOptions, *, bounds, seed_rows, should_stop,
+def _sample(scenario: Scenario, options: EmceeOptions, *, bounds, seed_rows, should_stop,
             progress, checkpoint) -> Posterior:  # fmt: skip
     started = time.perf_counter()
     checkpoint = checkpoint or NoCheckpoint()
@@ -548,6 +352,7 @@ def _sample(scenario: Scenario, options: PosteriorOptions, *, bounds, seed_rows,
                           evaluations=start.sobol_evaluations + log_posterior.evaluations,
                           wall_s=0.0, partial=partial)  # fmt: skip
     keep_draws(posterior, transform)
+    posterior.sampler_record = emcee_diagnostics(posterior)
     posterior.wall_s = time.perf_counter() - started
     return posterior
 
@@ -561,7 +366,7 @@ class StoppingRule:
     last is tried first, and the first failure ends the check.
     """
 
-    def __init__(self, transform: BoxTransform, options: PosteriorOptions) -> None:
+    def __init__(self, transform: BoxTransform, options: EmceeOptions) -> None:
         self.transform, self.options = transform, options
         self.order = list(range(transform.space.dimension))  # columns of the coordinates
 
@@ -591,193 +396,11 @@ def keep_draws(posterior: Posterior, transform: BoxTransform) -> None:
     posterior.draw_blobs = blobs[::thin][: posterior.options.draws]
 
 
-# ---- the summary ------------------------------------------------------------------------------
-
-
-def summarise(posterior: Posterior, exceed: Mapping[str, float] | None = None) -> dict[str, Any]:
-    """posterior.json's answer: parameters, exceedance, fit, clusters and diagnostics."""
-    draws, conv = posterior.draws, posterior.convergence
-    parameters: dict[str, dict] = {}
-    for i, name in enumerate(PARAMETER_NAMES):
-        if i not in posterior.space.free:
-            parameters[name] = {"value": float(posterior.space.low[i]),
-                                "unit": PARAMETER_UNITS[name]}  # fmt: skip
-            continue
-        x = draws[:, i]
-        entry: dict[str, Any] = {"unit": PARAMETER_UNITS[name], "median": float(np.median(x)),
-                                 "mean": float(np.mean(x)), "sd": float(np.std(x, ddof=1))}
-        for level in INTERVALS:
-            low, high = np.quantile(x, [(1 - level) / 2, (1 + level) / 2])
-            entry[f"interval_{round(level * 100)}"] = [float(low), float(high)]
-        entry["ess"] = conv.ess[name] if conv else None
-        entry["r_hat"] = conv.r_hat[name] if conv else None
-        entry["mc_se_median"] = conv.mc_se_median[name] if conv else None
-        parameters[name] = entry
-    return {
-        "parameters": parameters,
-        "exceedance": exceedance(posterior, exceed or {}),
-        "fit": fit_check(posterior),
-        "clusters": find_clusters(posterior),
-        "diagnostics": (posterior.sampler_record if posterior.sampler_record is not None
-                        else diagnostics(posterior)),  # fmt: skip
-    }
-
-
-def impact_summary(scenario: Scenario, posterior: Posterior) -> dict[str, Any]:
-    """Median and 90 % interval of delta-V, PDOF, impulse, energy lost and EES over the draws.
-
-    Undetermined quantities (per-vehicle EES without crush data) are None.
-    PDOF is summarised on (-180, 180] (positive from the right), continuous
-    through head-on; its median is also given as a clock direction.
-    """
-    columns = scalar_columns(quantities_of_rows(scenario, posterior.draws))
-    summary: dict[str, Any] = {"pdof_convention": PDOF_CONVENTION + "; summarised as "
-                               "pdof_signed in (-180, 180], positive from the right"}
-    for name, values in columns.items():
-        finite = values[np.isfinite(values)]
-        if finite.size < max(1, values.size // 2):
-            summary[name] = None
-            continue
-        low, median, high = np.quantile(finite, [0.05, 0.5, 0.95])
-        summary[name] = {"median": float(median), "interval_90": [float(low), float(high)]}
-    for side in ("A", "B"):
-        entry = summary.get(f"pdof_signed_{side}_deg")
-        if entry is not None:
-            entry["median_clock"] = int(clock_direction(np.array([entry["median"] % 360.0]))[0])
-    return summary
-
-
-def representative_draw(posterior: Posterior) -> np.ndarray:
-    """The kept draw of highest posterior density: one concrete case to replay and show."""
-    log_p = posterior.prior.log_pdf(posterior.draws) + posterior.draw_blobs[:, 6]
-    return posterior.draws[int(np.argmax(log_p))].copy()
-
-
-def exceedance(posterior: Posterior, exceed: Mapping[str, float]) -> dict[str, float]:
-    """P(name > value) for each question, from the kept draws."""
-    column = {name: i for i, name in enumerate(PARAMETER_NAMES)}
-    return {f"{name}>{value:g}": float(np.mean(posterior.draws[:, column[name]] > value))
-            for name, value in exceed.items()}  # fmt: skip
-
-
-def fit_check(posterior: Posterior) -> dict[str, Any]:
-    """Posterior predictive rest errors and the plain verdict (POSTERIOR.md, "Fit check")."""
-    blobs = posterior.draw_blobs
-    costs = blobs[:, 7]
-    admissible = float(np.mean(costs <= ADMISSIBLE_COST)) if costs.size else 0.0
-    misfit = not bool(np.any(costs <= ADMISSIBLE_COST))
-    best = float(np.min(costs)) if costs.size else float("inf")
-    noise = error_model_check(blobs[:, 6])
-    if misfit and noise["consistent"]:
-        message = (f"no posterior draw puts both vehicles within the admissible errors (best "
-                   f"cost {best:.3g} > 1), but the best draw's errors are what the error model "
-                   f"expects (chi-square {noise['chi2_best']:.3g} on 6, p = "
-                   f"{noise['p_value']:.2g}): the allowance is exceeded by noise of the size "
-                   "the uncertainty states, not shown to be a model failure")  # fmt: skip
-    elif misfit:
-        message = (f"no posterior draw puts both vehicles within the admissible errors (best "
-                   f"cost {best:.3g} > 1), and the error model cannot explain the gap either "
-                   f"(chi-square {noise['chi2_best']:.3g} on 6, p = {noise['p_value']:.2g}): "
-                   "the data, the reading of the data or the model is wrong; the intervals "
-                   "describe a model that does not fit")  # fmt: skip
-    elif admissible < 0.5:
-        message = (f"{100 * admissible:.0f} % of the draws reproduce both rest poses within the "
-                   "admissible errors: the model fits, but only in part of the posterior")
-    else:
-        message = (f"{100 * admissible:.0f} % of the draws reproduce both rest poses within the "
-                   "admissible errors: the model fits the evidence")
-    quantiles = {column: [float(v) for v in np.quantile(blobs[:, k], [0.05, 0.5, 0.95])]
-                 for k, column in enumerate(ERROR_COLUMNS)} if costs.size else {}  # fmt: skip
-    return {"best_cost": best, "median_cost": float(np.median(costs)) if costs.size else None,
-            "fraction_admissible": admissible, "misfit": misfit, "message": message,
-            "error_model_check": noise, "rest_error_quantiles_5_50_95": quantiles}  # fmt: skip
-
-
-def error_model_check(log_likelihood: np.ndarray) -> dict[str, Any]:
-    """Could the error model alone explain the best fit's rest errors?
-
-    At the true conditions -2 log L is a chi-square on the 6 normalised rest
-    errors; the best of the draws fits at least about as well (11 unknowns
-    adjust to the noise), so P(chi-square_6 > -2 max log L) over-states the p
-    of a correct model: below ``MISFIT_P`` the gap is not noise.  ``misfit``
-    (no draw within the admissible errors) fires on most correct models with
-    the default sd (half the admissible errors: the cost of eq. 6 at the truth
-    is above 1 in 97 % of data sets, docs/calibration.md); this test does not.
-    """
-    finite = log_likelihood[np.isfinite(log_likelihood)]
-    if finite.size == 0:
-        return {"chi2_best": None, "dof": 6, "p_value": None, "consistent": False}
-    chi2_best = float(-2.0 * finite.max())
-    p_value = float(chi2.sf(chi2_best, 6))
-    return {"chi2_best": chi2_best, "dof": 6, "p_value": p_value,
-            "consistent": p_value >= MISFIT_P}  # fmt: skip
-
-
-def find_clusters(posterior: Posterior) -> dict[str, Any]:
-    """Whether the draws fall into two separate groups (two ways to explain the crash).
-
-    k-means (k = 2, seeded) on the standardised free parameters gives the line
-    joining the two candidate groups; on the draws projected onto it, a
-    two-component normal mixture is fitted by EM and Ashman's D of its
-    components measures the separation.  (D of the raw k-means halves would
-    be about 2.7 even for one normal cloud: a hard split always looks apart.)
-    """
-    free = posterior.space.free
-    x = posterior.draws[:, free]
-    if x.shape[0] < 50:
-        return {"separate": False, "message": "too few draws to look for clusters"}
-    sd = x.std(axis=0)
-    z = (x - x.mean(axis=0)) / np.where(sd > 0, sd, 1.0)
-    centres, labels = kmeans2(z, 2, seed=np.random.default_rng([posterior.options.seed, 2]),
-                              minit="++")  # fmt: skip
-    axis = centres[1] - centres[0]
-    if not np.any(axis):
-        return {"separate": False, "separation": 0.0, "message": "the draws form one group"}
-    along = z @ (axis / np.linalg.norm(axis))
-    share, means, sds, member = _two_normal_mixture(along, labels == 1)
-    separation = abs(means[1] - means[0]) / math.sqrt((sds[0] ** 2 + sds[1] ** 2) / 2)
-    separate = bool(separation > CLUSTER_SEPARATION and min(share, 1 - share) >= MIN_CLUSTER_SHARE)
-    column = {name: i for i, name in enumerate(PARAMETER_NAMES)}
-    groups = [{"share": float(np.mean(member == k)),
-               "median_V_A": float(np.median(posterior.draws[member == k, column["V_A"]])),
-               "median_V_B": float(np.median(posterior.draws[member == k, column["V_B"]]))}
-              for k in (0, 1) if np.any(member == k)]  # fmt: skip
-    if separate:
-        message = ("the draws fall into two separate clusters: " + "; ".join(
-            f"{100 * g['share']:.0f} % around V_A {g['median_V_A']:.1f}, V_B "
-            f"{g['median_V_B']:.1f} m/s" for g in groups) + ": the rest poses can be explained "
-            "two ways")  # fmt: skip
-    else:
-        message = "the draws form one group (no separate clusters)"
-    return {"separate": separate, "separation": float(separation), "groups": groups,
-            "message": message}  # fmt: skip
-
-
-def _two_normal_mixture(x: np.ndarray, start: np.ndarray,
-                        iterations: int = 200) -> tuple[float, list, list, np.ndarray]:  # fmt: skip
-    """EM for a two-component normal mixture of 1-D ``x``, started from the split ``start``.
-
-    Returns the weight of component 1, both means and sds, and each point's component.
-    """
-    r = start.astype(float)
-    for _ in range(iterations):
-        w = np.clip(np.mean(r), 1e-6, 1 - 1e-6)
-        m = [np.sum((1 - r) * x) / np.sum(1 - r), np.sum(r * x) / np.sum(r)]
-        s = [math.sqrt(max(np.sum((1 - r) * (x - m[0]) ** 2) / np.sum(1 - r), 1e-12)),
-             math.sqrt(max(np.sum(r * (x - m[1]) ** 2) / np.sum(r), 1e-12))]  # fmt: skip
-        log0 = np.log(1 - w) - np.log(s[0]) - 0.5 * ((x - m[0]) / s[0]) ** 2
-        log1 = np.log(w) - np.log(s[1]) - 0.5 * ((x - m[1]) / s[1]) ** 2
-        r = np.exp(log1 - np.logaddexp(log0, log1))
-        if np.sum(r) < 1.0 or np.sum(1 - r) < 1.0:  # one component took every point
-            break
-    return float(np.mean(r)), m, s, (r > 0.5).astype(int)
-
-
-def diagnostics(posterior: Posterior) -> dict[str, Any]:
-    """emcee's diagnostics (the nested sampler makes its own: identify.nested)."""
+def emcee_diagnostics(posterior: Posterior) -> dict[str, Any]:
+    """What the ensemble run did, for posterior.json's ``diagnostics`` (nested makes its own)."""
     chain, conv, start = posterior.chain, posterior.convergence, posterior.start
     assert chain is not None and start is not None and isinstance(posterior.options,
-                                                                   PosteriorOptions)
+                                                                   EmceeOptions)
     steps = chain.steps
     autocorr = {}
     if steps >= 16:

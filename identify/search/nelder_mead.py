@@ -2,14 +2,14 @@
 
 ``scipy.optimize.minimize(method="Nelder-Mead")`` calls the objective itself, one
 point at a time, so running ten searches side by side took one thread per search
-(``identify.lockstep``), and the thread hand-offs cost more than the crashes: in the
+(``identify.posterior.lockstep``), and the thread hand-offs cost more than the crashes: in the
 default JARI 1 identification the caller waited 0.96 s of its 2.2 s of refinement for
 the ten searches to take their turns.  As a generator, a search is advanced by
-whoever holds it: ``identify.refine`` advances every search by one point per round
+whoever holds it: ``identify.search.refine`` advances every search by one point per round
 and evaluates the round in one batch call, in one thread.
 
 ``nelder_mead`` mirrors ``scipy.optimize._optimize._minimize_neldermead`` (scipy
-1.17) line for line, for the options ``identify.refine`` uses (an initial simplex,
+1.17) line for line, for the options ``identify.search.refine`` uses (an initial simplex,
 bounds, ``maxfev``, ``xatol``, ``fatol``, ``adaptive``), so it asks for the same
 points in the same order and ends with the same ``nit`` and message;
 ``tests/test_nelder_mead.py`` checks it against scipy bit for bit.

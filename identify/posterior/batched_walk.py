@@ -7,7 +7,7 @@ proposals as dynesty's ``propose_ball_point`` does (``ball_point``), in the same
 order, so it takes exactly the steps it would take alone; only the likelihood
 calls are gathered, one batch of the engine per round.
 
-Until this module, ``identify.lockstep`` did the gathering with one thread per
+Until this module, ``identify.posterior.lockstep`` did the gathering with one thread per
 walk. The answers are the same bit for bit; the threads cost more than the
 crashes: about 80 % of the proposals of a JARI 1 run land outside the unit cube
 and are redrawn without a crash, and every thread hand-off took some 0.1 ms.

@@ -19,19 +19,19 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
-
-from identify.evidence import EvidenceSet
-from identify.parallel import count_evaluation, run_ordered, stop_requested
-from identify.pareto import nearest_to_utopia, pareto_front
-from identify.refine import RefineResult, penalised_costs, refine, refine_lockstep
-from identify.sample import sobol_samples
-from identify.space import ParameterSpace
-from sim.batch import kernel_threads, set_kernel_threads, warm_up
-from sim.case import simulate_cases
-from sim.scenario import Scenario
+from crashrecon.identify.checkpoint import Checkpoint, NoCheckpoint
+from crashrecon.identify.parallel import count_evaluation, run_ordered, stop_requested
+from crashrecon.identify.search.evidence import EvidenceSet
+from crashrecon.identify.search.pareto import nearest_to_utopia, pareto_front
+from crashrecon.identify.search.refine import RefineResult, penalised_costs, refine, refine_lockstep
+from crashrecon.identify.search.sample import sobol_samples
+from crashrecon.identify.space import ParameterSpace
+from crashrecon.sim.batch import kernel_threads, set_kernel_threads, warm_up
+from crashrecon.sim.case import simulate_cases
+from crashrecon.sim.scenario import Scenario
 
 SAMPLING_CHUNK = 256  # rows per sampling task: small enough for a live progress bar
 DEFAULT_MAX_EVALUATIONS = 800  # Nelder-Mead evaluations per start
@@ -45,22 +45,6 @@ class IdentifyOptions:
     workers: int = 1
     engine: str = "batch"
     max_evaluations: int = DEFAULT_MAX_EVALUATIONS
-
-
-class Checkpoint(Protocol):
-    """Key-value store of finished work, so an interrupted run can resume."""
-
-    def load(self, key: str) -> dict[str, Any] | None: ...
-
-    def save(self, key: str, value: dict[str, Any]) -> None: ...
-
-
-class NoCheckpoint:
-    def load(self, key: str) -> dict[str, Any] | None:
-        return None
-
-    def save(self, key: str, value: dict[str, Any]) -> None:
-        pass
 
 
 @dataclass

@@ -12,8 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.conditions import PARAMETER_NAMES
 
 ADMISSIBLE_COST = 1.0
 

@@ -1,6 +1,6 @@
 """Refinement by the simplex method (paper Table 1, step 5).
 
-Nelder-Mead (scipy's, as the generator ``identify.nelder_mead``, so that many
+Nelder-Mead (scipy's, as the generator ``identify.search.nelder_mead``, so that many
 runs can share one batch call per round) on the cost of eq. (6), in the unit
 cube of the free parameters with bounds [0, 1].
 
@@ -20,12 +20,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from identify.evidence import EvidenceSet
-from identify.nelder_mead import nelder_mead
-from identify.space import ParameterSpace
-from sim.case import CaseBatch, deformation_energy, simulate_cases
-from sim.scenario import Scenario
+from crashrecon.identify.search.evidence import EvidenceSet
+from crashrecon.identify.search.nelder_mead import nelder_mead
+from crashrecon.identify.space import ParameterSpace
+from crashrecon.sim.case import CaseBatch, deformation_energy, simulate_cases
+from crashrecon.sim.scenario import Scenario
 
 INFEASIBLE = 1.0e3  # cost floor of infeasible points, far above any feasible cost
 SIMPLEX_STEP = 0.05  # initial simplex edge, as a fraction of each parameter's range
@@ -134,7 +133,7 @@ def refine_lockstep(
 
 
 class _Search:
-    """One Nelder-Mead run (``identify.nelder_mead``) in the unit cube, and its bookkeeping.
+    """One Nelder-Mead run (``identify.search.nelder_mead``) in the unit cube, and its bookkeeping.
 
     ``unit`` is the point of the unit cube the run asks to be evaluated next (None
     once it has ended); ``tell`` hands it that point's parameter row and cost (the

@@ -8,7 +8,7 @@ intervals (docs/samplers.md) and also gives the evidence Z.
 
 * ``UnitCubePool``: dynesty samples the unit cube of the prior's quantiles
   (the identity as its prior transform); the pool is dynesty's ``pool``, whose
-  ``map`` runs the queued random walks in lockstep (``identify.lockstep``), so
+  ``map`` runs the queued random walks in lockstep (``identify.posterior.lockstep``), so
   each round of their likelihood calls is one batch of the engine, and maps the
   round's points to parameter rows by the prior's quantiles at once (scipy's
   truncated-normal quantile costs about 1 ms per call, as much as a crash).
@@ -43,33 +43,25 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-
-from identify.batched_walk import (
+from crashrecon.identify.checks.diagnostics import ess_bulk, rhat_rank
+from crashrecon.identify.parallel import count_evaluation, run_ordered, stop_requested
+from crashrecon.identify.posterior.batched_walk import (
     cube_together,
     is_log_likelihood,
     is_random_walk,
     is_unit_cube,
     walk_together,
 )
-from identify.diagnostics import ess_bulk, rhat_rank
-from identify.driver import Checkpoint, NoCheckpoint
-from identify.lockstep import run_lockstep
-from identify.parallel import count_evaluation, run_ordered, stop_requested
-from identify.posterior import (
-    BLOB_WIDTH,
-    ESS_MIN,
-    R_HAT_MAX,
-    Convergence,
-    Posterior,
-    RestLikelihood,
-    sampling_space,
-)
-from identify.posterior_options import NestedOptions
-from identify.priors import JointPrior
-from identify.space import ParameterSpace
-from sim.batch import kernel_threads, set_kernel_threads
-from sim.conditions import PARAMETER_NAMES
-from sim.scenario import Scenario
+from crashrecon.identify.posterior.likelihood import BLOB_WIDTH, RestLikelihood, sampling_space
+from crashrecon.identify.posterior.lockstep import run_lockstep
+from crashrecon.identify.posterior.options import NestedOptions
+from crashrecon.identify.posterior.priors import JointPrior
+from crashrecon.identify.posterior.result import ESS_MIN, R_HAT_MAX, Convergence, Posterior
+from crashrecon.identify.search.driver import Checkpoint, NoCheckpoint
+from crashrecon.identify.space import ParameterSpace
+from crashrecon.sim.batch import kernel_threads, set_kernel_threads
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.scenario import Scenario
 
 # What the nested sampler does beyond its options, as SAMPLER_REVISION is for emcee's.
 NESTED_REVISION = 1

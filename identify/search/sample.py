@@ -8,9 +8,8 @@ sequence are balanced, an arbitrary count is not.
 from __future__ import annotations
 
 import numpy as np
+from crashrecon.identify.space import ParameterSpace
 from scipy.stats import qmc
-
-from identify.space import ParameterSpace
 
 # 2**24 rows of 13 float64 are 1.7 GB and days of simulation: beyond it a
 # count is a typing error, and refusing it early beats a MemoryError later.

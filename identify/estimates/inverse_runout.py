@@ -12,7 +12,7 @@ The method, each step a small function below:
 1. ``default_starts``: a few first guesses per vehicle, both senses of turn
    (a vehicle can reach the same final heading turning either way round) and
    approach lines a little either side of the straight line to rest, because
-   a yawing vehicle follows a curve (identify.momentum, "Straight run-out").
+   a yawing vehicle follows a curve (identify.estimates.momentum, "Straight run-out").
 2. ``solve_runouts``: Levenberg-Marquardt on the rest-pose residual from
    every start of every problem at once, each iteration *one* batch call.
    The first call runs every start and its three forward-difference
@@ -49,12 +49,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from sim.batch import BatchSetups, BatchStarts, run_out_batch
-from sim.scenario import Pose
-from sim.settings import RunoutSettings
-from sim.tyres import TyreSetup
-from sim.vehicle import G, Vehicle, cg_world
+from crashrecon.sim.batch import BatchSetups, BatchStarts, run_out_batch
+from crashrecon.sim.scenario import Pose
+from crashrecon.sim.settings import RunoutSettings
+from crashrecon.sim.tyres import TyreSetup
+from crashrecon.sim.vehicle import G, Vehicle, cg_world
 
 __all__ = [
     "FD_STEP",

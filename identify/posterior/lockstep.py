@@ -14,8 +14,8 @@ lockstep changes the wall time and nothing else.  The threads never run
 numerical work at the same time (each waits while the batch is evaluated), so
 the GIL costs nothing here.  The hand-offs do cost: about 0.1 ms each, so a search
 that can be written as a generator is better driven without threads (the
-refinement's Nelder-Mead, ``identify.nelder_mead``; dynesty's random walk,
-``identify.batched_walk``).
+refinement's Nelder-Mead, ``identify.search.nelder_mead``; dynesty's random walk,
+``identify.posterior.batched_walk``).
 """
 
 from __future__ import annotations

@@ -29,11 +29,11 @@ import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 
-from identify.driver import IdentifyOptions, identify
-from sim.case import CaseRecord, row_to_named, simulate_case
-from sim.conditions import PARAMETER_NAMES
-from sim.scenario import Scenario
-from sim.variation import UNITS, format_variation, vary_mass_property
+from crashrecon.identify.search.driver import IdentifyOptions, identify
+from crashrecon.sim.case import CaseRecord, row_to_named, simulate_case
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.scenario import Scenario
+from crashrecon.sim.variation import UNITS, format_variation, vary_mass_property
 
 __all__ = [
     "REPORTED",
@@ -276,7 +276,7 @@ def reidentify_study(
     on_variation: Callable[[int, int, float], None] = lambda index, count, value: None,
     progress: Callable[[str, int, int], None] = lambda stage, done, total: None,
 ) -> ReidentifyStudy:
-    """Tables 6, 8: identify the case again for each variation (``identify.driver``).
+    """Tables 6, 8: identify the case again for each variation (``identify.search.driver``).
 
     The search uses ``bounds`` (default: the scenario's) and ``options`` for
     every variation (default ``IdentifyOptions()``), which should be those that found

@@ -1,19 +1,19 @@
 """The ``runout`` momentum estimate: post-impact velocities solved from the rest poses.
 
-``identify.momentum`` (the ``straight`` method) takes each run-out as a
+``identify.estimates.momentum`` (the ``straight`` method) takes each run-out as a
 straight line with the yaw proportional to the distance; on a spinning
 vehicle that assumption alone can put a speed 45 % off (issue 12: a T-bone
 twin, B 12.3 m/s by the straight run-out against 8.5 true).  This method asks
-the run-out model itself instead (``identify.inverse_runout``): for each
+the run-out model itself instead (``identify.estimates.inverse_runout``): for each
 vehicle the post-impact CG velocity and yaw rate whose simulated run-out
 stops at the measured rest pose.  Then, as the straight method:
 
 1. pre-impact speeds from linear momentum along the approach directions,
-   paper eq. (A1) (``identify.momentum.solve_momentum``), low / nominal /
+   paper eq. (A1) (``identify.estimates.momentum.solve_momentum``), low / nominal /
    high over the friction range (the four corners of the (f_A, f_B) box);
 2. the pre-impact yaw rate of each vehicle that angular momentum about O
    implies (the impulse acts at O, so each vehicle's angular momentum about
-   O is conserved: ``identify.momentum.implied_yaw_rate``);
+   O is conserved: ``identify.estimates.momentum.implied_yaw_rate``);
 3. the impulse on B, ``P = m_B (v_B' - v_B)`` [N s], and the restitution
    and impulse ratio it implies on the impact surface at the middle of the
    scenario's ``a_deg`` bounds (MODEL.md, "Impact": ``g_n' = -e g_n``,
@@ -47,15 +47,14 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-
-from identify.inverse_runout import (
+from crashrecon.identify.estimates.inverse_runout import (
     InverseRunout,
     RunoutProblem,
     RunoutSolution,
     default_starts,
     solve_runouts,
 )
-from identify.momentum import (
+from crashrecon.identify.estimates.momentum import (
     DIRECTION_SPREAD_DEG,
     MAX_CONDITION,
     SPEED_SPREAD,
@@ -73,9 +72,9 @@ from identify.momentum import (
     solve_momentum,
     wrap_angle,
 )
-from sim.impact import crush_energy
-from sim.scenario import SIDES, Scenario
-from sim.vehicle import cg_world
+from crashrecon.sim.impact import crush_energy
+from crashrecon.sim.scenario import SIDES, Scenario
+from crashrecon.sim.vehicle import cg_world
 
 __all__ = [
     "LEVELS",
@@ -124,7 +123,7 @@ class RunoutEstimate(EnergyBalance):
     """Result of ``estimate_runout``; SI units, angles in radians unless named ``_deg``.
 
     ``speed`` and ``directions`` / ``direction_sources`` have the meaning
-    they have in ``MomentumEstimate`` (``identify.momentum.auto_bounds``
+    they have in ``MomentumEstimate`` (``identify.estimates.momentum.auto_bounds``
     reads either).
     """
 
@@ -217,7 +216,7 @@ def _problem(scenario: Scenario, side: str, friction: float) -> RunoutProblem:
 def _straight_starts(scenario: Scenario, side: str, friction: float) -> np.ndarray:
     """The straight method's post-impact state as a first guess, both senses of turn.
 
-    ``identify.momentum.post_impact_velocity`` on the straight line, once with
+    ``identify.estimates.momentum.post_impact_velocity`` on the straight line, once with
     the wrapped yaw change and once the other way round (``dpsi - 2 pi``);
     the crude guesses of ``inverse_runout.default_starts`` follow them.
     """
@@ -456,7 +455,7 @@ def estimate_runout(
 ) -> RunoutEstimate:
     """The ``runout`` estimate (module docstring), with the straight one beside it.
 
-    Raises ``identify.momentum.MomentumError`` where the straight method does
+    Raises ``identify.estimates.momentum.MomentumError`` where the straight method does
     (collinear approach directions); an unreachable rest pose is a flag, not
     an error: the closest reach stands in for it.
     """

@@ -9,7 +9,7 @@ and sampler agree, each rank is uniform on 0..L and each central interval of
 level p covers the truth with probability p.
 
 The same twins measure the paper's point method: the identification's answer
-(``identify.driver.identify``) against the truth.
+(``identify.search.driver.identify``) against the truth.
 
 Pieces, pure (no file or terminal I/O):
 
@@ -35,22 +35,17 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from crashrecon.identify.posterior.options import EmceeOptions, NestedOptions
+from crashrecon.identify.posterior.priors import JointPrior, Prior, TruncatedNormal
+from crashrecon.identify.posterior.result import Posterior
+from crashrecon.identify.posterior.run import sample_posterior
+from crashrecon.identify.posterior.summary import INTERVALS, fit_check
+from crashrecon.identify.search.driver import IdentifyOptions, identify
+from crashrecon.identify.space import ParameterSpace
+from crashrecon.sim.case import simulate_cases
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.scenario import SIDES, Pose, Scenario
 from scipy.stats import binom, chisquare
-
-from identify.driver import IdentifyOptions, identify
-from identify.posterior import (
-    INTERVALS,
-    Posterior,
-    PosteriorOptions,
-    fit_check,
-    sample_posterior,
-)
-from identify.posterior_options import NestedOptions
-from identify.priors import JointPrior, Prior, TruncatedNormal
-from identify.space import ParameterSpace
-from sim.case import simulate_cases
-from sim.conditions import PARAMETER_NAMES
-from sim.scenario import SIDES, Pose, Scenario
 
 # L: the rank of the truth is taken among this many posterior draws, spread evenly over the
 # post-warm-up chain (Talts et al. 2018, section 4: thin to roughly independent draws).  99
@@ -155,7 +150,7 @@ def run_twin(
     scenario: Scenario,
     i: int,
     seed: int,
-    options: PosteriorOptions | NestedOptions,
+    options: EmceeOptions | NestedOptions,
     identify_options: IdentifyOptions = POINT_OPTIONS,
     *,
     rank_draws: int = RANK_DRAWS,
@@ -167,8 +162,9 @@ def run_twin(
     """
     started = time.perf_counter()
     twin = make_twin(scenario, i, seed)
-    posterior = _sample(twin.scenario, dataclasses.replace(options, seed=derived_seed(seed, i)),
-                        scenario.bounds, should_stop)  # fmt: skip
+    posterior = sample_posterior(twin.scenario,
+                                 dataclasses.replace(options, seed=derived_seed(seed, i)),
+                                 bounds=scenario.bounds, should_stop=should_stop)
     posterior_s = time.perf_counter() - started
     if posterior.partial:
         return None  # stopped: a twin cut short is no result (the caller redoes it on resume)
@@ -216,16 +212,6 @@ def run_twin(
         "timings": {"posterior_s": posterior_s, "identify_s": identify_s,
                     "total_s": time.perf_counter() - started},  # fmt: skip
     }
-
-
-def _sample(scenario: Scenario, options: PosteriorOptions | NestedOptions, bounds,
-            should_stop: Callable[[], bool]) -> Posterior:  # fmt: skip
-    """The twin's posterior with the chosen sampler."""
-    if isinstance(options, NestedOptions):
-        from identify.nested import sample_nested
-
-        return sample_nested(scenario, options, bounds=bounds, should_stop=should_stop)
-    return sample_posterior(scenario, options, bounds=bounds, should_stop=should_stop)
 
 
 def _convergence_record(posterior: Posterior) -> dict[str, Any]:

@@ -1,0 +1,1 @@
+"""crashrecon: reconstruction of two-vehicle road collisions from their rest positions."""

@@ -1,0 +1,1 @@
+"""Checks of an answer: convergence diagnostics, calibration on twins, findings."""

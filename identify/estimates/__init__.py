@@ -1,0 +1,1 @@
+"""First estimates of the pre-impact speeds from linear momentum (paper Section 3, Step 3)."""
