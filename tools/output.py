@@ -96,12 +96,14 @@ def check_schema(data: dict, path: str | Path, accepted: tuple[str, ...]) -> Non
 
 def provenance(
     *, scenario_path: str | None, scenario_sha256: str | None, seed: int | None = None,
-    kind: str | None = None,
+    kind: str | None = None, command_line: list[str] | None = None,
 ) -> dict:
     """What a third party needs to re-run a result: versions, command line, inputs.
 
     With ``kind`` ("result", "posterior", ...) the record also names its schema
-    (``schema_tag``); ``write_json`` puts those two keys first.
+    (``schema_tag``); ``write_json`` puts those two keys first.  ``command_line`` (the
+    arguments after ``crashrecon``) is the command that makes the same record; by default
+    the arguments this process was given.
     """
 
     def version_of(name: str) -> str | None:
@@ -118,7 +120,9 @@ def provenance(
             **{name: version_of(name)
                for name in ("pymunk", "numpy", "scipy", "numba", "emcee", "dynesty")},
         },
-        "command_line": ["crashrecon", *(sys.argv[1:] if _command_line is None else _command_line)],
+        "command_line": ["crashrecon", *(command_line if command_line is not None
+                                         else sys.argv[1:] if _command_line is None
+                                         else _command_line)],
         "scenario": scenario_path,
         "scenario_sha256": scenario_sha256,
         "seed": seed,
@@ -182,12 +186,16 @@ def _sync_folder(folder: Path) -> None:
         os.close(fd)
 
 
-def write_json(path: Path, record: dict) -> None:
-    """``record`` as indented JSON, atomically; ``kind`` and ``schema`` first when present."""
+def json_text(record: dict) -> str:
+    """``record`` as the indented JSON every result file holds, ``kind`` and ``schema`` first."""
     record = {**{k: record[k] for k in ("kind", "schema") if k in record}, **record}
     # default=str: a YAML value JSON has no type for (a date in a note) stays readable
-    text = json.dumps(_clean(record), indent=2, allow_nan=False, default=str) + "\n"
-    write_atomic(path, text.encode())
+    return json.dumps(_clean(record), indent=2, allow_nan=False, default=str) + "\n"
+
+
+def write_json(path: Path, record: dict) -> None:
+    """``record`` as indented JSON (``json_text``), atomically."""
+    write_atomic(path, json_text(record).encode())
 
 
 def save_figure(fig, path: Path, **kwargs) -> None:

@@ -192,7 +192,6 @@ def sample_and_write(args, scenario, options, bounds, bounds_source, seed_rows, 
                      manifest, out: Path, stop) -> int:  # fmt: skip
     from crashrecon.identify.posterior.likelihood import PosteriorError
     from crashrecon.identify.posterior.run import sample_posterior
-    from crashrecon.identify.posterior.summary import impact_summary, summarise
 
     checkpoint = FileCheckpoint(out, manifest, resume=args.resume, restart=args.restart)
     bar = ProgressBar(enabled=False if args.quiet else None)
@@ -208,12 +207,34 @@ def sample_and_write(args, scenario, options, bounds, bounds_source, seed_rows, 
         print(f"stopped before the first draws: nothing written; --resume continues from the "
               f"checkpoint in {out}", file=sys.stderr)  # fmt: skip
         return 130
+    record, findings = posterior_record(scenario, posterior, bounds, bounds_source, questions,
+                                        options_record(options, args.from_result),
+                                        args.scenario)  # fmt: skip
+    record["interrupted_by"] = stop.signal_name or None
+    write_outputs(out, scenario, posterior, record)
+    if not posterior.partial and record["diagnostics"]["converged"]:
+        checkpoint.discard()  # an unconverged chain stays, so --resume --max-steps can extend it
+    print(terminal_summary(scenario, record, out))
+    print_findings(findings)
+    return 130 if stop() else 0
+
+
+def posterior_record(scenario: Scenario, posterior, bounds: dict, bounds_source: dict,
+                     questions: dict[str, float], options: dict, scenario_path: str,
+                     command_line: list[str] | None = None) -> tuple[dict, list]:
+    """posterior.json's record of a sampled posterior, and the findings it carries.
+
+    ``options`` is the sampler's options record (``options_record``); the command and
+    ``crashrecon.posterior`` both build the record here.
+    """
+    from crashrecon.identify.posterior.summary import impact_summary, summarise
+
     summary = summarise(posterior, questions)
     representative, findings = representative_case(scenario, posterior, bounds, summary)
     record = {
         "scenario_name": scenario.name,
         "partial": posterior.partial,
-        "interrupted_by": stop.signal_name or None,
+        "interrupted_by": None,
         **summary,
         "impact": impact_summary(scenario, posterior) if posterior.draws.size else None,
         "representative": representative,
@@ -222,19 +243,14 @@ def sample_and_write(args, scenario, options, bounds, bounds_source, seed_rows, 
         "uncertainty": posterior.uncertainty.to_dict(),
         "bounds": {k: list(v) for k, v in bounds.items()},
         "bounds_source": bounds_source,
-        "options": options_record(options, args.from_result),
+        "options": options,
         "settings": scenario.settings.to_dict(),
         "wall_s": posterior.wall_s,
-        **provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
-                     seed=args.seed, kind="posterior"),  # fmt: skip
+        **provenance(scenario_path=scenario_path, scenario_sha256=scenario.sha256,
+                     seed=options["seed"], kind="posterior", command_line=command_line),
         "scenario_document": scenario.document,
     }
-    write_outputs(out, scenario, posterior, record)
-    if not posterior.partial and record["diagnostics"]["converged"]:
-        checkpoint.discard()  # an unconverged chain stays, so --resume --max-steps can extend it
-    print(terminal_summary(scenario, record, out))
-    print_findings(findings)
-    return 130 if stop() else 0
+    return record, findings
 
 
 def representative_case(scenario: Scenario, posterior, bounds: dict,

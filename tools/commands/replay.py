@@ -63,6 +63,25 @@ def parameters_from_result(path: str, scenario_sha256: str | None = None) -> dic
     return values
 
 
+def replay_record(scenario, parameters: dict[str, float], engine: str, scenario_path: str,
+                  command_line: list[str] | None = None) -> tuple[dict, object, list]:
+    """replay.json's record of one simulated case, the case, and the findings about it.
+
+    ``parameters`` holds all 13 unknowns; the command and ``crashrecon.replay`` both build
+    the record here.
+    """
+    case = simulate_case(scenario, parameters, engine=engine)
+    # no bound check on the answer: a replay's values are the user's choice, not a search's
+    found = findings_for(scenario, parameters, None, case)
+    given = outside_bounds(parameters, scenario.bounds)
+    record = case_record(scenario, case)
+    record["engine"] = engine
+    record["warnings"] = warnings_record([*scenario_findings(scenario), *given, *found])
+    record.update(provenance(scenario_path=scenario_path, scenario_sha256=scenario.sha256,
+                             kind="replay", command_line=command_line))
+    return record, case, found
+
+
 def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     for warning in scenario.warnings:
@@ -76,14 +95,7 @@ def run(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     with claim_output_folder(out, NAME):
-        case = simulate_case(scenario, parameters, engine=args.engine)
-        # no bound check: a replay's values are the user's choice, not a search's answer
-        found = findings_for(scenario, parameters, None, case)
-        record = case_record(scenario, case)
-        record["engine"] = args.engine
-        record["warnings"] = warnings_record([*scenario_findings(scenario), *given, *found])
-        record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
-                                 kind="replay"))  # fmt: skip
+        record, case, found = replay_record(scenario, parameters, args.engine, args.scenario)
 
         fig = plot.case_figure(
             scenario,
