@@ -88,7 +88,7 @@ parameters:
   dir_B_deg: [59, 119]
   omega_A: [-1.5, 1.5]          # rad/s
   omega_B: [-1.5, 1.5]
-priors:                         # shared/POSTERIOR.md; what is known before looking at the rest poses
+priors:                         # docs/posterior.md; what is known before looking at the rest poses
   notes: >-
     A staged crash test: both cars are driven (or towed) straight at a steady speed into the
     impact, so their yaw rates are near zero and their velocities point along their headings.

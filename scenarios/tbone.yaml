@@ -83,7 +83,7 @@ priors:
   dir_A_deg: {normal: [0, 4]}   # [deg] sideslip of a braking car, and the heading read off the scene
   dir_B_deg: {normal: [90, 4]}
 uncertainty:
-  position_sd_m: 0.3            # half the admissible 0.6 m (POSTERIOR.md default reasoning)
+  position_sd_m: 0.3            # half the admissible 0.6 m (docs/posterior.md default reasoning)
   yaw_sd_deg: 5                 # half the admissible 10 deg
 reference:
   V_A: 13.0                     # the case the rest poses were simulated from

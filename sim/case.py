@@ -69,7 +69,7 @@ def pre_impact(scenario: Scenario, params: np.ndarray) -> PreImpact:
 
 
 def apply_impact(scenario: Scenario, params: np.ndarray, pre: PreImpact) -> ImpactArrays:
-    """The impulse at O for every row (intact mass properties, MODEL.md)."""
+    """The impulse at O for every row (intact mass properties, docs/model.md)."""
     point = np.asarray(scenario.impact_point, float)
     va, vb = scenario.vehicles["A"], scenario.vehicles["B"]
     return collide(
@@ -209,7 +209,7 @@ def run_outs(
             )  # fmt: skip
     for side in SIDES:
         cx, cy, cyaw, time, at_rest = cg_rest[side]
-        # back from the CG to the reference point, MODEL.md: rest = position of R
+        # back from the CG to the reference point, docs/model.md: rest = position of R
         dx, dy = scenario.vehicles[side].post.cg_offset
         c, s = np.cos(cyaw), np.sin(cyaw)
         rest["x"][side] = cx - (c * dx - s * dy)

@@ -1,4 +1,4 @@
-"""Instantaneous impulse at the impact point O (paper Appendix 1, MODEL.md vector form).
+"""Instantaneous impulse at the impact point O (paper Appendix 1, docs/model.md vector form).
 
 Sign conventions (stated once, used everywhere):
 
@@ -66,7 +66,7 @@ def cross(p: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 
 def point_velocity(v: np.ndarray, omega: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """[m/s] velocity of the body point at lever arm r: v + omega x r (MODEL.md)."""
+    """[m/s] velocity of the body point at lever arm r: v + omega x r (docs/model.md)."""
     perp = np.stack([-r[..., 1], r[..., 0]], axis=-1)
     return v + np.asarray(omega)[..., None] * perp
 
@@ -112,7 +112,7 @@ def collide(
 
     c_a, d_a = cross(r_a, n), cross(r_a, t)
     c_b, d_b = cross(r_b, n), cross(r_b, t)
-    # MODEL.md: D = 1/m_A + 1/m_B + sum c (c + lambda d) / J; at a = 0 it is A - lambda B (A10)
+    # docs/model.md: D = 1/m_A + 1/m_B + sum c (c + lambda d) / J; at a = 0 it is A - lambda B (A10)
     denom = (
         1.0 / mass_a
         + 1.0 / mass_b

@@ -10,7 +10,7 @@ Conventions (stated once, also written into every record):
 
 * **delta-V** of a vehicle: the change of its CG velocity in the impact,
   ``v' - v`` of the intact vehicle (the impulse uses the intact mass
-  properties, MODEL.md).  Impulse-momentum: ``m_B dV_B = P`` and
+  properties, docs/model.md).  Impulse-momentum: ``m_B dV_B = P`` and
   ``m_A dV_A = -P`` (paper eqs. (A12), (A13)).
 * **PDOF** (principal direction of force), as US crash databases (NASS CDS)
   code it: the direction the impact force on the vehicle comes *from*, in
@@ -190,7 +190,7 @@ def impact_quantities(
     ees_total = np.sqrt(2.0 * lost_nonnegative / (mass["A"] + mass["B"]))
 
     point = np.asarray(scenario.impact_point, float)
-    lever = {s: point - pre.cg[s] for s in SIDES}  # r = O - G (MODEL.md)
+    lever = {s: point - pre.cg[s] for s in SIDES}  # r = O - G (docs/model.md)
     before = point_velocity(pre.velocity["A"], pre.omega["A"], lever["A"]) - point_velocity(
         pre.velocity["B"], pre.omega["B"], lever["B"]
     )

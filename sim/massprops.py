@@ -4,7 +4,7 @@ Pure functions, SI units throughout: masses in [kg], lengths in [m], yaw
 inertias in [kg m2] about the vertical axis through the CG.  Offsets are in the
 body frame of ``sim.vehicle``: x forward (rear to front), y to the left.
 
-The three estimates of Section 5.1 (MODEL.md "Mass properties"):
+The three estimates of Section 5.1 (docs/model.md "Mass properties"):
 
 * a uniform box ``L x W`` has the yaw inertia ``J = m (L^2 + W^2) / 12``
   (paper eq. (7); the extracted text's "L4 + W4" is an extraction error for

@@ -1,4 +1,4 @@
-"""The statistical part of a scenario: ``priors:`` and ``uncertainty:`` (shared/POSTERIOR.md).
+"""The statistical part of a scenario: ``priors:`` and ``uncertainty:`` (docs/posterior.md).
 
 Only the *reading* lives here, like the rest of the format: what a prior or an
 error model *does* (densities, sampling) is ``identify.posterior.priors`` and
@@ -10,7 +10,7 @@ error model *does* (densities, sampling) is ``identify.posterior.priors`` and
 * ``uncertainty:`` gives the sd of the rest-pose errors of the likelihood,
   ``position_sd_m`` (on x and on y) and ``yaw_sd_deg``.  Default: half the
   admissible errors, so that "within the admissible errors" is about "within
-  two sd" (POSTERIOR.md, "The statistical model").
+  two sd" (docs/posterior.md, "The statistical model").
 """
 
 from __future__ import annotations

@@ -17,7 +17,7 @@ INTEGRATORS = ("euler", "trapezoid")
 class RunoutSettings:
     """Numerical settings of the post-impact run-out.
 
-    The defaults were chosen as follows (MODEL.md leaves them to the project):
+    The defaults were chosen as follows (docs/model.md leaves them to the project):
 
     * ``integrator`` "trapezoid" and ``dt`` 1 ms, from an error budget
       (``python tools/studies/dt_budget.py``): on 1000 random consistent cases

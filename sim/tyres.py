@@ -1,4 +1,4 @@
-"""Tyre-road forces of the post-impact run-out (MODEL.md, "Post-impact vehicle").
+"""Tyre-road forces of the post-impact run-out (docs/model.md, "Post-impact vehicle").
 
 The force law is written once, in ``wheel_force``, with numpy ufuncs and no
 branches, so the very same function runs on floats (the pymunk callback), on

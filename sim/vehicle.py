@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass, field, replace
 
 WHEELS = ("FL", "FR", "RL", "RR")
-G = 9.81  # [m/s2] gravity, MODEL.md "Post-impact vehicle"
+G = 9.81  # [m/s2] gravity, docs/model.md "Post-impact vehicle"
 
 
 @dataclass(frozen=True)
@@ -75,7 +75,7 @@ class Vehicle:
 def wheel_loads(vehicle: Vehicle, props: MassProperties) -> tuple[float, ...]:
     """[N] static normal load of each wheel (WHEELS order), no load transfer.
 
-    MODEL.md: front axle m g (l - l_f)/l, rear m g l_f/l, where l_f is the
+    docs/model.md: front axle m g (l - l_f)/l, rear m g l_f/l, where l_f is the
     actual CG's distance behind the front axle; a lateral CG offset shifts the
     split between left and right in proportion (moment balance on each axle).
     """

@@ -113,7 +113,7 @@ PROVENANCE_KEYS = ("version", "versions", "seed", "command_line", "scenario", "s
 
 def posterior_record(identified: dict, *, converged: bool = True, misfit: bool = False,
                      noise_p: float = 0.0001) -> dict:  # fmt: skip
-    """A posterior.json of the lead's schema (POSTERIOR.md), around an identify result.
+    """A posterior.json of the lead's schema (docs/posterior.md), around an identify result.
 
     Hand-made (the sampler is another issue): the report must render whatever
     numbers it holds, so these are plain values near the identified point.

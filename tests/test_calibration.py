@@ -133,7 +133,7 @@ def test_ranks_bins_and_band_by_hand():
     # 99 ranks spread over 0..99 (100 values) fill 10 bins of 10 values each
     assert rank_counts(list(range(100)), 99) == [10] * 10
     assert thinned(np.arange(1000.0)[:, None], 4)[:, 0].tolist() == [0.0, 250.0, 500.0, 750.0]
-    # POSTERIOR.md: for N = 100 the 95 % band of a 90 % interval's count is "about 84-96";
+    # docs/posterior.md: for N = 100 the 95 % band of a 90 % interval's count is "about 84-96";
     # the exact central band: P(X <= 83) = 0.021 < 0.025 and P(X >= 96) = 0.024 < 0.025
     assert coverage_band(100, 0.90) == [84, 95]
     assert coverage_band(200, 0.90) == [171, 188]

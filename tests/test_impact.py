@@ -1,6 +1,6 @@
 """The impulse at O (sim.impact.collide): invariants, the paper's A10-A13, hand cases.
 
-Notation as in sim.impact and MODEL.md: ``r = O - G`` is the lever arm of each
+Notation as in sim.impact and docs/model.md: ``r = O - G`` is the lever arm of each
 body, ``n = (cos a, sin a)`` the normal from A into B, ``t = (-sin a, cos a)``,
 ``g = w_A - w_B`` the relative velocity of the two material points at O, and
 the impulse on B is ``P`` (on A ``-P``).  Everything the tests compare against

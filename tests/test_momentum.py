@@ -148,7 +148,7 @@ def test_solve_momentum_inverts_the_impulse(angle_deg, restitution, ratio, omega
 
 
 def test_implied_yaw_rate_inverts_the_impulse():
-    """Angular momentum about O of each vehicle survives the impulse at O (MODEL.md)."""
+    """Angular momentum about O of each vehicle survives the impulse at O (docs/model.md)."""
     r_a, r_b = np.array([1.9, -0.2]), np.array([-0.3, 1.1])  # O - G
     v_a, v_b = np.array([13.0, 1.0]), np.array([2.0, -9.0])
     impact = collide(

@@ -121,7 +121,7 @@ def test_straight_stop_matches_the_regularised_closed_form(
 
 def test_sideways_slide_on_free_wheels_stops_at_v2_over_2_mu_g(make_vehicle):
     """Pure lateral velocity: slip angle 90 degrees on every free wheel, so the
-    bilinear law is saturated at mu F_z (MODEL.md), no rolling resistance acts
+    bilinear law is saturated at mu F_z (docs/model.md), no rolling resistance acts
     (v_long = 0), and the load-proportional forces have no yaw moment."""
     result = run_one(make_vehicle(), BodyState(0.0, 0.0, 0.0, 0.0, 8.0, 0.0))
     assert result.at_rest
@@ -161,7 +161,7 @@ def test_time_cap_flags_a_moving_vehicle_and_stops_where_it_is(make_vehicle):
 
 
 # --------------------------------------------------------------------------- tyre law and loads
-# sim.tyres.wheel_force is the force law all three engines integrate (MODEL.md,
+# sim.tyres.wheel_force is the force law all three engines integrate (docs/model.md,
 # "Post-impact vehicle"); load 3000 N, mu 0.8, f_r 0.01, alpha_max 10 deg, v_eps 0.2 m/s.
 
 LOAD, MU, ROLLING, ALPHA_MAX, V_EPS = 3000.0, 0.8, 0.01, math.radians(10.0), 0.2
@@ -223,7 +223,7 @@ def test_a_wheel_at_rest_feels_no_force():
 
 
 def test_static_loads_carry_the_weight_and_balance_about_the_cg(make_vehicle):
-    """MODEL.md: front m g (l - l_f)/l, rear m g l_f/l, with l_f of the actual CG; the
+    """docs/model.md: front m g (l - l_f)/l, rear m g l_f/l, with l_f of the actual CG; the
     loads' resultant acts at the CG (no moment) for any CG offset inside the track."""
     setup = TyreSetup.from_vehicle(make_vehicle(mass=1300.0, cg_offset=(0.2, -0.1)))
     loads = np.array(setup.load)

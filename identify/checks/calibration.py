@@ -1,4 +1,4 @@
-"""Simulation-based calibration of the posterior (shared/POSTERIOR.md, "Calibration").
+"""Simulation-based calibration of the posterior (docs/posterior.md, "Calibration").
 
 Talts, Betancourt, Simpson, Vehtari & Gelman (2018), "Validating Bayesian
 inference algorithms with simulation-based calibration": draw a true theta from
@@ -53,7 +53,7 @@ from scipy.stats import binom, chisquare
 # bulk ESS is at least L, which each twin records (ess_min).
 RANK_DRAWS = 99
 RANK_BINS = 10
-BAND_LEVEL = 0.95  # the binomial band of the coverage count (POSTERIOR.md)
+BAND_LEVEL = 0.95  # the binomial band of the coverage count (docs/posterior.md)
 MAX_REDRAWS = 10_000  # give up on a prior that (almost) never gives a consistent crash
 ERROR_QUANTILES = (0.05, 0.5, 0.95)
 POINT_OPTIONS = IdentifyOptions(workers=1)  # crashrecon identify's defaults, in one process
@@ -92,7 +92,7 @@ def derived_seed(seed: int, i: int) -> int:
 def make_twin(scenario: Scenario, i: int, seed: int) -> Twin:
     """Twin ``i``: truth from the prior on the scenario's bounds, rest simulated, noise added.
 
-    Noise from the scenario's error model (POSTERIOR.md): x, y ~ N(0, position_sd),
+    Noise from the scenario's error model (docs/posterior.md): x, y ~ N(0, position_sd),
     yaw ~ N(0, yaw_sd), independent, on each vehicle's rest pose.
     """
     if scenario.uncertainty is None:

@@ -60,7 +60,7 @@ class Thresholds:
     # less.  Above it the car was spinning or swerving hard.
     yaw_rate: float = 0.5
     # [rad] 10 deg between the CG velocity and the heading: the slip angle at which a tyre's
-    # lateral force saturates (the JARI data's maximum slip angle, MODEL.md); beyond it the
+    # lateral force saturates (the JARI data's maximum slip angle, docs/model.md); beyond it the
     # car is sliding sideways, not driven.
     sideslip: float = math.radians(10.0)
     # [-] eq. (6) is 1 when the rest errors use up the admissible errors (E_t_adm, E_th_adm);

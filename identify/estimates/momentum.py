@@ -52,12 +52,12 @@ estimate, which the identification then refines):
   (post-impact mass properties, the run-out body).  Without rotation and with
   all wheels locked this is exactly ``v = sqrt(2 mu g d)``.
 * No load transfer, flat road, constant friction: as the run-out model
-  (MODEL.md, "Post-impact vehicle").
+  (docs/model.md, "Post-impact vehicle").
 * Pre-impact yaw rates are taken as zero in the energy before the impact;
   linear momentum does not involve them.
 
 Velocities are those of the intact CG (the impulse acts on the intact
-vehicle, MODEL.md); the run-out CG's velocity is converted with the rigid-body
+vehicle, docs/model.md); the run-out CG's velocity is converted with the rigid-body
 relation ``v_intact = v_runout - omega z x (G_post - G_pre)``, the inverse of
 ``sim.case.post_impact``.
 """
@@ -259,7 +259,7 @@ def friction_work(vehicle: Vehicle, runout: RunOut, friction: float) -> tuple[fl
     by ``w = d e + dpsi z x rho(psi(u))`` with ``psi(u) = psi_0 + dpsi u``
     (straight line, yaw proportional to distance); the work is
     ``-integral of F(w) . w du`` with F the run-out's own tyre law
-    (``sim.tyres.wheel_force``, MODEL.md "Post-impact vehicle") evaluated on
+    (``sim.tyres.wheel_force``, docs/model.md "Post-impact vehicle") evaluated on
     the displacement, which has the direction of the contact velocity.
     ``mu_eff = W / (g sum_i m_i s_i)``, ``m_i`` the wheel's load as a mass and
     ``s_i`` its path length: the share of full sliding friction the run-out

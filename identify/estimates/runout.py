@@ -16,7 +16,7 @@ stops at the measured rest pose.  Then, as the straight method:
    O is conserved: ``identify.estimates.momentum.implied_yaw_rate``);
 3. the impulse on B, ``P = m_B (v_B' - v_B)`` [N s], and the restitution
    and impulse ratio it implies on the impact surface at the middle of the
-   scenario's ``a_deg`` bounds (MODEL.md, "Impact": ``g_n' = -e g_n``,
+   scenario's ``a_deg`` bounds (docs/model.md, "Impact": ``g_n' = -e g_n``,
    ``P = P_n (n + lambda_t t)``);
 4. plain-language flags where this evidence and a straight approach
    disagree: a pre-impact yaw rate the approach does not have, or the
@@ -97,7 +97,7 @@ class ImpactImplied:
     impulse_normal: float  # [N s] P . n (> 0: pushes the bodies apart)
     impulse_tangential: float  # [N s] P . t
     restitution: float  # [-] -g_n' / g_n
-    impulse_ratio: float  # [-] |P_t| / P_n, the lambda of MODEL.md
+    impulse_ratio: float  # [-] |P_t| / P_n, the lambda of docs/model.md
     opposes_sliding: bool  # the tangential impulse opposes B's sliding relative to A at O
     approach_speed: float  # [m/s] g_n before the impact (> 0: the bodies approach)
 
@@ -378,7 +378,7 @@ def _why_not(pair: _Pair) -> str:
 def _impact_implied(
     scenario: Scenario, pair: _Pair, directions: Mapping[str, float], angle: float
 ) -> ImpactImplied:
-    """Restitution and impulse ratio of the impulse on the surface at ``angle`` (MODEL.md)."""
+    """Restitution and impulse ratio of the impulse on the surface at ``angle`` (docs/model.md)."""
     n = np.array([math.cos(angle), math.sin(angle)])
     t = np.array([-math.sin(angle), math.cos(angle)])
     w_before, w_after = {}, {}
@@ -389,7 +389,7 @@ def _impact_implied(
         )
         v2 = np.array(pair.post_velocity[s])
         spin = np.array([gy, -gx])  # z x r with r = O - G
-        w_before[s] = v1 + pair.implied[s] * spin  # MODEL.md: w = v + omega (-r_y, r_x)
+        w_before[s] = v1 + pair.implied[s] * spin  # docs/model.md: w = v + omega (-r_y, r_x)
         w_after[s] = v2 + pair.solutions[s].yaw_rate * spin
     mass_b = scenario.vehicles["B"].pre.mass
     impulse = mass_b * (
@@ -645,7 +645,7 @@ def flags(scenario: Scenario, e: RunoutEstimate) -> list[str]:
         if not mid.opposes_sliding:
             notes.append(
                 f"at a = {a:.0f} deg the tangential impulse helps B slide past A "
-                "instead of opposing it (MODEL.md's friction-like lambda cannot)"
+                "instead of opposing it (docs/model.md's friction-like lambda cannot)"
             )
     if not e.energy_consistent:
         least = 0.0 if e.crush_energy is None else e.crush_energy[0]

@@ -42,7 +42,10 @@ class Evaluation:
 
 @dataclass(frozen=True)
 class RestLikelihood:
-    """log L = -1/2 sum over vehicles [(dx^2 + dy^2) / s_p^2 + dyaw^2 / s_yaw^2] (POSTERIOR.md)."""
+    """log L = -1/2 sum over vehicles [(dx^2 + dy^2) / s_p^2 + dyaw^2 / s_yaw^2].
+
+    The statistical model of docs/posterior.md.
+    """
 
     scenario: Scenario
     uncertainty: Uncertainty

@@ -23,7 +23,7 @@ intervals (docs/samplers.md) and also gives the evidence Z.
   block the merged run is checked, and sampling stops when converged at the
   target ESS or at ``max_runs``.
 
-Convergence, in POSTERIOR.md's terms: R-hat is the rank-normalised split
+Convergence, in docs/posterior.md's terms: R-hat is the rank-normalised split
 R-hat with the runs as chains, on an equal-weight resample of each run (as
 many draws from every run).  The ESS of a parameter is the smaller of Kish's
 effective size of the merged importance weights and the bulk ESS of those

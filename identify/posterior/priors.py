@@ -1,4 +1,4 @@
-"""Priors of the free parameters: densities, quantiles and draws (shared/POSTERIOR.md).
+"""Priors of the free parameters: densities, quantiles and draws (docs/posterior.md).
 
 A prior is a dict from parameter name to a prior object, as in bilby; a fixed
 parameter (low == high) has none.  Every prior lives on its parameter's bounds:

@@ -19,7 +19,7 @@ from crashrecon.sim.scenario_priors import Uncertainty
 if TYPE_CHECKING:
     from crashrecon.identify.posterior.emcee_sampler import Chain, InitialWalkers
 
-R_HAT_MAX = 1.01  # [-] convergence rule of POSTERIOR.md (Vehtari et al. 2021)
+R_HAT_MAX = 1.01  # [-] convergence rule of docs/posterior.md (Vehtari et al. 2021)
 ESS_MIN = 400  # [-] per free parameter, before calling a posterior converged
 
 
@@ -40,7 +40,7 @@ class Convergence:
 
     @property
     def converged(self) -> bool:
-        """POSTERIOR.md: R-hat <= 1.01 and ESS >= 400 for every free parameter."""
+        """docs/posterior.md: R-hat <= 1.01 and ESS >= 400 for every free parameter."""
         return self.r_hat_max <= R_HAT_MAX and self.ess_min >= ESS_MIN
 
 

@@ -96,7 +96,7 @@ def exceedance(posterior: Posterior, exceed: Mapping[str, float]) -> dict[str, f
 
 
 def fit_check(posterior: Posterior) -> dict[str, Any]:
-    """Posterior predictive rest errors and the plain verdict (POSTERIOR.md, "Fit check")."""
+    """Posterior predictive rest errors and the plain verdict (docs/posterior.md, "Fit check")."""
     blobs = posterior.draw_blobs
     costs = blobs[:, 7]
     admissible = float(np.mean(costs <= ADMISSIBLE_COST)) if costs.size else 0.0
