@@ -338,6 +338,46 @@ def test_sigterm_stops_cleanly_and_resume_completes_the_same_calibration(referen
                  "--resume"]) == 2  # fmt: skip
 
 
+def test_a_pack_unpacks_to_the_same_files_and_the_command_resumes_from_them(reference, tmp_path):
+    # data/'s calibrations are packs of such folders (tools.calibration_pack); the studies
+    # unpack one and resume the command in it
+    from crashrecon.tools.calibration_pack import pack_folder, read_pack, unpack_folder
+
+    folder = reference.parent
+    pack = tmp_path / "tiny.jsonl.gz"
+    pack_folder(folder, pack)
+    manifest = json.loads((folder / "twins" / "manifest.json").read_text())
+    assert read_pack(pack) == (json.loads(reference.read_text()), manifest)
+    pack_folder(folder, tmp_path / "again.jsonl.gz")
+    assert (tmp_path / "again.jsonl.gz").read_bytes() == pack.read_bytes()  # no time stamp
+    out = tmp_path / "unpacked"
+    unpack_folder(pack, out)
+    files = sorted(p.relative_to(folder) for p in folder.rglob("*.json"))
+    assert len(files) == 5 and sorted(p.relative_to(out) for p in out.rglob("*.json")) == files
+    for name in files:
+        assert (out / name).read_bytes() == (folder / name).read_bytes(), name
+    assert main(["calibrate", str(JARI1), *TINY, "--workers", "1", "--out", str(out),
+                 "--resume"]) == 0  # fmt: skip
+    assert json.loads((out / "calibration.json").read_text())["timings"]["resumed_twins"] == 3
+    assert comparable(out / "calibration.json") == comparable(reference)
+
+
+def test_pack_refuses_a_folder_whose_twin_files_are_not_its_calibration(reference, tmp_path):
+    from crashrecon.tools.calibration_pack import pack_folder, unpack_folder
+    from crashrecon.tools.output import UsageError
+
+    pack = tmp_path / "tiny.jsonl.gz"
+    pack_folder(reference.parent, pack)
+    out = tmp_path / "unpacked"
+    unpack_folder(pack, out)
+    with pytest.raises(UsageError, match="holds a calibration already"):
+        unpack_folder(pack, out)
+    (out / "twins" / "twin-00002.json").unlink()
+    with pytest.raises(UsageError, match="2 twin files are not the 3 twins"):
+        pack_folder(out, tmp_path / "broken.jsonl.gz")
+    assert not (tmp_path / "broken.jsonl.gz").exists()
+
+
 @pytest.mark.parametrize("address, message", [
     ("tcp://127.0.0.1:{port}", "no dask scheduler answered"),
     ("not-an-address", "expected an address like tcp://HOST:PORT"),
@@ -372,9 +412,8 @@ def test_bad_scheduler_through_the_real_command_has_no_traceback(tmp_path):
 def test_conditional_evidence_quantile_of_a_normal_marginal():
     # the study joins log densities piecewise-linearly: points one sd apart of a normal's log
     # density give its CDF within the interpolation error (a few thousandths at 1 sd spacing)
+    from crashrecon.identify.checks.evidence import truth_quantile
     from scipy.stats import norm
-
-    from tools.studies.conditional_evidence import truth_quantile
 
     values = 90.0 + 3.0 * np.arange(-5, 6)
     log_density = norm.logpdf(values, 90.0, 3.0) + 7.0  # any constant: densities are relative

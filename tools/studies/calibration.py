@@ -2,29 +2,42 @@
 
     python tools/studies/calibration.py [--twins 100] [--budget default|emcee|reduced]
         [--workers K | --scheduler ADDRESS] [--cases jari1,tbone] [--out DIR]
-        [--doc FILE] [--report-only]
+        [--data PREFIX] [--doc FILE] [--note TEXT] [--report-only]
+    python tools/studies/calibration.py pack DIR data/NAME.jsonl.gz
+    python tools/studies/calibration.py unpack data/NAME.jsonl.gz DIR
 
 For each case it runs the very ``crashrecon calibrate`` command a user would
-type (printed in the document), resuming from the twins already finished in
-its output folder, then writes the coverage table against nominal with the
-binomial band, the rank histograms (beside the document: <doc name>_<case>.png) and the point
-method's errors beside the posterior's.  ``--report-only`` writes the document
-from the calibration.json files already there (also partial ones: the
-document says so).
+type (printed in the document) with ``--out DIR/<case>``, resuming from the twins
+already finished there; a folder not made yet is first unpacked from the case's pack,
+``<PREFIX>_<case>.jsonl.gz`` (``tools.calibration_pack``: the folder's calibration.json,
+manifest and twins in one compressed JSON Lines file, data/README.md), so a run continues
+from the committed twins. After the run the folder is packed again into that file, and the
+document is written from the packs: the coverage table against nominal with the binomial
+band, the rank histograms (beside the document: <doc name>_<case>.png, copied from the
+run's calibration.png) and the point method's errors beside the posterior's.
+``--report-only`` writes the document from the packs alone (also partial ones: the document
+says so), drawing a missing figure from the pack's summary. ``pack`` and ``unpack`` do
+those two steps alone, for a calibration run by hand.
 
 Budgets, stated in the document beside every number:
 
 * ``default``: ``crashrecon calibrate``'s own defaults, the nested sampler's
   (identify.posterior.nested: runs of 64 live points, walks of 100 steps, 4 runs at a
   time up to 16) and identify with 4096 samples and 10 starts of 800
-  evaluations; written to docs/calibration_runs_nested and docs/calibration.md;
+  evaluations; run in out/calibration_nested, packed as
+  data/calibration_nested_<case>.jsonl.gz, written to docs/calibration.md;
 * ``emcee``: ``--sampler emcee`` at its defaults (24 walkers, up to 12000 steps
-  to a bulk ESS of 1000, a 4096-point start); written to docs/calibration_runs
-  and docs/calibration_emcee.md (``--out``, ``--doc``);
+  to a bulk ESS of 1000, a 4096-point start); out/calibration_emcee,
+  data/calibration_emcee_<case>.jsonl.gz, docs/calibration_emcee.md;
 * ``reduced``: emcee with 32 walkers, 400 steps, a 1024-point start, identify
   with 1024 samples and 200 evaluations per start. Such chains are not
   converged (R-hat well above 1.01), so the table measures that budget, not
-  the posterior's calibration at its defaults.
+  the posterior's calibration at its defaults; out/calibration_reduced,
+  data/calibration_reduced_<case>.jsonl.gz, docs/calibration_reduced.md.
+
+``--out``, ``--data`` and ``--doc`` override those places. The document's paragraph "How
+this run was made" is ``--note``; without it the paragraph of the document already there is
+kept.
 
 Printed targets (issue 11): the wall time for 100 twins and the coverage of
 the 90 % intervals of V_A and V_B.
@@ -39,6 +52,7 @@ import json
 import math
 import os
 import shutil
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -52,14 +66,14 @@ from crashrecon.identify.checks.calibration import (
     prior_coverage,
     width_scaled_error_spread,
 )
+from crashrecon.identify.checks.evidence import marginal_quantiles
 from crashrecon.identify.posterior.priors import build_priors
 from crashrecon.identify.space import ParameterSpace
 from crashrecon.sim.scenario_priors import PriorSpec
+from crashrecon.tools.calibration_pack import pack_folder, read_pack, unpack_folder
 from crashrecon.tools.cli import main as crashrecon
 from crashrecon.tools.commands.calibrate import coverage_cells
-from crashrecon.tools.output import write_atomic
-
-from tools.studies.conditional_evidence import marginal_quantiles
+from crashrecon.tools.output import UsageError, save_figure, write_atomic
 
 BUDGETS: dict[str, list[str]] = {
     "default": [],  # crashrecon calibrate's defaults: the nested sampler's
@@ -68,6 +82,11 @@ BUDGETS: dict[str, list[str]] = {
                 "1024", "--draws", "2000", "--identify-samples", "1024",
                 "--identify-evaluations", "200"],
 }  # fmt: skip
+# each budget's name in its places: out/calibration_<name>, data/calibration_<name>_<case>...
+RUN_NAMES = {"default": "nested", "emcee": "emcee", "reduced": "reduced"}
+DOCS = {"default": "docs/calibration.md", "emcee": "docs/calibration_emcee.md",
+        "reduced": "docs/calibration_reduced.md"}  # fmt: skip
+NOTE = "How this run was made: "
 CASES = {"jari1": "scenarios/jari1.yaml", "tbone": "scenarios/tbone.yaml"}
 SHOWN = ("V_A", "V_B", "a_deg", "e", "lambda", "f_A", "f_B", "dir_A_deg", "dir_B_deg",
          "omega_A", "omega_B")  # fmt: skip
@@ -153,9 +172,9 @@ def normal_model_rows(record: dict) -> list[str]:
         return []
     cal = record["calibration"]
     rows = ["Given these twins' truths: the count a calibrated posterior would cover, in a "
-            "normal model (`checks.calibration.normal_model_coverage`: normal prior, normal "
-            "likelihood as wide as each twin's posterior implies; the band is the count's "
-            "95 % range given the truths, from the Poisson-binomial law).", "",
+            "normal model (`identify.checks.calibration.normal_model_coverage`: normal prior, "
+            "normal likelihood as wide as each twin's posterior implies; the band is the "
+            "count's 95 % range given the truths, from the Poisson-binomial law).", "",
             "| parameter | 50 %: observed / expected (band) | 90 % | 95 % |",
             "|---|---|---|---|"]  # fmt: skip
     for name in SHOWN:
@@ -275,11 +294,31 @@ def convergence_line(record: dict) -> str:
             f"inconsistent or never at rest): {cal['redraws']}")  # fmt: skip
 
 
+def pack_path(prefix: str, case: str) -> Path:
+    """A case's pack: data/calibration_nested + jari1 -> data/calibration_nested_jari1.jsonl.gz"""
+    return Path(f"{prefix}_{case}.jsonl.gz")
+
+
+def draw_figure(record: dict, path: Path) -> None:
+    """The rank histograms and coverage, as ``crashrecon calibrate`` draws calibration.png."""
+    from crashrecon.tools.render import plots
+    from crashrecon.tools.render.calibration_plots import calibration_figure
+
+    partial = " (partial)" if record["partial"] else ""
+    fig = calibration_figure(record["calibration"],
+                             title=f"{record['scenario_name']}: calibration, "
+                             f"{record['twins_done']} twins{partial}")  # fmt: skip
+    save_figure(fig, path, dpi=100)
+    plots.close(fig)
+
+
 def case_section(case: str, record: dict, out: Path, doc: Path, args) -> list[str]:
     picture = doc.parent / f"{doc.stem}_{case}.png"  # docs/calibration.md: calibration_jari1.png
     source = out / case / "calibration.png"
-    if source.exists():
+    if not args.report_only and source.exists():  # the figure of the run just made
         shutil.copyfile(source, picture)
+    elif not picture.exists():
+        draw_figure(record, picture)
     seconds = twin_seconds(record)
     mean = sum(seconds) / len(seconds)
     t = record["timings"]
@@ -299,7 +338,8 @@ def case_section(case: str, record: dict, out: Path, doc: Path, args) -> list[st
     lines = [
         f"## {record['scenario_name']} (`{CASES[case]}`)",
         "",
-        f"`{' '.join(record['command_line'])}` (the last invocation, from calibration.json)",
+        f"`{' '.join(record['command_line'])}` (the last invocation, from its calibration.json, "
+        f"packed in `{pack_path(args.data, case)}`)",
         "",
         f"- {state}; budget per twin: {sampler}; identification {ident['samples']} samples, "
         f"{ident['starts']} starts of at most {ident['max_evaluations']} evaluations.",
@@ -326,7 +366,7 @@ def case_section(case: str, record: dict, out: Path, doc: Path, args) -> list[st
         "",
         *error_rows(record),
         "",
-        *evidence_section(case, record, out, doc),
+        *evidence_section(case, record, args.data),
         *findings(case, doc),
     ]
     return lines
@@ -339,20 +379,21 @@ def findings(case: str, doc: Path) -> list[str]:
     return [path.read_text().rstrip(), ""] if path.exists() else []
 
 
-def evidence_section(case: str, record: dict, out: Path, doc: Path) -> list[str]:
-    """The conditional-evidence check of the twins' misses, when it was run on these twins."""
-    path = doc.parent / f"conditional_evidence_{case}.json"
+def evidence_section(case: str, record: dict, data: str) -> list[str]:
+    """The conditional-evidence check of the twins' misses, when it was run on these twins
+    (its ``--runs`` is this calibration's ``--data``; its results are kept beside the pack)."""
+    path = Path(data).parent / f"conditional_evidence_{case}.json"
     if not path.exists():
         return []
     check = json.loads(path.read_text())
-    if Path(check["runs"]) != out or not check["twins"]:
+    if Path(check["runs"]) != Path(data) or not check["twins"]:
         return []
     name = check["parameter"]
     low, high = record["bounds"][name]
     missed = sum(not t["covered"][name]["90"] for t in record["twins"])
     rows = [f"### {name} without the sampler: the conditional-evidence check", "",
             f"`python tools/studies/conditional_evidence.py --case {case} --parameter {name}` "
-            f"(results in `{path.name}`): for twins whose {name} interval missed, the marginal "
+            f"(results in `{path}`): for twins whose {name} interval missed, the marginal "
             f"posterior of {name} is rebuilt as prior x evidence, with {name} fixed at "
             f"{len(check['twins'][0]['values'])} values and the other parameters free (each "
             f"evidence {check['evidence_runs']} nested runs), apart from the posterior the "
@@ -373,7 +414,7 @@ def evidence_section(case: str, record: dict, out: Path, doc: Path) -> list[str]
 INTRO = """# Calibration: does a 90 % interval hold the truth 90 % of the time?
 
 Made by `python tools/studies/calibration.py` (simulation-based calibration, Talts et al. 2018;
-`shared/POSTERIOR.md`, "Calibration"). For each twin i (seeded by the seed and i alone) a true
+`docs/posterior.md`, "Calibration"). For each twin i (seeded by the seed and i alone) a true
 set of conditions is drawn from the scenario's prior on its bounds (draws the physics rejects
 are redrawn and counted: the posterior gives them zero likelihood, so the twins and the
 posterior share the prior restricted to physically consistent crashes that come to rest), its
@@ -413,7 +454,7 @@ def write_doc(records: dict[str, dict], out: Path, doc: Path, args) -> None:
                   "measure this budget's intervals, not the posterior's at its defaults; "
                   "rerun with `--budget default --twins 100` for the real test.", ""]
     if args.note:
-        lines += [f"How this run was made: {args.note}", ""]
+        lines += [f"{NOTE}{args.note}", ""]
     for case, record in records.items():
         lines += case_section(case, record, out, doc, args)
     mean, inside = expected_truth_cost()
@@ -424,11 +465,11 @@ def write_doc(records: dict[str, dict], out: Path, doc: Path, args) -> None:
 
 NESTED = """**Sampler: the nested sampler** (`identify/posterior/nested.py`, the default since its
 calibration: this one). Each twin's posterior is made of independent dynesty runs, merged;
-R-hat compares the runs and the ESS is the smaller of Kish's and the runs' bulk ESS (README,
-"The nested sampler"). The twins are the same as in `docs/calibration_emcee.md` (the same
-truths and noisy rest poses for the same seed and index), so the two samplers can be compared
-twin by twin. The first twins were computed with `--sampler nested` given explicitly, before
-it became the default: the same options, the same manifest, the same twins."""
+R-hat compares the runs and the ESS is the smaller of Kish's and the runs' bulk ESS
+(`docs/posterior.md`, "Sampling it"). The twins are the same as in `docs/calibration_emcee.md`
+(the same truths and noisy rest poses for the same seed and index), so the two samplers can be
+compared twin by twin. The first twins were computed with `--sampler nested` given explicitly,
+before it became the default: the same options, the same manifest, the same twins."""
 
 EMCEE = """**Sampler: `--sampler emcee`** (`identify/posterior.py`, the default until the nested
 sampler's calibration, `docs/calibration.md`, measured it better converged at a fifth of the
@@ -487,7 +528,44 @@ WHY_EMCEE = """\
   are the same chains and were kept. Each twin's `convergence` gives its steps and R-hat."""
 
 
+def kept_note(doc: Path) -> str:
+    """The paragraph "How this run was made" of the document already at ``doc`` ("" if none)."""
+    if not doc.exists():
+        return ""
+    for line in doc.read_text().splitlines():
+        if line.startswith(NOTE):
+            return line.removeprefix(NOTE)
+    return ""
+
+
+def pack_command(argv: list[str]) -> int:
+    """``pack DIR FILE`` / ``unpack FILE DIR``: a calibration folder into its pack and back."""
+    parser = argparse.ArgumentParser(prog=f"calibration.py {argv[0]}",
+                                     description=pack_command.__doc__)  # fmt: skip
+    if argv[0] == "pack":
+        parser.add_argument("folder", help="crashrecon calibrate's --out folder")
+        parser.add_argument("pack", help="the pack to write, e.g. data/NAME.jsonl.gz")
+    else:
+        parser.add_argument("pack", help="a pack, e.g. data/calibration_nested_jari1.jsonl.gz")
+        parser.add_argument("folder", help="a new folder, for crashrecon calibrate --resume")
+    args = parser.parse_args(argv[1:])
+    try:
+        if argv[0] == "pack":
+            record = pack_folder(args.folder, args.pack)
+            print(f"packed {record['twins_done']} twins of {args.folder} into {args.pack}")
+        else:
+            record = unpack_folder(args.pack, args.folder)
+            print(f"unpacked {record['twins_done']} twins of {args.pack} into {args.folder}")
+    except UsageError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] in ("pack", "unpack"):
+        return pack_command(argv)
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--twins", type=int, default=100)
     parser.add_argument("--budget", choices=tuple(BUDGETS), default="default")
@@ -496,22 +574,42 @@ def main(argv: list[str] | None = None) -> int:
     where.add_argument("--workers", type=int, default=None)
     where.add_argument("--scheduler", default=None)
     parser.add_argument("--cases", default=",".join(CASES))
-    parser.add_argument("--out", default="docs/calibration_runs_nested")
-    parser.add_argument("--doc", default="docs/calibration.md")
-    parser.add_argument("--note", default="",
-                        help="a paragraph on how this run was made (machine, load, stops)")
+    parser.add_argument("--out", default=None,
+                        help="the runs' folders, DIR/<case> (default out/calibration_<budget's "
+                        "name>: nested, emcee, reduced)")  # fmt: skip
+    parser.add_argument("--data", default=None, metavar="PREFIX",
+                        help="the packs, PREFIX_<case>.jsonl.gz (default "
+                        "data/calibration_<budget's name>)")  # fmt: skip
+    parser.add_argument("--doc", default=None,
+                        help="the document (default docs/calibration.md, with --budget emcee "
+                        "docs/calibration_emcee.md)")  # fmt: skip
+    parser.add_argument("--note", default=None,
+                        help="a paragraph on how this run was made (machine, load, stops); "
+                        "default: the one of the document already there")  # fmt: skip
     parser.add_argument("--report-only", action="store_true",
-                        help="write the document from the calibration.json files in --out")
+                        help="write the document from the packs in --data alone")
     args = parser.parse_args(argv)
+    name = RUN_NAMES[args.budget]
+    args.out = args.out or f"out/calibration_{name}"
+    args.data = args.data or f"data/calibration_{name}"
+    args.doc = args.doc or DOCS[args.budget]
     out, doc = Path(args.out), Path(args.doc)
+    if args.note is None:
+        args.note = kept_note(doc)
     cases = [c.strip() for c in args.cases.split(",") if c.strip()]
     records: dict[str, dict[str, Any]] = {}
     for case in cases:
+        pack = pack_path(args.data, case)
         if not args.report_only:
+            if pack.exists() and not (out / case / "twins" / "manifest.json").exists():
+                unpack_folder(pack, out / case)  # continue from the committed twins
+                print(f"unpacked {pack} into {out / case}", flush=True)
             run_case(case, out, args)
-        path = out / case / "calibration.json"
-        if path.exists():
-            records[case] = json.loads(path.read_text())
+            if (out / case / "calibration.json").exists():
+                pack_folder(out / case, pack)
+                print(f"packed {out / case} into {pack}", flush=True)
+        if pack.exists():
+            records[case] = read_pack(pack)[0]
     records = {c: r for c, r in records.items() if r["twins_done"]}
     if not records:
         print("no finished twins: nothing to report")

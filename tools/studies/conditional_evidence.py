@@ -1,7 +1,7 @@
 """Is a sampler's marginal right where it missed the truth? A check by conditional evidence.
 
     python tools/studies/conditional_evidence.py [--case tbone] [--parameter dir_B_deg]
-        [--runs docs/calibration_runs_nested] [--twins 3,16 | --missed 90] [--points 9]
+        [--runs data/calibration_nested] [--twins 3,16 | --missed 90] [--points 9]
         [--workers 2] [--out FILE]
 
 For a calibration twin whose interval missed the truth, the marginal posterior density of
@@ -19,14 +19,17 @@ every calibrated interval has.
 
 Twins are rebuilt with ``identify.checks.calibration.make_twin`` and checked against their record
 (the same measured rest poses). Each evidence: 2 runs of 64 live points with walks of 100
-steps (the calibration's run size), seeded by the twin and the point.
+steps (the calibration's run size), seeded by the twin and the point. The twins are read from
+the calibration's pack (``--runs``: data/calibration_nested_<case>.jsonl.gz, data/README.md);
+docs/calibration.md shows the check's table when ``--out`` is
+data/conditional_evidence_<case>.json. The marginal's arithmetic is
+``identify.checks.evidence``.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import glob
 import json
 import math
 import time
@@ -35,12 +38,14 @@ from pathlib import Path
 
 import numpy as np
 from crashrecon.identify.checks.calibration import make_twin
+from crashrecon.identify.checks.evidence import truth_quantile
 from crashrecon.identify.posterior.nested import sample_nested
 from crashrecon.identify.posterior.options import NestedOptions
 from crashrecon.identify.posterior.priors import JointPrior
 from crashrecon.identify.space import ParameterSpace
 from crashrecon.sim.conditions import PARAMETER_NAMES
 from crashrecon.sim.scenario import load_scenario
+from crashrecon.tools.calibration_pack import read_pack
 from crashrecon.tools.output import write_atomic
 
 Z90 = 1.6448536269514722  # the standard normal's 95th percentile: a 90 % interval is 2 Z90 sd
@@ -64,33 +69,6 @@ def log_evidence_at(task: tuple) -> tuple[float, float, int]:
 def evidence_seed(seed: int, index: int, point: int) -> int:
     """The nested runs' seed of one evidence: a function of the twin and the point alone."""
     return int(np.random.SeedSequence([seed, index, 11, point]).generate_state(1)[0])
-
-
-def marginal_cdf(values: np.ndarray, log_density: np.ndarray, low: float,
-                 high: float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """A fine grid over [low, high] and the CDF of the marginal whose log density is piecewise
-    linear through the points (flat beyond the outermost ones, to the parameter's bounds)."""
-    order = np.argsort(values)
-    x, f = np.asarray(values)[order], np.asarray(log_density)[order]
-    fine = np.linspace(low, high, 20001)
-    density = np.exp(np.interp(fine, x, f) - np.max(f))
-    cdf = np.concatenate([[0.0], np.cumsum((density[1:] + density[:-1]) * np.diff(fine) / 2)])
-    return fine, cdf / cdf[-1]
-
-
-def truth_quantile(values: np.ndarray, log_density: np.ndarray, truth: float,
-                   low: float, high: float) -> float:
-    """The truth's quantile in that marginal."""
-    fine, cdf = marginal_cdf(values, log_density, low, high)
-    return float(np.interp(truth, fine, cdf))
-
-
-def marginal_quantiles(twin: dict, low: float, high: float,
-                       levels=(0.05, 0.5, 0.95)) -> list[float]:  # fmt: skip
-    """The quantiles of a checked twin's (``check_twin``'s record) evidence marginal."""
-    fine, cdf = marginal_cdf(np.array(twin["values"]),
-                             np.array(twin["log_prior"]) + np.array(twin["log_z"]), low, high)
-    return [float(np.interp(q, cdf, fine)) for q in levels]
 
 
 def check_twin(case: str, record: dict, name: str, seed: int, points: int,
@@ -129,7 +107,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--case", default="tbone")
     parser.add_argument("--parameter", default="dir_B_deg")
-    parser.add_argument("--runs", default="docs/calibration_runs_nested")
+    parser.add_argument("--runs", default="data/calibration_nested",
+                        help="the calibration's packed twins: <runs>_<case>.jsonl.gz")
     parser.add_argument("--twins", default=None, help="comma-separated indices")
     parser.add_argument("--missed", type=int, default=90,
                         help="with no --twins: every twin whose interval of this level missed")
@@ -139,14 +118,14 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.parameter not in PARAMETER_NAMES:
         parser.error(f"--parameter: {args.parameter!r} is not one of {', '.join(PARAMETER_NAMES)}")
-    files = sorted(glob.glob(f"{args.runs}/{args.case}/twins/twin-*.json"))
-    records = [json.loads(Path(f).read_text()) for f in files]
+    calibration, _ = read_pack(f"{args.runs}_{args.case}.jsonl.gz")
+    records = calibration["twins"]
     if args.twins:
         wanted = {int(t) for t in args.twins.split(",")}
         records = [r for r in records if r["index"] in wanted]
     else:
         records = [r for r in records if not r["covered"][args.parameter][str(args.missed)]]
-    seed = int(json.loads(Path(f"{args.runs}/{args.case}/calibration.json").read_text())["seed"])
+    seed = int(calibration["seed"])
     print(f"{len(records)} twins of {args.case}, {args.parameter}: the truth's quantile in the "
           "marginal from conditional evidences, against the sampler's rank", flush=True)
     results = []

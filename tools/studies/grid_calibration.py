@@ -10,9 +10,11 @@ the truth of every parameter except the two ``--free`` ones and computed on a gr
 ``RestLikelihood``). No sampler is involved, so the coverage of the marginals' central
 intervals tests what the samplers share: the twins' generation against the likelihood
 and the prior. Prints the covered counts and the 10-bin histogram of the truths'
-posterior quantiles per free parameter; written beside docs/calibration.md when it is
-used there. ``--first`` is the first twin's index (twins ``first`` .. ``first + twins - 1``,
-so that two processes can share a range); ``--out`` writes each twin's quantiles as JSON.
+posterior quantiles per free parameter. ``--first`` is the first twin's index (twins
+``first`` .. ``first + twins - 1``, so that two processes can share a range); ``--out``
+writes each twin's quantiles as JSON. The runs docs/calibration.md cites are in data/ (the
+printed lines as data/grid_calibration_tbone*.txt, whose first line says how each was made,
+and data/grid_calibration_tbone_200.json; data/README.md).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Simulation-based calibration of the nested sampler, on the calibration's own twins.
 
     python tools/studies/nested_calibration.py [--case scenarios/jari1.yaml] [--twins 30]
-        [--runs 4] [--nlive 64] [--workers 2] [--out nested_sbc_jari1.jsonl]
+        [--runs 4] [--nlive 64] [--workers 2] [--out data/nested_calibration_jari1.jsonl.gz]
 
 Before dynesty can replace emcee in ``crashrecon posterior`` it must pass the
 test emcee is held to (docs/calibration_emcee.md): over twins whose truth is known,
@@ -14,12 +14,16 @@ merged: a fixed number, where ``crashrecon calibrate --sampler nested`` adds run
 until its convergence rule holds.  Per twin a JSON line (truth, medians, 90 %
 intervals, which intervals cover the truth, the rank among 99 draws, R-hat
 across the runs, evaluations and time), then the coverage of every parameter
-against the binomial band.
+against the binomial band.  ``--out`` keeps the lines (gzip-compressed when it ends in
+.gz), added to those already in it; docs/samplers.md's run is
+data/nested_calibration_jari1.jsonl.gz, its printed lines data/nested_calibration_jari1.txt
+(data/README.md).
 """
 
 from __future__ import annotations
 
 import argparse
+import gzip
 import json
 import os
 import time
@@ -43,6 +47,7 @@ from crashrecon.identify.space import ParameterSpace
 from crashrecon.sim.batch import set_kernel_threads
 from crashrecon.sim.conditions import PARAMETER_NAMES
 from crashrecon.sim.scenario import load_scenario
+from crashrecon.tools.output import write_atomic
 
 
 def nested_twin(path: str, i: int, seed: int, runs: int, nlive: int) -> dict:
@@ -86,6 +91,23 @@ def nested_twin(path: str, i: int, seed: int, runs: int, nlive: int) -> dict:
     return record
 
 
+def read_lines(path: Path) -> list[str]:
+    """The JSON lines already in ``path`` (none when it does not exist)."""
+    if not path.exists():
+        return []
+    opener = gzip.open if path.suffix == ".gz" else open
+    with opener(path, "rt", encoding="utf-8") as handle:
+        return [line.rstrip("\n") for line in handle if line.strip()]
+
+
+def write_lines(path: Path, lines: list[str]) -> None:
+    """``lines`` as JSON lines, atomically; gzip without a time stamp when ``path`` ends in .gz."""
+    data = "".join(line + "\n" for line in lines).encode()
+    if path.suffix == ".gz":
+        data = gzip.compress(data, compresslevel=9, mtime=0)
+    write_atomic(path, data)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--case", default="scenarios/jari1.yaml")
@@ -99,16 +121,16 @@ def main() -> None:
     args = parser.parse_args()
     indices = list(range(args.first, args.first + args.twins))
     records = []
+    kept = read_lines(args.out) if args.out else []
     with ProcessPoolExecutor(max_workers=args.workers) as executor:
         jobs = executor.map(nested_twin, [args.case] * len(indices), indices,
                             [args.seed] * len(indices), [args.runs] * len(indices),
                             [args.nlive] * len(indices))  # fmt: skip
         for record in jobs:
             records.append(record)
-            line = json.dumps(record)
-            if args.out:
-                with args.out.open("a") as out:
-                    out.write(line + "\n")
+            kept.append(json.dumps(record))
+            if args.out:  # after every twin: a stopped study keeps what it has
+                write_lines(args.out, kept)
             missed = [n for n, c in record["covered"].items() if not c["90"]]
             print(f"twin {record['index']}: V_A {record['truth']['V_A']:.2f} in "
                   f"[{record['interval_90']['V_A'][0]:.2f}, {record['interval_90']['V_A'][1]:.2f}]"

@@ -8,7 +8,8 @@ as a static nested sampler (random-walk proposals, multi-ellipsoid bounds),
 whose equal-weight resample gives the medians and intervals and whose Kish
 effective sample size of the importance weights stands in for its ESS.
 Prints ``name: value`` lines per sampler: evaluations, wall time, ESS of V_A
-and V_B, their medians and 90 % intervals, and dynesty's log-evidence.
+and V_B, their medians and 90 % intervals, and dynesty's log-evidence.  docs/samplers.md's
+run is data/sampler_comparison.txt (``... --twin > data/sampler_comparison.txt``).
 
 dynesty runs as ``crashrecon posterior --sampler nested`` runs each of its runs
 (``identify.posterior.nested.nested_run``: 24 random walks in lockstep, each round one batch

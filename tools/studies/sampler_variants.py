@@ -12,7 +12,8 @@ own truth and noisy rest poses) and each variant, ``--runs`` nested runs of 64 l
 (``live256``: 256) are made (``posterior.nested.nested_run``, seeded as the calibration seeds
 a twin's runs, so the default variant's first runs are the calibration's own), merged, and
 the weighted 5, 25, 50, 75 and 95 % points of each parameter printed with the crashes they
-took.
+took. The printed lines of a run are kept in data/ (data/sampler_variants_tbone_vb.txt: its
+first line says how it was made; data/README.md).
 
 Variants (dynesty's proposal options; ``default`` is the posterior's):
   default   random walks of 100 steps, target acceptance 0.5
@@ -28,7 +29,6 @@ Variants (dynesty's proposal options; ``default`` is the posterior's):
 from __future__ import annotations
 
 import argparse
-import glob
 import json
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -47,6 +47,7 @@ from crashrecon.identify.posterior.priors import JointPrior
 from crashrecon.identify.space import ParameterSpace
 from crashrecon.sim.conditions import PARAMETER_NAMES
 from crashrecon.sim.scenario import load_scenario
+from crashrecon.tools.calibration_pack import read_pack
 from crashrecon.tools.output import write_atomic
 
 VARIANTS: dict[str, dict | None] = {
@@ -102,8 +103,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--variants", default="default,facc25,rslice")
     parser.add_argument("--parameters", default="dir_B_deg,V_A,V_B")
     parser.add_argument("--seed", type=int, default=0, help="the calibration's seed")
-    parser.add_argument("--calibration", default="docs/calibration_runs_nested",
-                        help="twin records to print each truth and interval beside")
+    parser.add_argument("--calibration", default="data/calibration_nested",
+                        help="the calibration whose twins' truths are recorded beside the "
+                        "results: its pack <calibration>_<case>.jsonl.gz")  # fmt: skip
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", default=None, help="JSON lines of the results (default: print)")
     args = parser.parse_args(argv)
@@ -118,8 +120,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.runs < 1:
         parser.error(f"--runs: {args.runs} must be at least 1")
     base = load_scenario(CASES[args.case])
-    saved = [json.loads(Path(f).read_text())
-             for f in glob.glob(f"{args.calibration}/{args.case}/twins/twin-*.json")]  # fmt: skip
+    pack = Path(f"{args.calibration}_{args.case}.jsonl.gz")
+    saved = read_pack(pack)[0]["twins"] if pack.exists() else []
     records = {record["index"]: record for record in saved}
     lines = []
     with ProcessPoolExecutor(args.workers) as pool:
