@@ -242,7 +242,7 @@ def run(args: argparse.Namespace) -> int:
         "calibration": summarise_calibration(done),
         "method": {
             "reference": "Talts, Betancourt, Simpson, Vehtari & Gelman (2018), simulation-based "
-                         "calibration; shared/POSTERIOR.md, Calibration",  # fmt: skip
+                         "calibration; docs/posterior.md, Calibration",  # fmt: skip
             "truth": "drawn from the scenario's prior on its bounds; draws the physics rejects "
                      "(inconsistent, or a vehicle that never stops) redrawn and counted",
             "noise": "x, y ~ N(0, position_sd), yaw ~ N(0, yaw_sd) on each rest pose",

@@ -502,7 +502,8 @@ def discussion(results: dict, cases: list[str]) -> list[str]:
         "lengths and widths are assumed. Rest positions, headings and the contact point "
         "decide how a CG shift or an inertia change acts.",
         "4. **The model.** The paper's post-impact vehicle model (tyre law, load transfer, "
-        "integration, stop criterion) is only partly specified; ours is MODEL.md's. A CG "
+        "integration, stop criterion) is only partly specified; ours is the one in "
+        "[model.md](model.md). A CG "
         "shift changes the static wheel loads and the impulse's lever arms in our model; "
         "if the paper's code moved the body (positions of the CG) rather than the CG inside "
         "the body, its rest positions of R would move by the shift itself, up to 150 mm, "
@@ -528,7 +529,7 @@ def design_section() -> list[str]:
         "- A yaw-inertia change scales the pre- and post-impact inertia by (1 + p/100).",
         "- Positions at impact and at rest are those of the reference point R (the measured "
         "point), so the measured rest positions are compared as before; the pre-impact "
-        "speeds and directions are those of the CG (MODEL.md).",
+        "speeds and directions are those of the CG ([model.md](model.md#frames-and-units)).",
         "- A variation is refused when the CG leaves the wheelbase or the track, or the "
         "inertia would not stay positive (exit code 2 in the command).",
         "- Tables 4, 5, 7 (`crashrecon sensitivity`): the reference solution's 13 parameters "

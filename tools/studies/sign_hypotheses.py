@@ -2,7 +2,7 @@
 
 The text copy of the paper (Appendices 2-4) lost every minus sign, so each
 printed coordinate may have lost one, and a printed yaw may also be measured
-from the opposite direction of an axis (MODEL.md).  This script
+from the opposite direction of an axis (docs/model.md).  This script
 
 1. enumerates the readings of every printed pose: (+-x, +-y) with the yaw read
    as theta, -theta, 180 - theta or theta + 180;
@@ -341,7 +341,7 @@ def approach_fraction(scenario: Scenario, initial: Initial, rng, count: int = 40
         speed = rng.uniform(*SPEED_RANGE, count)
         low, high = scenario.bounds[f"omega_{side}"]
         omega = rng.uniform(low, high, count)
-        # velocity of the body point at O: v + omega x (O - G), MODEL.md
+        # velocity of the body point at O: v + omega x (O - G), docs/model.md
         w[side] = np.stack(
             [speed * np.cos(heading) + omega * r.y, speed * np.sin(heading) - omega * r.x], axis=-1
         )
