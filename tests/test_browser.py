@@ -103,7 +103,7 @@ def test_answer_table_is_rendered(browser_run):
     assert browser_run["answer_visible"]
     text = browser_run["answer"]
     assert "median" in text and "90 % interval" in text
-    assert "V_A" in text and "m/s" in text and "km/h" in text
+    assert "speed of A before the impact" in text and "m/s" in text and "km/h" in text
     assert browser_run["title"] == "twin: reconstruction report"
 
 

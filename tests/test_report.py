@@ -62,13 +62,17 @@ def full_report(report_inputs, tmp_path_factory) -> tuple[Path, str]:
 
 def test_report_fetches_nothing(full_report):
     """No http:/https: reference in any attribute, style sheet or script (nor anywhere in
-    this page's text), and every src/href is a data URI or a fragment of the page."""
-    _, html = full_report
+    this page's text), and every src/href is a data URI or a fragment of the page, but for
+    the link to the full-size corner plot: a relative path to posterior.png, which is there."""
+    out, html = full_report
     page = parse(html)
     for tag, attrs in page.tags:
         for name, value in attrs.items():
             assert not URL.search(value or ""), f"<{tag} {name}={value[:80]!r}>"
             if name in ("src", "href", "poster", "srcset", "data", "action"):
+                if tag == "a" and value.endswith("/posterior.png") and ":" not in value:
+                    assert (out.parent / value).is_file(), value  # beside the records
+                    continue
                 assert value.startswith(("data:", "#")), f"<{tag} {name}={value[:80]!r}>"
     for body in page.raw:
         assert not URL.search(body), URL.search(body)
@@ -81,7 +85,8 @@ def test_report_fetches_nothing(full_report):
 def test_report_has_every_section_answer_first(full_report):
     _, html = full_report
     order = [m for m in re.findall(r'<section id="([^"]+)"', html)]
-    assert order == ["the-answer", "animation", "the-case", "method", "figures", "provenance"]
+    assert order == ["the-answer", "warnings", "animation", "the-case", "method", "figures",
+                     "provenance"]
     page = parse(html)
     ids = [attrs.get("id") for _, attrs in page.tags]
     assert ids.index("answer") < ids.index("player")
@@ -97,9 +102,10 @@ def test_posterior_answer_shows_medians_intervals_and_probabilities(full_report,
     low, high = v_a["interval_90"]
     assert f"{low:.2f} &#8211; {high:.2f}" in answer
     assert "90 % interval" in answer
-    assert "P(V_A &gt; 13.89 m/s <small>(50.0 km/h)</small>) = <b>0.31</b>" in html
+    assert ("P(<i>V</i><sub>A</sub> &gt; 13.89 m/s <small>(50.0 km/h)</small>) = <b>0.31</b>"
+            in html)
     assert "The fit is good" in html  # 62 % of the draws admissible
-    assert "Fixed, not inferred: K_A" in html
+    assert "Fixed, not inferred: crush stiffness of A <i>K</i><sub>A</sub> = 0 N/m" in html
 
 
 def test_identify_answer_shows_point_and_evidence_set(full_report, report_inputs):
@@ -115,7 +121,7 @@ def test_case_provenance_and_pictures(full_report, report_inputs):
     _, html = full_report
     result = json.loads((report_inputs["identify"] / "result.json").read_text())
     assert "The case: twin" in html and "synthetic lateral impact" in html
-    assert "yaw inertia" in html and "1900" in html  # A's, kg m2
+    assert "yaw inertia" in html and "1,900" in html  # A's, kg m2
     assert result["scenario_sha256"][:16] in html
     assert "crashrecon identify" in html and "crashrecon replay" in html
     assert "crashrecon report" in html and "crashrecon animate" in html
@@ -153,7 +159,7 @@ def test_posterior_warning_boxes(report_inputs, tmp_path, converged, misfit, noi
 
 def test_exceedance_keys_in_plain_words():
     assert exceedance_text("V_A>13.89", 0.734) == (
-        "P(V_A &gt; 13.89 m/s <small>(50.0 km/h)</small>) = <b>0.73</b>")
+        "P(<i>V</i><sub>A</sub> &gt; 13.89 m/s <small>(50.0 km/h)</small>) = <b>0.73</b>")
     assert exceedance_text("something odd", 0.5) == "P(something odd) = <b>0.50</b>"
 
 

@@ -1,4 +1,8 @@
-"""What commands print besides progress: the short impact table and the warnings."""
+"""What commands print besides progress: the short impact table and the warnings.
+
+Numbers have the precision of ``tools.render.quantities`` (the report's): speeds 2
+decimals in m/s and 1 in km/h, the impulse in N s with thousands separators, energy in kJ.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +13,7 @@ from typing import TextIO
 from crashrecon.identify.checks.findings import Finding, unique_findings
 from crashrecon.sim.impact_quantities import SPLIT_BY_CRUSH
 from crashrecon.sim.scenario import SIDES
+from crashrecon.tools.render.quantities import impact_quantity
 
 
 def _num(value: float | None, fmt: str) -> str:
@@ -29,8 +34,9 @@ def impact_table(quantities: dict) -> str:
     ees = ("EES split by the crush energies 1/2 K s^2" if quantities["ees_split"] ==
         SPLIT_BY_CRUSH else f"EES split not determined (no crush data); the total's "
         f"equivalent speed (both masses) {quantities['ees_total_kmh']:.1f} km/h")  # fmt: skip
-    lines.append(f"impulse {quantities['impulse_N_s'] / 1e3:.2f} kN s, energy lost "
-                 f"{quantities['energy_lost_J'] / 1e3:.1f} kJ; {ees}; velocity gap at O "
+    impulse = impact_quantity("impulse_N_s").text(quantities["impulse_N_s"], unit=True)
+    energy = impact_quantity("energy_lost_J").text(quantities["energy_lost_J"], unit=True)
+    lines.append(f"impulse {impulse}, energy lost {energy}; {ees}; velocity gap at O "
                  f"{gap['gap_m_s']:.2f} m/s (0 = common velocity)")  # fmt: skip
     lines.append("PDOF: where the force on the vehicle comes from, deg clockwise from straight "
                  "ahead (0 / 12h head-on, 90 / 3h from the right)")  # fmt: skip

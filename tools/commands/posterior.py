@@ -318,52 +318,72 @@ def write_outputs(out: Path, scenario: Scenario, posterior, record: dict) -> Non
 
 
 def terminal_summary(scenario: Scenario, record: dict, out: Path) -> str:
+    """What the command prints: the parameters (the median and both ends of the 90 % interval
+    with the same decimals, by unit: tools.render.quantities), the probabilities, delta-V, the
+    fit, the clusters and the convergence."""
+    from crashrecon.tools.render.quantities import impact_quantity, parameter
+
     lines = [f"{scenario.name}: posterior" + (" [partial]" if record["partial"] else "")]
     lines.append(f"{'parameter':<11}{'median':>10}{'90 % interval':>22}  {'unit':<6}"
                  f"{'ESS':>7}{'R-hat':>8}")  # fmt: skip
     for name in PARAMETER_NAMES:
         p = record["parameters"][name]
+        q = parameter(name)
         unit = PARAMETER_UNITS[name]
         if "value" in p:
-            lines.append(f"{name:<11}{p['value']:>10.4g}{'(fixed)':>22}  {unit:<6}")
+            lines.append(f"{name:<11}{q.text(p['value']):>10}{'(fixed)':>22}  {unit:<6}")
             continue
         low, high = p["interval_90"]
         ess = f"{p['ess']:.0f}" if p["ess"] is not None else "-"
         r_hat = f"{p['r_hat']:.3f}" if p["r_hat"] is not None else "-"
-        lines.append(f"{name:<11}{p['median']:>10.4g}{f'{low:.4g} - {high:.4g}':>22}  "
-                     f"{unit:<6}{ess:>7}{r_hat:>8}")  # fmt: skip
+        lines.append(f"{name:<11}{q.text(p['median']):>10}{q.interval(low, high, sep=' - '):>22}"
+                     f"  {unit:<6}{ess:>7}{r_hat:>8}")  # fmt: skip
     for question, probability in record["exceedance"].items():
         lines.append(f"P({question}) = {probability:.3f}")
     impact = record.get("impact") or {}
-    dv = {s: impact.get(f"delta_v_{s}_kmh") for s in ("A", "B")}
-    parts = [f"{s} {d['median']:.1f} km/h ({d['interval_90'][0]:.1f} - {d['interval_90'][1]:.1f})"
-             for s, d in dv.items() if d is not None]  # fmt: skip
+    parts = []
+    for side in ("A", "B"):
+        d = impact.get(f"delta_v_{side}_kmh")
+        if d is not None:
+            q = impact_quantity(f"delta_v_{side}_kmh")
+            parts.append(f"{side} {q.text(d['median'])} km/h "
+                         f"({q.interval(*d['interval_90'], sep=' - ')})")  # fmt: skip
     if parts:
         lines.append("delta-V " + ", ".join(parts) + " (median, 90 %)")
-    lines.append(f"fit: {record['fit']['message']}")
-    lines.append(f"clusters: {record['clusters']['message']}")
+    fit = record["fit"]
+    if fit.get("misfit"):  # the warning printed below says the rest: not twice
+        lines.append(f"fit: no posterior draw within the admissible errors (best cost "
+                     f"{fit['best_cost']:.2f}); see the warning below")
+    else:
+        lines.append(f"fit: {fit['message']}")
+    clusters = record["clusters"]
+    lines.append("clusters: the draws form two separate groups; see the warning below"
+                 if clusters.get("separate") else f"clusters: {clusters['message']}")
     d = record["diagnostics"]
-    nested = "runs" in d
-    budget = (f"{d['runs']} runs x {d['live_points_per_run']} live points" if nested
-              else f"{d['steps']} steps x {d['walkers']} walkers")  # fmt: skip
+    sampler = (record.get("options") or {}).get("sampler") or (
+        "nested" if "runs" in d else "emcee" if "walkers" in d else "other")
+    budget = {"nested": lambda: f"{d['runs']} runs x {d['live_points_per_run']} live points",
+              "emcee": lambda: f"{d['steps']} steps x {d['walkers']} walkers",
+              "importance": lambda: f"{d.get('repeats', '?')} repeats x "
+                                    f"{d.get('rounds', '?')} rounds"}.get(
+        sampler, lambda: f"{d.get('kept_draws', '?')} draws")()  # fmt: skip
+    r_hat = "-" if d.get("r_hat_max") is None else f"{d['r_hat_max']:.3f}"
+    ess = "-" if d.get("ess_min") is None else f"{d['ess_min']:.0f}"
+    stopped = " (the run was stopped)" if record["partial"] else ""
     if d["converged"]:
-        lines.append(f"converged: R-hat max {d['r_hat_max']:.4f}, ESS min {d['ess_min']:.0f} "
-                     f"({budget}, {d['evaluations']} simulated cases, "
-                     f"{record['wall_s']:.1f} s)")  # fmt: skip
-    elif nested:
-        r_hat = "-" if d["r_hat_max"] is None else f"{d['r_hat_max']:.3f}"
-        ess = "-" if d["ess_min"] is None else f"{d['ess_min']:.0f}"
+        lines.append(f"converged: R-hat max {r_hat}, ESS min {ess} ({budget}, "
+                     f"{d['evaluations']} simulated cases, {record['wall_s']:.1f} s)")
+    elif sampler == "nested":
         lines.append(f"NOT CONVERGED (R-hat max {r_hat}, ESS min {ess} after {budget}): do not "
                      f"quote these intervals; add runs with --resume --max-runs "
-                     f"{2 * max(d['runs'], 2)}"
-                     + (" (the run was stopped)" if record["partial"] else ""))  # fmt: skip
-    else:
-        r_hat = "-" if d["r_hat_max"] is None else f"{d['r_hat_max']:.3f}"
-        ess = "-" if d["ess_min"] is None else f"{d['ess_min']:.0f}"
+                     f"{2 * max(d['runs'], 2)}{stopped}")  # fmt: skip
+    elif sampler == "emcee":
         lines.append(f"NOT CONVERGED (R-hat max {r_hat}, ESS min {ess} after {d['steps']} "
                      f"steps): do not quote these intervals; extend the chain with --resume "
-                     f"--max-steps {2 * max(d['steps'], 1)}"
-                     + (" (the run was stopped)" if record["partial"] else ""))  # fmt: skip
+                     f"--max-steps {2 * max(d['steps'], 1)}{stopped}")  # fmt: skip
+    else:
+        lines.append(f"NOT CONVERGED (R-hat max {r_hat}, ESS min {ess} after {budget}): do not "
+                     f"quote these intervals{stopped}")  # fmt: skip
     moved = d.get("walkers_moved") or []
     if moved:
         lines.append(f"warm-up: {len(moved)} stranded walker(s) moved next to the others (last "

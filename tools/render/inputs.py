@@ -29,6 +29,7 @@ PICTURES = {
                      "tolerance rectangles"),
                     ("cost.png", "Normalised cost (eq. 6) against the variation")),
 }  # fmt: skip
+DRAWS = "draws.csv"  # the posterior's kept draws, beside posterior.json (the speeds figure)
 KNOWN = tuple(RECORD_FILES)
 DECLARED = {"identify": ("identif", "result"), "posterior": ("posterior",),
             "replay": ("replay",), "sensitivity": ("sensitivity",)}  # words of a kind/schema key
@@ -40,6 +41,7 @@ class Record:
     path: Path
     data: dict
     pictures: list[tuple[Path, str]] = field(default_factory=list)  # (file, caption) found
+    draws: Path | None = None  # a posterior's draws.csv beside it, when there is one
 
 
 def kind_of(data: dict, path: Path) -> str:
@@ -70,7 +72,9 @@ def _record(path: Path) -> Record:
     kind = kind_of(data, path)
     pictures = [(path.parent / name, caption) for name, caption in PICTURES[kind]
                 if (path.parent / name).is_file()]  # fmt: skip
-    return Record(kind=kind, path=path, data=data, pictures=pictures)
+    draws = path.parent / DRAWS if kind == "posterior" else None
+    return Record(kind=kind, path=path, data=data, pictures=pictures,
+                  draws=draws if draws is not None and draws.is_file() else None)
 
 
 def load_records(paths: list[str]) -> list[Record]:
