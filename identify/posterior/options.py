@@ -40,3 +40,28 @@ class NestedOptions:
     seed: int = 0
     workers: int = 1
     target_ess: float = 1000.0  # [-] every free parameter, as for emcee
+
+
+@dataclass(frozen=True)
+class ImportanceOptions:
+    """``--sampler importance``: adaptive importance sampling (identify.posterior.importance).
+
+    ``repeats`` independent runs, each a scrambled Sobol' pass of ``start_points`` over the
+    prior, then rounds of ``round_size`` proposals from a Student-t mixture of ``components``
+    fitted to the weights so far (deterministic-mixture AMIS); a round of every repeat is one
+    batch of the engine.  Rounds are added until the merged runs reach ``target_ess`` with
+    Pareto k-hat <= 0.7 and R-hat <= 1.01 across the repeats, or ``max_rounds``; then, unless
+    ``handover`` is off, the nested sampler (``NestedOptions`` at its defaults) takes over.
+    """
+
+    sampler: str = "importance"  # names these options in manifests
+    draws: int = 4000  # kept draws (draws.csv), resampled with equal weights
+    repeats: int = 2  # independent runs, merged; R-hat and the Monte Carlo errors compare them
+    start_points: int = 2048  # per repeat: the Sobol' pass over the prior (a power of two)
+    round_size: int = 1000  # proposals per repeat and round (the first rounds: 1/4, 1/2 of it)
+    max_rounds: int = 12
+    components: int = 3  # of the Student-t mixture
+    seed: int = 0
+    workers: int = 1  # threads of the batch kernel (the draws do not depend on it)
+    target_ess: float = 1000.0  # [-] every free parameter, as for the other samplers
+    handover: bool = True  # not converged: run the nested sampler instead, saying why

@@ -1,8 +1,9 @@
 """The one entry point of the posterior: the options choose the sampler.
 
 ``NestedOptions`` run dynesty's nested sampling (``nested``, the default of the command
-line), ``EmceeOptions`` emcee's ensemble (``emcee_sampler``).  Both return a
-``Posterior`` that ``summary.summarise`` reads the same way.
+line), ``EmceeOptions`` emcee's ensemble (``emcee_sampler``), ``ImportanceOptions`` adaptive
+importance sampling (``importance``, which hands over to the nested sampler when it has
+not converged).  All return a ``Posterior`` that ``summary.summarise`` reads the same way.
 """
 
 from __future__ import annotations
@@ -11,14 +12,14 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 from crashrecon.identify.checkpoint import Checkpoint
-from crashrecon.identify.posterior.options import EmceeOptions, NestedOptions
+from crashrecon.identify.posterior.options import EmceeOptions, ImportanceOptions, NestedOptions
 from crashrecon.identify.posterior.result import Posterior
 from crashrecon.sim.scenario import Scenario
 
 
 def sample_posterior(
     scenario: Scenario,
-    options: NestedOptions | EmceeOptions = NestedOptions(),
+    options: NestedOptions | EmceeOptions | ImportanceOptions = NestedOptions(),
     *,
     bounds: Mapping[str, tuple[float, float]] | None = None,
     seed_rows: np.ndarray | None = None,
@@ -29,7 +30,7 @@ def sample_posterior(
     """Sample p(theta | evidence) of ``scenario`` with the sampler ``options`` name.
 
     ``seed_rows`` (a previous identification's answers) join emcee's starting pass; the
-    nested sampler draws its live points from the prior alone and does not use them.
+    nested and importance samplers draw their start from the prior alone and do not use them.
     """
     if isinstance(options, NestedOptions):
         from crashrecon.identify.posterior.nested import sample_nested  # loads dynesty
@@ -42,4 +43,9 @@ def sample_posterior(
         return sample_emcee(scenario, options, bounds=bounds, seed_rows=seed_rows,
                             should_stop=should_stop, progress=progress,
                             checkpoint=checkpoint)  # fmt: skip
+    if isinstance(options, ImportanceOptions):
+        from crashrecon.identify.posterior.importance import sample_importance
+
+        return sample_importance(scenario, options, bounds=bounds, should_stop=should_stop,
+                                 progress=progress, checkpoint=checkpoint)  # fmt: skip
     raise TypeError(f"no sampler takes options of type {type(options).__name__}")

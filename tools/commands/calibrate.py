@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from crashrecon.identify.posterior.options import EmceeOptions, NestedOptions
+from crashrecon.identify.posterior.options import EmceeOptions, ImportanceOptions, NestedOptions
 from crashrecon.sim.conditions import PARAMETER_NAMES
 from crashrecon.sim.scenario import Scenario, load_scenario
 from crashrecon.tools.commands.identify import StopFlag
@@ -32,6 +32,7 @@ HELP = ("Simulation-based calibration of the posterior: N synthetic crashes of k
 TWINS_FOLDER = "twins"
 _POSTERIOR = EmceeOptions()
 _NESTED = NestedOptions()
+_IMPORTANCE = ImportanceOptions()
 DEFAULTS = {"draws": _POSTERIOR.draws, "target_ess": _POSTERIOR.target_ess,
             "identify_samples": 4096, "identify_evaluations": 800}  # fmt: skip
 
@@ -64,6 +65,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"nested: live points per run (default {_NESTED.live_points})")
     budget.add_argument("--max-runs", type=int, default=None,
                         help=f"nested: budget of runs (default {_NESTED.max_runs})")
+    from crashrecon.tools.commands.posterior import add_importance_arguments
+
+    add_importance_arguments(budget)
     budget.add_argument("--walkers", type=int, default=None,
                         help=f"emcee: ensemble walkers (default {_POSTERIOR.walkers})")
     budget.add_argument("--max-steps", type=int, default=None,
@@ -87,11 +91,17 @@ OWN_OPTIONS = {
               "--sobol-points": ("sobol_points", _POSTERIOR.sobol_points)},
     "nested": {"--live-points": ("live_points", _NESTED.live_points),
                "--max-runs": ("max_runs", _NESTED.max_runs)},
+    "importance": {"--repeats": ("repeats", _IMPORTANCE.repeats),
+                   "--max-rounds": ("max_rounds", _IMPORTANCE.max_rounds),
+                   "--no-handover": ("handover", _IMPORTANCE.handover)},
 }
 
 
 def check_options(args: argparse.Namespace) -> None:
+    from crashrecon.tools.commands.posterior import check_importance_options
+
     settle_sampler_options(args, OWN_OPTIONS)
+    check_importance_options(args)
     if args.twins < 1:
         raise UsageError(f"--twins {args.twins}: must be at least 1")
     if args.draws < 1:
@@ -183,8 +193,18 @@ def run(args: argparse.Namespace) -> int:
         probe_scheduler(args.scheduler)  # a bad address fails here, before any file is written
     workers = args.workers or os.cpu_count() or 1
     out = Path(args.out) if args.out else Path("out") / f"{Path(args.scenario).stem}-calibration"
-    options: EmceeOptions | NestedOptions
-    if args.sampler == "nested":
+    options: EmceeOptions | NestedOptions | ImportanceOptions
+    if args.sampler == "importance":
+        from crashrecon.identify.posterior.importance import IMPORTANCE_REVISION
+        from crashrecon.identify.posterior.nested import NESTED_REVISION
+
+        options = ImportanceOptions(draws=args.draws, repeats=args.repeats,
+                                    max_rounds=args.max_rounds, seed=args.seed, workers=1,
+                                    target_ess=args.target_ess,
+                                    handover=args.handover)  # fmt: skip
+        revision = {"posterior_importance_revision": IMPORTANCE_REVISION,
+                    "posterior_nested_revision": NESTED_REVISION}  # the handover's sampler
+    elif args.sampler == "nested":
         from crashrecon.identify.posterior.nested import NESTED_REVISION
 
         options = NestedOptions(draws=args.draws, live_points=args.live_points,

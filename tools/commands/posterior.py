@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from crashrecon.identify.posterior.options import EmceeOptions, NestedOptions
+from crashrecon.identify.posterior.options import EmceeOptions, ImportanceOptions, NestedOptions
 from crashrecon.identify.search.sample import check_sample_count
 from crashrecon.sim.conditions import PARAMETER_NAMES, PARAMETER_UNITS
 from crashrecon.sim.scenario import Scenario, load_scenario
@@ -37,6 +37,7 @@ HELP = ("Sample the posterior distribution of the pre-impact conditions given th
         "medians, 90-percent intervals, probabilities, diagnostics and a fit check.")
 _DEFAULT = EmceeOptions()
 _NESTED = NestedOptions()
+_IMPORTANCE = ImportanceOptions()
 DEFAULTS = {"draws": _DEFAULT.draws, "target_ess": _DEFAULT.target_ess}
 OWN_OPTIONS = {
     "emcee": {"--walkers": ("walkers", _DEFAULT.walkers), "--max-steps": ("max_steps",
@@ -44,6 +45,9 @@ OWN_OPTIONS = {
               "--from": ("from_result", None)},
     "nested": {"--live-points": ("live_points", _NESTED.live_points),
                "--walks": ("walks", _NESTED.walks), "--max-runs": ("max_runs", _NESTED.max_runs)},
+    "importance": {"--repeats": ("repeats", _IMPORTANCE.repeats),
+                   "--max-rounds": ("max_rounds", _IMPORTANCE.max_rounds),
+                   "--no-handover": ("handover", _IMPORTANCE.handover)},
 }  # fmt: skip
 
 
@@ -59,6 +63,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-runs", type=int, default=None,
                         help=f"nested: budget of runs, added {_NESTED.runs} at a time (default "
                         f"{_NESTED.max_runs})")  # fmt: skip
+    add_importance_arguments(parser)
     parser.add_argument("--walkers", type=int, default=None,
                         help=f"emcee: ensemble walkers (default {_DEFAULT.walkers}, at least "
                         "twice the free parameters)")  # fmt: skip
@@ -91,8 +96,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+def add_importance_arguments(parser) -> None:
+    """--sampler importance's own options (crashrecon posterior and calibrate)."""
+    parser.add_argument("--repeats", type=int, default=None,
+                        help=f"importance: independent repeats, merged and compared (default "
+                        f"{_IMPORTANCE.repeats})")  # fmt: skip
+    parser.add_argument("--max-rounds", type=int, default=None,
+                        help=f"importance: budget of adaptation rounds (default "
+                        f"{_IMPORTANCE.max_rounds})")  # fmt: skip
+    parser.add_argument("--no-handover", dest="handover", action="store_false", default=None,
+                        help="importance: report a posterior that has not converged as it is "
+                        "instead of running the nested sampler")  # fmt: skip
+
+
+def check_importance_options(args: argparse.Namespace) -> None:
+    if args.repeats < 1:
+        raise UsageError(f"--repeats {args.repeats}: must be at least 1")
+    if args.max_rounds < 1:
+        raise UsageError(f"--max-rounds {args.max_rounds}: must be at least 1")
+
+
 def check_options(args: argparse.Namespace) -> None:
     settle_sampler_options(args, OWN_OPTIONS)
+    check_importance_options(args)
     if args.draws < 1:
         raise UsageError(f"--draws {args.draws}: must be at least 1")
     if args.walkers < 4 or args.walkers % 2:
@@ -148,8 +174,8 @@ def run(args: argparse.Namespace) -> int:
                                 questions, manifest, out, stop)
 
 
-def sampler_options(args, scenario: Scenario, bounds: dict,
-                    seed_rows) -> tuple[EmceeOptions | NestedOptions, dict]:  # fmt: skip
+def sampler_options(args, scenario: Scenario, bounds: dict, seed_rows
+                    ) -> tuple[EmceeOptions | NestedOptions | ImportanceOptions, dict]:  # fmt: skip
     """The chosen sampler's options and the checkpoint's manifest (what a resume must match)."""
     common = {"command": "posterior", "scenario_sha256": scenario.sha256,
               "bounds": {k: list(v) for k, v in bounds.items()}, "seed": args.seed,
@@ -165,6 +191,19 @@ def sampler_options(args, scenario: Scenario, bounds: dict,
         return nested, {**common, "sampler": nested.sampler, "nested_revision": NESTED_REVISION,
                         "live_points": nested.live_points, "walks": nested.walks,
                         "runs": nested.runs}  # fmt: skip
+    if args.sampler == "importance":
+        from crashrecon.identify.posterior.importance import IMPORTANCE_REVISION
+        from crashrecon.identify.posterior.nested import NESTED_REVISION
+
+        importance = ImportanceOptions(draws=args.draws, repeats=args.repeats,
+                                       max_rounds=args.max_rounds, seed=args.seed,
+                                       workers=args.workers, target_ess=args.target_ess,
+                                       handover=args.handover)  # fmt: skip
+        # the nested sampler's runs of a handover are what a resume finds in the checkpoint
+        return importance, {**common, "sampler": importance.sampler,
+                            "importance_revision": IMPORTANCE_REVISION,
+                            "nested_revision": NESTED_REVISION,
+                            "importance": importance_record(importance)}  # fmt: skip
     from crashrecon.identify.posterior.emcee_sampler import SAMPLER_REVISION
 
     options = EmceeOptions(draws=args.draws, walkers=args.walkers, seed=args.seed,
@@ -176,7 +215,18 @@ def sampler_options(args, scenario: Scenario, bounds: dict,
                      "seed_rows": None if seed_rows is None else seed_rows.tolist()}  # fmt: skip
 
 
-def options_record(options: EmceeOptions | NestedOptions, from_result: str | None) -> dict:
+def importance_record(options: ImportanceOptions) -> dict:
+    return {"sampler": "importance", "draws": options.draws, "repeats": options.repeats,
+            "start_points": options.start_points, "round_size": options.round_size,
+            "max_rounds": options.max_rounds, "components": options.components,
+            "seed": options.seed, "target_ess": options.target_ess,
+            "handover": options.handover}  # fmt: skip
+
+
+def options_record(options: EmceeOptions | NestedOptions | ImportanceOptions,
+                   from_result: str | None) -> dict:  # fmt: skip
+    if isinstance(options, ImportanceOptions):
+        return {**importance_record(options), "workers": options.workers}
     if isinstance(options, NestedOptions):
         return {"sampler": "nested", "draws": options.draws, "live_points": options.live_points,
                 "walks": options.walks, "runs": options.runs, "max_runs": options.max_runs,
@@ -230,6 +280,10 @@ def posterior_record(scenario: Scenario, posterior, bounds: dict, bounds_source:
     from crashrecon.identify.posterior.summary import impact_summary, summarise
 
     summary = summarise(posterior, questions)
+    if questions and summary["diagnostics"] is not None and "mc_error" in summary["diagnostics"]:
+        from crashrecon.identify.posterior.importance import exceedance_errors
+
+        summary["diagnostics"]["mc_error_exceedance"] = exceedance_errors(posterior, questions)
     representative, findings = representative_case(scenario, posterior, bounds, summary)
     record = {
         "scenario_name": scenario.name,

@@ -1,10 +1,10 @@
 """Which sampler a posterior runs, and the options that belong to one sampler only.
 
-``crashrecon posterior`` and ``crashrecon calibrate`` both offer the two samplers.
+``crashrecon posterior`` and ``crashrecon calibrate`` both offer the three samplers.
 Each sampler's own options default to None on the command line, so that one given
-to the other sampler (``--walkers`` to the nested sampler, ``--live-points`` to
-emcee) is an error naming it rather than silently ignored; once checked, the
-chosen sampler's own options get their defaults.
+to another sampler (``--walkers`` to the nested sampler, ``--live-points`` to
+emcee, ``--repeats`` to either) is an error naming it rather than silently ignored;
+once checked, the chosen sampler's own options get their defaults.
 """
 
 from __future__ import annotations
@@ -15,11 +15,13 @@ from typing import Any
 
 from crashrecon.tools.output import UsageError
 
-SAMPLERS = ("nested", "emcee")
+SAMPLERS = ("nested", "emcee", "importance")
 DEFAULT_SAMPLER = "nested"
 SAMPLER_HELP = ("nested (default): independent dynesty runs, merged and checked against each "
                 "other, with the evidence log Z (posterior.nested); emcee: an ensemble MCMC "
-                "chain (identify.posterior)")  # fmt: skip
+                "chain (posterior.emcee_sampler); importance: adaptive importance sampling, "
+                "independent repeats merged, with Pareto k-hat, ESS, R-hat and log Z, handed "
+                "to the nested sampler when not converged (posterior.importance)")  # fmt: skip
 
 
 def add_sampler_argument(parser) -> None:
