@@ -8,11 +8,13 @@ vehicle-step of the batch kernel (all kernel threads, and one), their ratio;
 ``sim.case.simulate_cases`` on 64 rows and on one; the full default
 identification (4096 samples, 10 starts) with all cores, its phases, and with one worker;
 ``posterior_wall_s`` (the default posterior of crashrecon posterior, the nested sampler,
-converged or not: its diagnostics are printed beside it) and ``posterior_emcee_wall_s``
-(the same with ``--sampler emcee``); the largest rest-pose shift of the default dt
-against 0.25 ms (tools/studies/dt_budget.py, 200 cases per scenario with ``--quick``,
-else 1000); the whole ``crashrecon momentum`` (runout method); without ``--quick`` also the
-pymunk-engine identification (many minutes) and the sampling stage alone for
+converged or not: its diagnostics are printed beside it), ``posterior_importance_wall_s``
+(``--sampler importance``, with its crashes, ESS and k-hat; V_A and log Z of both) and
+``posterior_emcee_wall_s`` (the same with ``--sampler emcee``); the largest rest-pose
+shift of the default dt against 0.25 ms (tools/studies/dt_budget.py, 200 cases per
+scenario with ``--quick``, else 1000); the whole ``crashrecon momentum`` (runout method);
+without ``--quick`` also the pymunk-engine identification (many minutes) and the sampling
+stage alone for
 1024, 4096 and 16384 samples.  Where the time of each goes: tools/studies/speed_profile.py.
 """
 
@@ -160,7 +162,47 @@ def posterior_figures(path: str) -> dict[str, Any]:
             "posterior_ess_V_A": summary["parameters"]["V_A"]["ess"],
             "posterior_ess_V_B": summary["parameters"]["V_B"]["ess"],
             "posterior_r_hat_max": d["r_hat_max"],
-            "posterior_converged": str(d["converged"])}  # fmt: skip
+            "posterior_converged": str(d["converged"]),
+            **answer_figures("posterior", summary)}  # fmt: skip
+
+
+def answer_figures(prefix: str, summary: dict[str, Any]) -> dict[str, Any]:
+    """V_A's median and 90 % interval and log Z with its error, as ``prefix_...`` lines."""
+    v_a, d = summary["parameters"]["V_A"], summary["diagnostics"]
+    return {f"{prefix}_V_A_median": v_a["median"], f"{prefix}_V_A_interval_90":
+            f"{v_a['interval_90'][0]:.3f} {v_a['interval_90'][1]:.3f}",
+            f"{prefix}_log_evidence": d.get("log_evidence"),
+            f"{prefix}_log_evidence_error": d.get("log_evidence_error")}  # fmt: skip
+
+
+def importance_posterior_figures(path: str) -> dict[str, Any]:
+    """``crashrecon posterior --sampler importance`` at its defaults, all kernel threads.
+
+    Printed beside the nested sampler's: its crashes, ESS, k-hat, wall time, V_A and log Z;
+    ``posterior_importance_handover`` says whether it handed over to the nested sampler
+    (then the other figures are the handover's, the importance stage's k-hat apart).
+    """
+    from crashrecon.identify.posterior.options import ImportanceOptions
+    from crashrecon.identify.posterior.run import sample_posterior
+    from crashrecon.identify.posterior.summary import summarise
+
+    started = time.perf_counter()
+    posterior = sample_posterior(load_scenario(path),
+                                 ImportanceOptions(workers=os.cpu_count() or 1))  # fmt: skip
+    wall = time.perf_counter() - started
+    summary = summarise(posterior)
+    d = summary["diagnostics"]
+    own = d["handover"]["importance"] if "handover" in d else d
+    return {"posterior_importance_wall_s": wall,
+            "posterior_importance_evaluations": posterior.evaluations,
+            "posterior_importance_ess_min": d["ess_min"],
+            "posterior_importance_ess_kish": d["ess_kish"],
+            "posterior_importance_khat": own["khat"],
+            "posterior_importance_r_hat_max": d["r_hat_max"],
+            "posterior_importance_rounds": own["rounds"],
+            "posterior_importance_converged": str(d["converged"]),
+            "posterior_importance_handover": str("handover" in d),
+            **answer_figures("posterior_importance", summary)}  # fmt: skip
 
 
 def emcee_posterior_figures(path: str) -> dict[str, Any]:
@@ -204,6 +246,8 @@ def main() -> None:
     print(f"identify_batch_1_worker_wall_s: {one['wall_s']:.3f}")
     print(f"identify_batch_1_worker_cost: {one['cost']:.9g}")
     for name, value in posterior_figures(args.scenario).items():
+        print(f"{name}: {value:.6g}" if isinstance(value, float) else f"{name}: {value}")
+    for name, value in importance_posterior_figures(args.scenario).items():
         print(f"{name}: {value:.6g}" if isinstance(value, float) else f"{name}: {value}")
     for name, value in emcee_posterior_figures(args.scenario).items():
         print(f"{name}: {value:.6g}" if isinstance(value, float) else f"{name}: {value}")
