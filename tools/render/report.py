@@ -679,12 +679,14 @@ def sampler_kind(data: Mapping) -> tuple[str, str]:
             return "emcee", text
         if "importance" in low:
             return "importance", text
+    if texts:
+        return "other", texts[0]  # a sampler this page does not know: named as recorded
     diag = mapping(data.get("diagnostics"))
     if "live_points_per_run" in diag:
         return "nested", "nested"
     if "walkers" in diag:
         return "emcee", "emcee"
-    return "other", texts[0] if texts else "an unnamed sampler"
+    return "other", "an unnamed sampler"
 
 
 def library_version(text: str, library: str) -> str:
