@@ -489,10 +489,10 @@ def posterior_fit(data: Mapping) -> str:
     headline = ("The fit is good:" if fraction >= 0.5 else
                 "The model fits, but only in part of the posterior:")  # fmt: skip
     return box("good", [
-        f"<b>{headline}</b> {fraction:.0%} of the posterior draws put both vehicles within the "
-        f"admissible errors (best cost {number(fit.get('best_cost'), 'cost')}, median cost "
-        f"{number(fit.get('median_cost'), 'cost')}; a cost &#8804; {ADMISSIBLE_COST:g} means "
-        "within them)."])  # fmt: skip
+        f"<b>{headline}</b> {100 * fraction:.0f} % of the posterior draws put both vehicles "
+        f"within the admissible errors (best cost {number(fit.get('best_cost'), 'cost')}, "
+        f"median cost {number(fit.get('median_cost'), 'cost')}; a cost &#8804; "
+        f"{ADMISSIBLE_COST:g} means within them)."])  # fmt: skip
 
 
 def identify_answer(record: Record, *, ident: str) -> str:
@@ -755,7 +755,7 @@ def sampler_sentences(data: Mapping) -> str:
         acceptance = diag.get("acceptance")
         budget = spent + (f" (a budget of {plural(opts['max_steps'], 'step')})"
                           if is_number(opts.get("max_steps")) else "") + (
-            f"; {acceptance:.0%} of the proposed moves were accepted."
+            f"; {100 * acceptance:.0f} % of the proposed moves were accepted."
             if is_number(acceptance) else ".")  # fmt: skip
         chains = "walkers"
     elif kind == "importance":
