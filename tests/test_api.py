@@ -9,9 +9,8 @@ import os
 import re
 from pathlib import Path
 
-import pytest
-
 import crashrecon
+import pytest
 from crashrecon.tools.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
