@@ -1,10 +1,10 @@
 """Calibration study of the posterior on two geometries: writes docs/calibration.md.
 
-    python tools/studies/calibration.py [--twins 100] [--budget default|emcee|reduced]
+    python -m tools.studies.calibration [--twins 100] [--budget default|emcee|reduced]
         [--workers K | --scheduler ADDRESS] [--cases jari1,tbone] [--out DIR]
         [--data PREFIX] [--doc FILE] [--note TEXT] [--report-only]
-    python tools/studies/calibration.py pack DIR data/NAME.jsonl.gz
-    python tools/studies/calibration.py unpack data/NAME.jsonl.gz DIR
+    python -m tools.studies.calibration pack DIR data/NAME.jsonl.gz
+    python -m tools.studies.calibration unpack data/NAME.jsonl.gz DIR
 
 For each case it runs the very ``crashrecon calibrate`` command a user would
 type (printed in the document) with ``--out DIR/<case>``, resuming from the twins
@@ -392,7 +392,7 @@ def evidence_section(case: str, record: dict, data: str) -> list[str]:
     low, high = record["bounds"][name]
     missed = sum(not t["covered"][name]["90"] for t in record["twins"])
     rows = [f"### {name} without the sampler: the conditional-evidence check", "",
-            f"`python tools/studies/conditional_evidence.py --case {case} --parameter {name}` "
+            f"`python -m tools.studies.conditional_evidence --case {case} --parameter {name}` "
             f"(results in `{path}`): for twins whose {name} interval missed, the marginal "
             f"posterior of {name} is rebuilt as prior x evidence, with {name} fixed at "
             f"{len(check['twins'][0]['values'])} values and the other parameters free (each "
@@ -413,7 +413,7 @@ def evidence_section(case: str, record: dict, data: str) -> list[str]:
 
 INTRO = """# Calibration: does a 90 % interval hold the truth 90 % of the time?
 
-Made by `python tools/studies/calibration.py` (simulation-based calibration, Talts et al. 2018;
+Made by `python -m tools.studies.calibration` (simulation-based calibration, Talts et al. 2018;
 `docs/posterior.md`, "Calibration"). For each twin i (seeded by the seed and i alone) a true
 set of conditions is drawn from the scenario's prior on its bounds (draws the physics rejects
 are redrawn and counted: the posterior gives them zero likelihood, so the twins and the

@@ -1,6 +1,6 @@
 """Is a sampler's marginal right where it missed the truth? A check by conditional evidence.
 
-    python tools/studies/conditional_evidence.py [--case tbone] [--parameter dir_B_deg]
+    python -m tools.studies.conditional_evidence [--case tbone] [--parameter dir_B_deg]
         [--runs data/calibration_nested] [--twins 3,16 | --missed 90] [--points 9]
         [--workers 2] [--out FILE]
 

@@ -1,6 +1,6 @@
 """Calibration without a sampler: two parameters free, the posterior by quadrature on a grid.
 
-    python tools/studies/grid_calibration.py [--case tbone] [--free dir_B_deg,omega_B]
+    python -m tools.studies.grid_calibration [--case tbone] [--free dir_B_deg,omega_B]
         [--twins 40] [--first 0] [--grid 121] [--seed 0] [--out FILE]
 
 The twins of ``crashrecon calibrate`` (``identify.checks.calibration.make_twin``: a truth from

@@ -1,6 +1,6 @@
 """Simulation-based calibration of the nested sampler, on the calibration's own twins.
 
-    python tools/studies/nested_calibration.py [--case scenarios/jari1.yaml] [--twins 30]
+    python -m tools.studies.nested_calibration [--case scenarios/jari1.yaml] [--twins 30]
         [--runs 4] [--nlive 64] [--workers 2] [--out data/nested_calibration_jari1.jsonl.gz]
 
 Before dynesty can replace emcee in ``crashrecon posterior`` it must pass the

@@ -1,6 +1,6 @@
 """The paper's Section 5 on the JARI crash tests: writes docs/sensitivity.md.
 
-    python tools/studies/reproduce_section5.py [--cases jari1,jari4,jari5] [--out out/section5]
+    python -m tools.studies.reproduce_section5 [--cases jari1,jari4,jari5] [--out out/section5]
                                        [--doc docs/sensitivity.md] [--seed 0] [--workers N]
 
 Every number of the document comes from a ``crashrecon`` command that a user
@@ -570,7 +570,7 @@ def main() -> None:
     head = [
         "# Mass properties and the reconstruction: the paper's Section 5 on our JARI cases",
         "",
-        f"Produced by `python tools/studies/reproduce_section5.py` in {wall:.0f} s on "
+        f"Produced by `python -m tools.studies.reproduce_section5` in {wall:.0f} s on "
         f"{os.cpu_count()} cores (workers {args.workers}); every number below comes from the "
         "`crashrecon` commands listed at the end (pictures of the rest positions over the "
         f"tolerance rectangles, like the paper's Figures 11-16, are in `{out}/<case>/<study>/"

@@ -1,6 +1,6 @@
 """emcee against dynesty on the same posterior: which sampler the project uses, measured.
 
-    python tools/studies/sampler_comparison.py [--case scenarios/jari1.yaml] [--nlive 250]
+    python -m tools.studies.sampler_comparison [--case scenarios/jari1.yaml] [--nlive 250]
 
 Both sample p(theta | rest) of identify.posterior (the same priors, likelihood
 and batch engine).  emcee is run as ``crashrecon posterior`` runs it; dynesty

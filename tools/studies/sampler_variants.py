@@ -1,6 +1,6 @@
 """Does another proposal give a calibration twin's marginals another width? Sampler variants.
 
-    python tools/studies/sampler_variants.py [--case tbone] [--twins 1,3] [--runs 8]
+    python -m tools.studies.sampler_variants [--case tbone] [--twins 1,3] [--runs 8]
         [--variants default,facc25,rslice] [--parameters dir_B_deg,V_A,V_B] [--seed 0]
         [--workers 2] [--out FILE]
 

@@ -1,6 +1,6 @@
 """Does the runout estimate help the identification?  Prints a markdown table.
 
-    python tools/studies/seed_runout.py [--workers W] [--samples N]
+    python -m tools.studies.seed_runout [--workers W] [--samples N]
 
 For JARI 1, JARI 4 and two twins made by replay (tests/data/twin.yaml, a straight approach,
 friction inside the twin's 0.7-0.9 range), it measures:

@@ -29,7 +29,7 @@ errors come from the scenario files; the unsigned printed poses are
 transcribed below.  The result is deterministic for a given --samples/--seed
 (and any --workers).
 
-Run:  PYTHONPATH=. python tools/studies/sign_hypotheses.py [--samples 2048] [--workers 2]
+Run:  PYTHONPATH=. python -m tools.studies.sign_hypotheses [--samples 2048] [--workers 2]
       (about 7 minutes on two busy cores)
 """
 

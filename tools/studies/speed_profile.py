@@ -1,6 +1,6 @@
 """Where the time of the default identification, posterior and pymunk run-out goes.
 
-    python tools/studies/speed_profile.py [--scenario scenarios/jari1.yaml]
+    python -m tools.studies.speed_profile [--scenario scenarios/jari1.yaml]
 
 Prints ``name: value`` lines, the profile behind the speed paragraph of the README:
 

@@ -1,6 +1,6 @@
 """Validation on the JARI crash tests: writes docs/validation.md.
 
-    python tools/studies/validate.py [--cases jari1,jari4,jari5] [--out DIR] [--doc FILE]
+    python -m tools.studies.validate [--cases jari1,jari4,jari5] [--out DIR] [--doc FILE]
 
 Each case is identified twice, with the very ``crashrecon identify`` command a
 user would type (printed in the document, so every number can be reproduced):
@@ -408,7 +408,7 @@ def main() -> None:
     head = [
         "# Validation on the JARI crash tests",
         "",
-        "Produced by `python tools/studies/validate.py`; every number below comes from the "
+        "Produced by `python -m tools.studies.validate`; every number below comes from the "
         "`crashrecon identify` or `crashrecon posterior` command printed with it (identify "
         "at its defaults: 4096 Sobol' samples, 10 Nelder-Mead starts, batch engine, winner "
         "re-simulated with pymunk; posterior at its defaults unless a step budget is stated). "
