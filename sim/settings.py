@@ -17,40 +17,22 @@ INTEGRATORS = ("euler", "trapezoid")
 class RunoutSettings:
     """Numerical settings of the post-impact run-out.
 
-    The defaults were chosen as follows (docs/model.md leaves them to the project):
+    The defaults and their reasons (docs/model.md, "Post-impact vehicle", describes the
+    model they integrate):
 
-    * ``integrator`` "trapezoid" and ``dt`` 1 ms, from an error budget
-      (``python tools/studies/dt_budget.py``): on 1000 random consistent cases
-      of each JARI scenario and of tests/data/twin.yaml (Sobol' samples of the
-      scenario bounds), the largest shift of a rest pose (reference point, either
-      vehicle) against the same scheme at 0.25 ms, position [mm] / yaw [deg]:
-
-      ========= ======= ============= ============= ============= =============
-      scheme    dt [ms] JARI 1        JARI 4        JARI 5        twin
-      ========= ======= ============= ============= ============= =============
-      euler     1       30.7 / 0.60   195 / 3.2     740 / 7.3     10.1 / 0.27
-      euler     2       71.2 / 1.39   447 / 7.7     1630 / 17.9   23.7 / 0.62
-      euler     5       196 / 3.8     1410 / 21.9   4220 / 56.1   64.5 / 1.68
-      euler     10      392 / 7.9     8260 / 320    8020 / 138    133 / 3.44
-      trapezoid 0.5     0.27 / 0.007  0.25 / 0.011  1.85 / 0.017  0.03 / 0.001
-      trapezoid 1       1.84 / 0.044  0.97 / 0.040  10.5 / 0.066  0.11 / 0.002
-      trapezoid 2       2.66 / 0.090  3.43 / 0.175  36.4 / 0.199  0.40 / 0.006
-      trapezoid 5       15.4 / 0.40   24.3 / 0.30   236 / 1.26    1.56 / 0.028
-      trapezoid 10      57.2 / 1.49   52.9 / 1.37   670 / 3.86    7.44 / 0.102
-      ========= ======= ============= ============= ============= =============
-
-      The budget is 1 % of the admissible errors: 10 mm and 0.17 deg.  Chipmunk's
-      Euler order is first order (a straight slide overshoots by v0 dt / 2) and
-      misses it even at 1 ms, so both engines step with the trapezoid scheme
-      (``INTEGRATORS``; one force evaluation per step, the cost of Euler).
-      At 1 ms it meets the budget on JARI 1, JARI 4 and the twin, with 5 to 90
-      times margin; on JARI 5 the 99th percentile is 0.46 mm but the single worst
-      of the 1000 cases (27 m/s and 20 rad/s after the impact, 40 m of run-out)
-      moves 10.5 mm.  Strictly, only 0.5 ms meets the budget everywhere
-      (largest 1.85 mm, 0.017 deg), at twice the cost of every run-out; a
-      scenario may ask for it with ``settings: {dt_s: 0.0005}``.  2, 5 and 10 ms
-      miss the budget on every JARI scenario.  Euler remains selectable, for
-      comparison.
+    * ``integrator`` "trapezoid" and ``dt`` 1 ms, from an error budget: the largest shift
+      of a rest pose (reference point, either vehicle) against the same scheme at 0.25 ms
+      must stay below 1 % of the admissible errors, 10 mm and 0.17 deg for the JARI
+      tests.  The table of shifts is docs/dt_budget.md, written by
+      ``python -m tools.studies.dt_budget --write docs/dt_budget.md`` from 1000 random
+      consistent cases of each JARI scenario and of tests/data/twin.yaml.  Chipmunk's
+      Euler order is first order (a straight slide overshoots by v0 dt / 2) and misses
+      the budget even at 1 ms, so both engines step with the trapezoid scheme
+      (``INTEGRATORS``; one force evaluation per step, the cost of Euler).  At 1 ms it
+      meets the budget on JARI 1, JARI 4 and the twin; on JARI 5 only the most extreme
+      cases miss it (fast spins with long run-outs; the 99th percentile is well inside).
+      0.5 ms meets it everywhere, at twice the cost of every run-out; a scenario may ask
+      for it with ``settings: {dt_s: 0.0005}``.  Euler remains selectable, for comparison.
     * ``regularisation_speed`` 0.2 m/s: below it Coulomb friction becomes a
       viscous ramp; the ramp must be wider than the per-step change of speed
       (mu g dt, about 0.009 m/s at 1 ms) by a good margin so the explicit
@@ -80,7 +62,7 @@ class RunoutSettings:
                 )
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"run-out setting integrator must be one of "
-                             f"{', '.join(INTEGRATORS)}, got {self.integrator!r}")  # fmt: skip
+                             f"{', '.join(INTEGRATORS)}, got {self.integrator!r}")
         if self.trace_every < 1:
             raise ValueError(f"run-out setting trace_every must be >= 1, got {self.trace_every!r}")
 
