@@ -165,6 +165,7 @@ def test_the_same_warning_of_two_records_is_shown_once_naming_both(jari1, tmp_pa
     assert str(first / "posterior.json") in warnings and str(second / "posterior.json") in warnings
 
 
+@pytest.mark.broken_outputs  # the importance and "slice" records are hand-made, not schema's
 def test_the_method_names_the_sampler_that_made_the_draws(jari1, tmp_path):
     nested = visible(page_of(jari1["nested"])).text("method")
     assert "nested sampling" in nested and "dynesty" in nested and "live points" in nested
