@@ -6,6 +6,7 @@ search/     the paper's point search (Sobol', consistency filter, Pareto, Nelder
 posterior/  the Bayesian posterior: likelihood, priors, the nested and emcee samplers,
             the summary
 checks/     convergence diagnostics, simulation-based calibration, findings
+ported/     code ported from scipy, dynesty and arviz, under their licence notices
 space.py, parallel.py, checkpoint.py: the parameter space, ordered parallel tasks and
 the resume store, shared by the search and the samplers.
 """

@@ -1,10 +1,10 @@
-"""identify.checks.diagnostics against arviz itself (the reference) and closed forms."""
+"""identify.ported.diagnostics against arviz itself (the reference) and closed forms."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from crashrecon.identify.checks.diagnostics import ess_bulk, mcse_median, rhat_rank
+from crashrecon.identify.ported.diagnostics import ess_bulk, mcse_median, rhat_rank
 
 az = pytest.importorskip("arviz")  # in the test extra
 

@@ -1,10 +1,10 @@
-"""identify.search.nelder_mead against scipy.optimize.minimize("Nelder-Mead"), bit for bit."""
+"""identify.ported.nelder_mead against scipy.optimize.minimize("Nelder-Mead"), bit for bit."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from crashrecon.identify.search.nelder_mead import MAXFEV_MESSAGE, SUCCESS_MESSAGE, nelder_mead
+from crashrecon.identify.ported.nelder_mead import MAXFEV_MESSAGE, SUCCESS_MESSAGE, nelder_mead
 from crashrecon.identify.search.refine import initial_simplex
 from scipy.optimize import minimize
 

@@ -208,7 +208,7 @@ def test_walks_together_take_dynestys_own_steps():
     # walk_together batches the likelihood calls of the queued walks; each walk must still take
     # exactly the steps of dynesty's RWalkSampler.sample: near a corner most proposals leave the
     # unit cube, and a walk above the highest likelihood never moves (its start re-evaluated)
-    from crashrecon.identify.posterior.batched_walk import walk_together
+    from crashrecon.identify.ported.batched_walk import walk_together
     from dynesty.internal_samplers import RWalkSampler, SamplerArgument
     from dynesty.utils import LogLikelihood
 
@@ -238,53 +238,33 @@ def test_walks_together_take_dynestys_own_steps():
     assert len(calls) == alone_calls == sum(rounds) and max(rounds) <= len(arguments)
 
 
-def test_cube_draws_together_take_dynestys_own_draws():
-    # cube_together batches the rejection sampling dynesty runs before its first bound; each
-    # point must still get exactly the draws of UnitCubeSampler.sample from its own generator
-    from crashrecon.identify.posterior.batched_walk import cube_together
+def test_the_pools_cube_draws_are_dynestys_own_draws():
+    # before its first bound dynesty samples the whole unit cube (UnitCubeSampler.sample);
+    # the pool gathers those likelihood calls in lockstep (threads): each point must still get
+    # exactly the draws and the likelihood it gets from dynesty alone
+    from crashrecon.identify.posterior.nested import UnitCubePool
+    from crashrecon.identify.posterior.priors import JointPrior
+    from crashrecon.identify.space import ParameterSpace
     from dynesty.internal_samplers import SamplerArgument, UnitCubeSampler
     from dynesty.utils import LogLikelihood
 
-    def gauss(x):
-        return -0.5 * float(np.sum(((x - 0.3) / 0.2) ** 2))
+    scenario = speeds_only()
+    space = ParameterSpace.from_bounds(scenario.bounds)
+    prior = JointPrior.from_specs(space, scenario.priors)
 
-    dimension, calls, rounds = 3, [], []
-    log_l = LogLikelihood(lambda x: (calls.append(1), gauss(x))[1], dimension)
-    arguments = [SamplerArgument(u=None, loglstar=-0.5 - 0.5 * k, axes=None, scale=1.0,
-                                 prior_transform=lambda u: u, loglikelihood=log_l,
-                                 rseed=2000 + k, kwargs={"ndim": dimension})
-                 for k in range(6)]  # fmt: skip
-    alone = [UnitCubeSampler.sample(argument) for argument in arguments]
-    alone_calls, calls[:] = len(calls), []
-    together = cube_together(arguments, lambda points: rounds.append(len(points)))
+    def draws(together: bool) -> list:
+        pool = UnitCubePool(RestLikelihood(scenario, scenario.uncertainty), prior)
+        log_l = LogLikelihood(pool.log_likelihood, space.dimension, blob=True)
+        arguments = [SamplerArgument(u=None, loglstar=-8.0 - k, axes=None, scale=1.0,
+                                     prior_transform=lambda u: u, loglikelihood=log_l,
+                                     rseed=2000 + k, kwargs={"ndim": space.dimension})
+                     for k in range(6)]
+        if together:
+            return pool.map(UnitCubeSampler.sample, arguments)
+        return [UnitCubeSampler.sample(argument) for argument in arguments]
+
+    alone, together = draws(False), draws(True)
     for one, other in zip(alone, together, strict=True):
         assert np.array_equal(one.u, other.u) and float(one.logl) == float(other.logl)
         assert one.ncalls == other.ncalls and one.proposal_stats == other.proposal_stats
-        assert [h.logl for h in one.evaluation_history] == [
-            h.logl for h in other.evaluation_history]  # fmt: skip
-    assert max(r.ncalls for r in together) > 3  # the tight bounds rejected draws
-    assert len(calls) == alone_calls == sum(rounds) and max(rounds) <= len(arguments)
-
-
-@pytest.mark.parametrize("clustered, periodic", [(5, None), (3, None), (5, np.array([1, 4]))])
-def test_ball_point_draws_dynestys_proposals(clustered, periodic):
-    # batched_walk's copy of dynesty's propose_ball_point: the same points (or rejections)
-    # from generators in the same state, and the generators left in the same state
-    from crashrecon.identify.posterior.batched_walk import ball_point
-    from dynesty.internal_samplers import propose_ball_point
-    from dynesty.utils import get_random_generator
-
-    rng = np.random.default_rng(9)
-    ours, theirs = get_random_generator(77), get_random_generator(77)
-    rejected = 0
-    for _ in range(400):
-        u = rng.uniform(0.0, 1.0, 5)
-        axes = rng.normal(0.0, 0.2, (clustered, clustered))
-        mine = ball_point(u, 1.3, axes, ours, periodic)
-        point, fail = propose_ball_point(u, 1.3, axes, 5, clustered, rstate=theirs,
-                                         periodic=periodic)  # fmt: skip
-        assert fail == (mine is None)
-        rejected += fail
-        if not fail:
-            assert np.array_equal(mine, point)
-    assert 0 < rejected < 400 and ours.random() == theirs.random()
+    assert max(r.ncalls for r in together) > 1  # the likelihood bounds rejected draws

@@ -30,7 +30,7 @@ from typing import Any
 import emcee
 import numpy as np
 from crashrecon.identify.checkpoint import Checkpoint, NoCheckpoint
-from crashrecon.identify.checks.diagnostics import ess_bulk, mcse_median, rhat_rank
+from crashrecon.identify.ported.diagnostics import ess_bulk, mcse_median, rhat_rank
 from crashrecon.identify.posterior.likelihood import (
     BLOB_WIDTH,
     BoxTransform,

@@ -1,8 +1,9 @@
 """Several sequential searches in lockstep, their objective calls batched into one.
 
-A search written as a plain loop (dynesty's slice samplers) asks for one point
-at a time, and one case through the batch engine costs almost as much Python
-overhead as sixty.  ``run_lockstep`` runs each search in its own thread; a
+A search written as a plain loop (dynesty's slice samplers, its sampling of the
+whole unit cube before the first bound) asks for one point at a time, and the batch
+engine's cost per call is mostly its fixed overhead: one case costs almost as much
+as a batch of them.  ``run_lockstep`` runs each search in its own thread; a
 search that asks for its objective blocks until every live search has asked
 too (or ended), and the whole round is then
 evaluated by one call of ``evaluate_rows`` in the calling thread.
@@ -12,10 +13,10 @@ a pure function of the row (the batch engine advances every case by itself, in
 the same arithmetic, whatever else is in the batch), so running searches in
 lockstep changes the wall time and nothing else.  The threads never run
 numerical work at the same time (each waits while the batch is evaluated), so
-the GIL costs nothing here.  The hand-offs do cost: about 0.1 ms each, so a search
+the GIL costs nothing here.  The hand-offs do cost, one per objective call, so a search
 that can be written as a generator is better driven without threads (the
-refinement's Nelder-Mead, ``identify.search.nelder_mead``; dynesty's random walk,
-``identify.posterior.batched_walk``).
+refinement's Nelder-Mead, ``identify.ported.nelder_mead``; dynesty's random walk,
+``identify.ported.batched_walk``).
 """
 
 from __future__ import annotations
@@ -35,9 +36,8 @@ class _Rounds:
     """The meeting point: rows asked for, values handed back, searches still running.
 
     Each search waits on its own event and the caller on one of its own, so a round
-    wakes each thread once.  (One shared condition woke every waiting thread at every
-    ask: with 24 searches, 24 x 24 wake-ups and GIL hand-overs per round, which cost
-    more than the batch itself.)
+    wakes each thread once.  (One shared condition would wake every waiting thread at
+    every ask: n searches would cost n x n wake-ups and GIL hand-overs per round.)
     """
 
     def __init__(self, searches: int) -> None:

@@ -1,17 +1,18 @@
 """The same posterior by nested sampling (dynesty): independent runs, merged, checked.
 
-``identify.posterior`` samples p(theta | rest) with an emcee ensemble; this
+``identify.posterior.emcee_sampler`` samples p(theta | rest) with an emcee ensemble; this
 module samples the same density (the scenario's priors, ``RestLikelihood``,
-the batch engine) with dynesty's static nested sampler, which on JARI 1 and a
-twin needed 5-8 times fewer simulated crashes for the same medians and
-intervals (docs/samplers.md) and also gives the evidence Z.
+the batch engine) with dynesty's static nested sampler, which needs several times fewer
+simulated crashes for the same medians and intervals (measured in docs/samplers.md) and
+also gives the evidence Z.
 
 * ``UnitCubePool``: dynesty samples the unit cube of the prior's quantiles
   (the identity as its prior transform); the pool is dynesty's ``pool``, whose
-  ``map`` runs the queued random walks in lockstep (``identify.posterior.lockstep``), so
+  ``map`` runs the queued random walks side by side (``identify.ported.batched_walk``)
+  and any other proposal's searches in lockstep (``identify.posterior.lockstep``), so
   each round of their likelihood calls is one batch of the engine, and maps the
   round's points to parameter rows by the prior's quantiles at once (scipy's
-  truncated-normal quantile costs about 1 ms per call, as much as a crash).
+  truncated-normal quantile has a fixed cost per call, which a round pays once).
 * ``nested_run``: one run of ``live_points`` live points, random-walk
   proposals inside multi-ellipsoid bounds, until the remaining evidence is
   below ``DLOGZ``.
@@ -43,15 +44,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from crashrecon.identify.checks.diagnostics import ess_bulk, rhat_rank
 from crashrecon.identify.parallel import count_evaluation, run_ordered, stop_requested
-from crashrecon.identify.posterior.batched_walk import (
-    cube_together,
-    is_log_likelihood,
-    is_random_walk,
-    is_unit_cube,
-    walk_together,
-)
+from crashrecon.identify.ported.batched_walk import walk_together
+from crashrecon.identify.ported.diagnostics import ess_bulk, rhat_rank
 from crashrecon.identify.posterior.likelihood import BLOB_WIDTH, RestLikelihood, sampling_space
 from crashrecon.identify.posterior.lockstep import run_lockstep
 from crashrecon.identify.posterior.options import NestedOptions
@@ -115,11 +110,9 @@ class UnitCubePool:
         return value
 
     def map(self, function, iterable):
-        if is_random_walk(function):
+        if _is_random_walk(function):
             return walk_together(list(iterable), self.prefetch)
-        if is_unit_cube(function):
-            return cube_together(list(iterable), self.prefetch)
-        if is_log_likelihood(function):  # the first live points, drawn by dynesty
+        if _is_log_likelihood(function):  # the first live points, drawn by dynesty
             points = list(iterable)
             self.prefetch(np.array(points))
             return [function(point) for point in points]
@@ -135,6 +128,20 @@ class UnitCubePool:
             return run
 
         return run_lockstep([task(item) for item in iterable], self.values)
+
+
+def _is_random_walk(function: Callable) -> bool:
+    """Whether dynesty's pool was handed its random-walk sampler."""
+    from dynesty.internal_samplers import RWalkSampler
+
+    return function is RWalkSampler.sample
+
+
+def _is_log_likelihood(function: Callable) -> bool:
+    """Whether dynesty's pool was handed its likelihood wrapper itself (the first live points)."""
+    from dynesty.utils import LogLikelihood
+
+    return isinstance(function, LogLikelihood)
 
 
 def _identity(unit: np.ndarray) -> np.ndarray:

@@ -13,10 +13,11 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from crashrecon.identify.ported.truncnorm import TruncatedNormalColumns
 from crashrecon.identify.space import ParameterSpace
 from crashrecon.sim.conditions import PARAMETER_NAMES
 from crashrecon.sim.scenario_priors import PriorSpec
-from scipy.special import log_ndtr, ndtr, ndtri_exp
+from scipy.special import ndtr
 from scipy.stats import truncnorm
 
 
@@ -89,50 +90,6 @@ def build_priors(space: ParameterSpace, specs: Mapping[str, PriorSpec]) -> dict[
         else:
             priors[name] = Uniform(low, high)
     return priors
-
-
-class TruncatedNormalColumns:
-    """scipy's ``truncnorm.ppf`` for fixed columns of (a, b, loc, scale), bit for bit, cheaper.
-
-    A nested sampler maps every proposal through the quantiles, and scipy's call
-    costs about 2 ms whatever its size (argument checks, array-API dispatch, the
-    Gaussian mass inside the bounds recomputed for every element). This is its
-    arithmetic for quantiles strictly inside (0, 1) (scipy 1.17,
-    ``truncnorm_gen._ppf``), with what depends only on the columns computed once;
-    any other quantile goes to scipy itself. ``tests/test_posterior.py`` checks the
-    two agree bit for bit.
-    """
-
-    def __init__(self, a: np.ndarray, b: np.ndarray, loc: np.ndarray, scale: np.ndarray) -> None:
-        from scipy.stats._continuous_distns import _log_gauss_mass
-
-        self.a, self.b, self.loc, self.scale = a, b, loc, scale
-        self.left = a < 0  # scipy's case_left: work in the left tail; else mirror to it
-        self.log_mass = _log_gauss_mass(a, b)
-        self.log_tail = np.where(self.left, log_ndtr(a), log_ndtr(-b))
-
-    def ppf(self, q: np.ndarray) -> np.ndarray:
-        q = np.asarray(q, dtype=float)
-        if not np.all((q > 0) & (q < 1)):
-            return truncnorm.ppf(q, self.a, self.b, loc=self.loc, scale=self.scale)
-        log_q = np.where(self.left, np.log(q), np.log1p(-q))
-        log_phi = _log_add(self.log_tail, log_q + self.log_mass)
-        z = np.where(self.left, ndtri_exp(log_phi), -ndtri_exp(log_phi))
-        return z * self.scale + self.loc
-
-
-def _log_add(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """log(exp(x) + exp(y)) as scipy's two-term ``logsumexp`` computes it.
-
-    The larger term is factored out, log1p takes the other; equal terms give log 2;
-    where that is not finite, the plain log of the sum.
-    """
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        high, low = np.maximum(x, y), np.minimum(x, y)
-        tie = x == y
-        out = np.log1p(np.where(tie, 0.0, np.exp(low - high))) + np.log(np.where(tie, 2.0, 1.0))
-        out = out + high
-        return np.where(np.isfinite(out), out, np.log(np.exp(x) + np.exp(y)))
 
 
 @dataclass(frozen=True)

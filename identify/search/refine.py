@@ -1,6 +1,6 @@
 """Refinement by the simplex method (paper Table 1, step 5).
 
-Nelder-Mead (scipy's, as the generator ``identify.search.nelder_mead``, so that many
+Nelder-Mead (scipy's, as the generator ``identify.ported.nelder_mead``, so that many
 runs can share one batch call per round) on the cost of eq. (6), in the unit
 cube of the free parameters with bounds [0, 1].
 
@@ -20,8 +20,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from crashrecon.identify.ported.nelder_mead import nelder_mead
 from crashrecon.identify.search.evidence import EvidenceSet
-from crashrecon.identify.search.nelder_mead import nelder_mead
 from crashrecon.identify.space import ParameterSpace
 from crashrecon.sim.case import CaseBatch, deformation_energy, simulate_cases
 from crashrecon.sim.scenario import Scenario
@@ -133,7 +133,7 @@ def refine_lockstep(
 
 
 class _Search:
-    """One Nelder-Mead run (``identify.search.nelder_mead``) in the unit cube, and its bookkeeping.
+    """One Nelder-Mead run (``identify.ported.nelder_mead``) in the unit cube, and its bookkeeping.
 
     ``unit`` is the point of the unit cube the run asks to be evaluated next (None
     once it has ended); ``tell`` hands it that point's parameter row and cost (the

@@ -1,12 +1,55 @@
+# Ported from SciPy 1.17.1 (https://scipy.org): scipy/optimize/_optimize.py,
+# _minimize_neldermead.  Changed by the crashrecon authors: the objective is not called but
+# yielded to (a generator), and only the options identify.search.refine passes are kept.
+# identify/ported/README.md says what was ported and how it is tested against SciPy.
+#
+# Copyright (c) 2001-2002 Enthought, Inc. 2003, SciPy Developers.
+# All rights reserved.
+#
+# Redistribution and use in source and binary forms, with or without
+# modification, are permitted provided that the following conditions
+# are met:
+#
+# 1. Redistributions of source code must retain the above copyright
+#    notice, this list of conditions and the following disclaimer.
+#
+# 2. Redistributions in binary form must reproduce the above
+#    copyright notice, this list of conditions and the following
+#    disclaimer in the documentation and/or other materials provided
+#    with the distribution.
+#
+# 3. Neither the name of the copyright holder nor the names of its
+#    contributors may be used to endorse or promote products derived
+#    from this software without specific prior written permission.
+#
+# THIS SOFTWARE IS PROVIDED BY THE COPYRIGHT HOLDERS AND CONTRIBUTORS
+# "AS IS" AND ANY EXPRESS OR IMPLIED WARRANTIES, INCLUDING, BUT NOT
+# LIMITED TO, THE IMPLIED WARRANTIES OF MERCHANTABILITY AND FITNESS FOR
+# A PARTICULAR PURPOSE ARE DISCLAIMED. IN NO EVENT SHALL THE COPYRIGHT
+# OWNER OR CONTRIBUTORS BE LIABLE FOR ANY DIRECT, INDIRECT, INCIDENTAL,
+# SPECIAL, EXEMPLARY, OR CONSEQUENTIAL DAMAGES (INCLUDING, BUT NOT
+# LIMITED TO, PROCUREMENT OF SUBSTITUTE GOODS OR SERVICES; LOSS OF USE,
+# DATA, OR PROFITS; OR BUSINESS INTERRUPTION) HOWEVER CAUSED AND ON ANY
+# THEORY OF LIABILITY, WHETHER IN CONTRACT, STRICT LIABILITY, OR TORT
+# (INCLUDING NEGLIGENCE OR OTHERWISE) ARISING IN ANY WAY OUT OF THE USE
+# OF THIS SOFTWARE, EVEN IF ADVISED OF THE POSSIBILITY OF SUCH DAMAGE.
+#
+# scipy/optimize/_optimize.py also carries this notice:
+#
+# ******NOTICE***************
+# optimize.py module by Travis E. Oliphant
+#
+# You may copy and use this module as you see fit with no
+# guarantee implied provided you keep this notice in all copies.
+# *****END NOTICE************
+
 """scipy's Nelder-Mead as a generator: it yields each point to evaluate and is sent its value.
 
 ``scipy.optimize.minimize(method="Nelder-Mead")`` calls the objective itself, one
-point at a time, so running ten searches side by side took one thread per search
-(``identify.posterior.lockstep``), and the thread hand-offs cost more than the crashes: in the
-default JARI 1 identification the caller waited 0.96 s of its 2.2 s of refinement for
-the ten searches to take their turns.  As a generator, a search is advanced by
-whoever holds it: ``identify.search.refine`` advances every search by one point per round
-and evaluates the round in one batch call, in one thread.
+point at a time, so searches run side by side would need a thread each and a thread
+hand-off per point.  As a generator, a search is advanced by whoever holds it:
+``identify.search.refine`` advances every search by one point per round and evaluates
+the round in one batch call, in one thread.
 
 ``nelder_mead`` mirrors ``scipy.optimize._optimize._minimize_neldermead`` (scipy
 1.17) line for line, for the options ``identify.search.refine`` uses (an initial simplex,
