@@ -322,7 +322,8 @@ def _sample(scenario: Scenario, options: EmceeOptions, *, bounds, seed_rows, sho
                       log_prob=np.zeros((0, options.walkers)),
                       blobs=np.zeros((0, options.walkers, BLOB_WIDTH)),
                       accepted=np.zeros(options.walkers))  # fmt: skip
-        sampler._random.seed(options.seed)  # emcee's own generator: the seed alone decides
+        # emcee's own generator (numpy's legacy RandomState), seeded: the seed alone decides
+        sampler.random_state = np.random.RandomState(options.seed).get_state()
         state = emcee.State(start.u, random_state=sampler.random_state)
     progress("start", options.sobol_points, options.sobol_points)
 
