@@ -92,7 +92,7 @@ def closed_log_z() -> float:
     return total
 
 
-SMALL = ImportanceOptions(repeats=2, start_points=256, round_size=400, max_rounds=8,
+SMALL = ImportanceOptions(repeats=2, start_points=256, round_size=400, max_rounds=20,
                           target_ess=1000.0, draws=4000)  # fmt: skip
 
 
@@ -243,4 +243,5 @@ def test_a_calibration_twin_with_the_importance_sampler():
                     IdentifyOptions(samples=16, starts=1, max_evaluations=10, workers=1))
     assert twin is not None and set(twin["covered"]) == {"V_A", "V_B"}
     assert twin["convergence"]["runs"] is None  # no nested runs: the importance sampler's own
-    assert twin["convergence"]["evaluations"] == 2 * (128 + 30 + 60)
+    # two rounds of a quarter of round_size each (annealing from the prior pass)
+    assert twin["convergence"]["evaluations"] == 2 * (128 + 30 + 30)

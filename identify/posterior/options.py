@@ -10,7 +10,7 @@ class EmceeOptions:
     draws: int = 4000  # kept draws (draws.csv), thinned from the post-warm-up chain
     # 24 walkers, just above the 2 x 11 an ensemble needs: R-hat (walkers as chains) needs
     # every walker's own chain to be long, so fewer, longer walkers converge for less
-    # (JARI 1: 24 walkers reach R-hat 1.011 at 8000 steps; 64 walkers were at 1.03 at 4000)
+    # (measured on JARI 1: docs/posterior.md, "Ensemble size")
     walkers: int = 24
     seed: int = 0
     workers: int = 1
@@ -26,9 +26,9 @@ class NestedOptions:
 
     The defaults: 4 runs of 64 live points (256 in all, about the 250 of docs/samplers.md)
     per block, so R-hat has 4 chains to compare; blocks are added while R-hat or the ESS
-    falls short, up to 16 runs.  Random walks of 100 steps, not dynesty's d + 20: on JARI 1,
-    8 runs of 64 live points reached R-hat 1.0064 across the runs with 100 steps and 1.0117
-    with 31, and 16 runs with 31 steps were still at 1.028 (docs/samplers.md).
+    falls short, up to 16 runs.  Random walks of 100 steps, not dynesty's d + 20: a short
+    walk does not make a new live point independent of its start in 11 dimensions, and the
+    runs then disagree more than their weights say (measured on JARI 1: docs/samplers.md).
     """
 
     sampler: str = "dynesty"  # names these options in manifests, apart from emcee's
@@ -50,7 +50,8 @@ class ImportanceOptions:
     prior, then rounds of ``round_size`` proposals from a Student-t mixture of ``components``
     fitted to the weights so far (deterministic-mixture AMIS); a round of every repeat is one
     batch of the engine.  Rounds are added until the merged runs reach ``target_ess`` with
-    Pareto k-hat <= 0.7 and R-hat <= 1.01 across the repeats, or ``max_rounds``; then, unless
+    Pareto k-hat <= 0.7 and R-hat <= 1.01 across the repeats, or the budget (``max_rounds``,
+``max_evaluations``) is spent; then, unless
     ``handover`` is off, the nested sampler (``NestedOptions`` at its defaults) takes over.
     """
 
@@ -58,8 +59,9 @@ class ImportanceOptions:
     draws: int = 4000  # kept draws (draws.csv), resampled with equal weights
     repeats: int = 2  # independent runs, merged; R-hat and the Monte Carlo errors compare them
     start_points: int = 2048  # per repeat: the Sobol' pass over the prior (a power of two)
-    round_size: int = 1000  # proposals per repeat and round (the first rounds: 1/4, 1/2 of it)
-    max_rounds: int = 12
+    round_size: int = 1000  # proposals per repeat and round (a quarter while annealing)
+    max_rounds: int = 40
+    max_evaluations: int = 30000  # budget of simulated crashes (all repeats) before a handover
     components: int = 3  # of the Student-t mixture
     seed: int = 0
     workers: int = 1  # threads of the batch kernel (the draws do not depend on it)

@@ -218,7 +218,8 @@ def sampler_options(args, scenario: Scenario, bounds: dict, seed_rows
 def importance_record(options: ImportanceOptions) -> dict:
     return {"sampler": "importance", "draws": options.draws, "repeats": options.repeats,
             "start_points": options.start_points, "round_size": options.round_size,
-            "max_rounds": options.max_rounds, "components": options.components,
+            "max_rounds": options.max_rounds, "max_evaluations": options.max_evaluations,
+            "components": options.components,
             "seed": options.seed, "target_ess": options.target_ess,
             "handover": options.handover}  # fmt: skip
 

@@ -18,17 +18,22 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import gammaln, logsumexp
 
-# [-] degrees of freedom of every component: 3, not 5, because the logistic map puts a
-# posterior piled against a bound into an exponential tail of the unbounded coordinate; on
-# the closed-form box of tests/test_importance.py (a peak 1 sd inside a bound) 5 degrees
-# left log Z about 2 standard errors low over 12 seeds, 3 (with WIDE_SHARE) none
-DF = 3.0
+# [-] degrees of freedom of every component.  On the closed-form box of
+# tests/test_importance.py (a peak 1 sd inside a bound, which the logistic map turns into
+# an exponential tail of the unbounded coordinate) 5 degrees leave V_A's upper 95 % end
+# and log Z 1-2 of their stated errors low over 12 seeds; 3 degrees with the wide copies
+# below (WIDE_SHARE 0.2) halve that, but in 11 dimensions cost so many draws far out that
+# a concentrated calibration twin (JARI 1 twin 0) no longer converged in 27,000 crashes,
+# while 5 degrees without them converged in 26,600.  log Z's stated error includes the gap
+# to an unbiased estimate (sampler.Repeat.log_evidence_by_rounds) for that reason.
+DF = 5.0
 EM_ITERATIONS = 60
 EM_TOLERANCE = 1e-6  # [-] change of the mean weighted log-density that ends EM
 RIDGE = 1e-6  # [-] of each coordinate's variance, added to every covariance
 # [-] the share of each component's copy with WIDE times its scale in a proposal (a
-# "defensive" mixture: the tails of the fit are where an importance sampler fails silently)
-WIDE_SHARE = 0.2
+# "defensive" mixture: the tails of the fit are where an importance sampler fails silently;
+# the prior's own Sobol' pass stays a component of every weight's mixture anyway)
+WIDE_SHARE = 0.0  # off by default: see DF
 WIDE = 2.0
 MIN_SHARE = 0.01  # [-] a component with less of the weight is dropped
 WEIGHT_FLOOR = 1e-8  # [-] of the largest weight: points below it are left out of a fit

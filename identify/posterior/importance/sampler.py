@@ -8,7 +8,7 @@ pi(u) = prior(theta(u)) |d theta / d u| L(theta(u)).  Each of ``repeats`` indepe
 * fits a Student-t mixture (``mixture.fit_mixture``) to the weights so far, annealed
   (prior x L^beta against the proposals so far, beta <= 1 the largest whose Kish size
   reaches FIT_ESS) so that an early, poor sample gives a wide proposal rather than a
-  collapsed one, and adds to it a copy of each component twice as wide (``mixture.widen``);
+  collapsed one (``mixture.widen`` can add wider copies of the components: off);
 * draws a round of proposals from it; every round of every repeat is one batch call of
   ``RestLikelihood.evaluate``;
 * weighs every draw so far against the mixture of *all* its proposals, the Sobol' pass's
@@ -79,9 +79,11 @@ from scipy.special import logsumexp, ndtri
 from scipy.stats import qmc
 
 # What the sampler does beyond its options (stored results of another revision are refused).
-IMPORTANCE_REVISION = 1
+IMPORTANCE_REVISION = 2  # 2: quarter-size rounds while annealing, a crash budget, df 5, FIT_ESS 30
 KHAT_MAX = 0.7  # Vehtari et al. 2024: above it the estimate is not to be trusted
-FIT_ESS = 100.0  # [-] Kish size of the tempered weights a mixture is fitted to
+# [-] Kish size of the annealed weights a mixture is fitted to: 30, not 100, takes larger
+# annealing steps (JARI 1 twin 0: converged after 26,600 crashes, against not at 27,100)
+FIT_ESS = 30.0
 RHAT_DRAWS = 1000  # equal-weight resample of each repeat for R-hat
 QUANTILE_EDGE = 1e-9  # Sobol' quantiles kept this far inside (0, 1): finite logits
 SUMMARY_LEVELS = (0.05, 0.5, 0.95)  # the quantiles whose Monte Carlo errors are reported
@@ -270,14 +272,19 @@ def importance_sample(evaluate: Evaluate, prior: JointPrior, options: Importance
     evaluations = sum(r.u.shape[0] for r in repeats)
     check = _check(repeats, transform, options, 0)
     rounds, partial = 0, False
-    while rounds < options.max_rounds and not check.converged:
+    annealing = True  # until every repeat's proposal is fitted to the posterior itself
+    while (rounds < options.max_rounds and not check.converged
+           and evaluations + options.repeats * _round_size(options, annealing)
+           <= options.max_evaluations):  # fmt: skip
         if should_stop():
             partial = True
             break
+        fits = [_fit_sample(repeat) for repeat in repeats]
+        annealing = any(beta < 1.0 for _, _, beta in fits)
+        size = _round_size(options, annealing)
         proposals = []
-        size = round_size(options, rounds)
-        for repeat, rng in zip(repeats, rngs, strict=True):
-            mixture = widen(fit_mixture(*_fit_sample(repeat), options.components, rng))
+        for (u_fit, w_fit, _), rng in zip(fits, rngs, strict=True):
+            mixture = widen(fit_mixture(u_fit, w_fit, options.components, rng))
             proposals.append((mixture, mixture.draw(rng, size)))
         u_new = np.vstack([u for _, u in proposals])
         log_prior_u, log_l, blobs = _evaluate(evaluate, prior, transform, u_new)  # one batch
@@ -286,7 +293,9 @@ def importance_sample(evaluate: Evaluate, prior: JointPrior, options: Importance
             part = slice(j * size, (j + 1) * size)
             _add_round(repeat, mixture, u, log_prior_u[part], log_l[part], blobs[part])
         rounds += 1
-        if rounds == options.max_rounds or _raw_kish(repeats) >= CHECK_FROM * options.target_ess:
+        last = (rounds == options.max_rounds or evaluations + options.repeats
+                * _round_size(options, False) > options.max_evaluations)  # fmt: skip
+        if last or _raw_kish(repeats) >= CHECK_FROM * options.target_ess:
             check = _check(repeats, transform, options, rounds)
         progress("importance rounds", rounds, options.max_rounds)
 
@@ -299,13 +308,13 @@ def importance_sample(evaluate: Evaluate, prior: JointPrior, options: Importance
     return posterior
 
 
-def round_size(options: ImportanceOptions, rounds: int) -> int:
-    """Proposals per repeat in round ``rounds`` + 1: doubling from a quarter to round_size.
+def _round_size(options: ImportanceOptions, annealing: bool) -> int:
+    """Proposals per repeat in a round: a quarter of round_size while annealing.
 
-    The first proposals, fitted to a prior pass, are poor; small early rounds spend little
-    on them, and their draws stay in the sample (the mixture's weights count them)."""
-    first = max(1, options.round_size // 4)
-    return min(options.round_size, first << rounds)
+    While the sample is too poor for a fit to the posterior itself (beta < 1), each
+    round's proposal aims at a flattened posterior, and a small round is enough to take
+    the next step; the full rounds are spent once the proposals aim at the posterior."""
+    return options.round_size if not annealing else max(1, options.round_size // 4)
 
 
 def _start(evaluate: Evaluate, prior: JointPrior, transform: BoxTransform,
@@ -363,8 +372,8 @@ def _add_round(repeat: Repeat, mixture: Mixture, u: np.ndarray, log_prior_u: np.
     repeat.mixtures.append(mixture)
 
 
-def _fit_sample(repeat: Repeat) -> tuple[np.ndarray, np.ndarray]:
-    """The points and annealed weights the next proposal is fitted to.
+def _fit_sample(repeat: Repeat) -> tuple[np.ndarray, np.ndarray, float]:
+    """The points and annealed weights the next proposal is fitted to, and beta.
 
     The weights of prior x L^beta against the mixture of the proposals so far, beta in
     (0, 1] the largest whose Kish size reaches FIT_ESS (by bisection): while the sample
@@ -386,12 +395,12 @@ def _fit_sample(repeat: Repeat) -> tuple[np.ndarray, np.ndarray]:
         return float(w.sum() ** 2 / np.sum(w * w))
 
     if kish(weights(1.0)) >= wanted:
-        return repeat.u[finite], weights(1.0)
+        return repeat.u[finite], weights(1.0), 1.0
     low, high = 0.0, 1.0
     for _ in range(40):
         middle = (low + high) / 2
         low, high = (middle, high) if kish(weights(middle)) >= wanted else (low, middle)
-    return repeat.u[finite], weights(low)
+    return repeat.u[finite], weights(low), low
 
 
 def weighted_quantiles(x: np.ndarray, w: np.ndarray, levels: Sequence[float]) -> np.ndarray:
