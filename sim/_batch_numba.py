@@ -14,9 +14,9 @@ tests check it bit for bit.
 
 Every function is compiled with ``error_model="numpy"``: numba's default ("python")
 tests each float division for a zero divisor to raise ZeroDivisionError, and those
-branches kept the serial loop from being optimised (291 against 131 ns per
-vehicle-step on one thread, bit-identical results).  No divisor here can be zero:
-masses, inertias and v_eps are checked positive when a scenario is loaded.
+branches keep the loop from being optimised; the results are the same bit for bit
+(docs/performance.md, "Where the figures in the code went").  No divisor here can be
+zero: masses, inertias and v_eps are checked positive when a scenario is loaded.
 """
 
 from __future__ import annotations
@@ -111,12 +111,11 @@ def _run_group(
 
     One vehicle's steps form a chain (each needs the last one's velocity), so the
     CPU waits on its latencies; the steps of a few independent vehicles in one loop
-    fill those waits (4 vehicles: about 15 % less time per vehicle-step than one
-    after another on this machine).  Each vehicle still takes its own steps in its
-    own arithmetic, so its result is the same bit for bit.  (The scheme is a flag
-    tested here, beside each step, where the compiler can hoist it out of the loop;
-    tested inside one step function for both schemes, it made the loop almost
-    three times as slow.)
+    (``GROUP``) fill those waits.  Each vehicle still takes its own steps in its own
+    arithmetic, so its result is the same bit for bit.  The scheme is a flag tested
+    here, beside each step, where the compiler can hoist it out of the loop; inside
+    one step function for both schemes it would be tested at every step.  (The
+    measured gains: docs/performance.md, "What makes it fast".)
     """
     s = np.empty((count, 11))
     live = np.ones(count, dtype=np.bool_)

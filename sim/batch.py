@@ -169,7 +169,7 @@ def warm_up(kernel: str = "auto") -> None:
     """Compile (or load from cache) the batch kernel now, in this process.
 
     Worker processes forked afterwards inherit the compiled code instead of
-    each importing numba and loading the kernel again (about a second each).
+    each importing numba and loading the kernel again.
     Both the serial and the threaded kernel are loaded; the threaded one is
     not run, so no thread pool is started here.
     """

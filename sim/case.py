@@ -225,8 +225,8 @@ def _batch_run_outs(scenario, params, post, settings, kernel) -> dict[str, tuple
 
     One call for both sides pays the per-call cost once.  The vehicles go in
     interleaved (A0, B0, A1, B1, ...): the kernel's threads take contiguous
-    shares, and the sides' run-outs differ in length (JARI 1: about 2260 and 1870
-    steps on average), so side-by-side halves would leave one thread waiting.
+    shares, and the two sides' run-outs differ in length (their post-impact speeds differ),
+    so side-by-side halves would leave one thread waiting.
     Each vehicle is advanced by itself, so the numbers are those of one call per
     side.
     """

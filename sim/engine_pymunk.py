@@ -88,9 +88,8 @@ class _TyreCallback:
 
     # The two callbacks run once per body and step, so they are written flat: every
     # Python call, attribute lookup and pymunk property set costs here (the body's
-    # setters are called through _SET_*, which skips pymunk's __setattr__ wrapper);
-    # 11.5 -> 9.5 us per step (28.4 -> 23.3 ms per JARI 1 run-out, back to back), the
-    # same arithmetic.
+    # setters are called through _SET_*, which skips pymunk's __setattr__ wrapper).  The
+    # arithmetic is that of the plain version, operation for operation.
 
     def trapezoid_velocity(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
         """Apply the mean of both accelerations; hand the body the next step's velocity."""

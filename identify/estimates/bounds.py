@@ -28,9 +28,9 @@ def auto_bounds(
 
     The estimate is the ``runout`` one (``identify.estimates.runout``) unless
     one is given: it reads the post-impact velocities off the run-out model
-    instead of a straight line, the better centre (issue 12; measured in
-    the README).  Either kind works: only ``speed``, ``directions`` and
-    ``direction_sources`` are read.
+    instead of a straight line, the better centre for a vehicle that spins
+    (compared in docs/runout_seeding.md).  Either kind works: only ``speed``,
+    ``directions`` and ``direction_sources`` are read.
 
     * V_A, V_B: nominal +/-20 % (paper Section 3, Step 3), widened to cover
       the low / high values of the friction range, never below 0.

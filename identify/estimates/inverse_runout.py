@@ -9,19 +9,20 @@ three equations (x, y, yaw at rest) in three unknowns.
 
 The method, each step a small function below:
 
-1. ``default_starts``: a few first guesses per vehicle, both senses of turn
-   (a vehicle can reach the same final heading turning either way round) and
-   approach lines a little either side of the straight line to rest, because
-   a yawing vehicle follows a curve (identify.estimates.momentum, "Straight run-out").
+1. ``default_starts``: a few first guesses per vehicle along the straight line
+   to rest, both senses of turn (a vehicle can reach the same final heading
+   turning either way round); ``_LINE_OFFSETS`` can add approach lines either
+   side of it, for the curve a yawing vehicle follows (identify.estimates.momentum,
+   "Straight run-out").
 2. ``solve_runouts``: Levenberg-Marquardt on the rest-pose residual from
    every start of every problem at once, each iteration *one* batch call.
    The first call runs every start and its three forward-difference
    Jacobian columns; after that a start costs one run-out per iteration
    (its trial point), its Jacobian kept up to date by Broyden's rank-one
    update, and only a start whose step failed on an updated Jacobian gets
-   fresh columns (three run-outs) in the next call.  Measured on JARI 1, 4
-   and 5 this needs 2-3 times fewer run-outs than fresh columns every
-   iteration, for the same solutions.
+   fresh columns (three run-outs) in the next call: one run-out per iteration
+   where fresh columns every iteration would take four, for the same solutions
+   (docs/performance.md, "Where the figures in the code went").
 3. ``_distinct``: converged starts that landed on the same velocity are one
    solution; every distinct one is returned with its residual, the reachable
    ones (within ``POSITION_TOLERANCE`` and ``YAW_TOLERANCE``) first.  A pose
@@ -79,9 +80,9 @@ _DAMPING_MAX = 1e10  # [-] a start whose damping grows past this has stalled
 _SAME_SOLUTION = 1e-4  # [-] relative distance under which two converged velocities are one
 _BACKTRACKS = 8  # [-] halvings of a start that does not stop before the time cap
 _MERGE = 1e-2  # [-] relative distance under which a worse live start is dropped
-_LINE_OFFSETS = (
-    0.0,
-)  # [rad] start directions off the line to rest (more: slower, no new finds on JARI 1, 4, 5)
+# [rad] start directions off the line to rest: the line alone; each further offset adds a
+# start per sense of turn (what more offsets found: docs/performance.md)
+_LINE_OFFSETS = (0.0,)
 
 
 @dataclass(frozen=True)

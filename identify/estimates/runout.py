@@ -1,9 +1,9 @@
 """The ``runout`` momentum estimate: post-impact velocities solved from the rest poses.
 
 ``identify.estimates.momentum`` (the ``straight`` method) takes each run-out as a
-straight line with the yaw proportional to the distance; on a spinning
-vehicle that assumption alone can put a speed 45 % off (issue 12: a T-bone
-twin, B 12.3 m/s by the straight run-out against 8.5 true).  This method asks
+straight line with the yaw proportional to the distance; a spinning vehicle
+follows a curve instead, and that assumption alone can put its speed far off (an
+example in docs/performance.md, "Where the figures in the code went").  This method asks
 the run-out model itself instead (``identify.estimates.inverse_runout``): for each
 vehicle the post-impact CG velocity and yaw rate whose simulated run-out
 stops at the measured rest pose.  Then, as the straight method:

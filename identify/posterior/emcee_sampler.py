@@ -54,23 +54,21 @@ SAMPLER = "emcee"
 # 1 = DE 80 % + snooker 20 %, warm-up a quarter; 2 = 1 with stranded walkers moved in the warm-up.
 SAMPLER_REVISION = 2
 # The warm-up discarded from the start of the chain.  The walkers start in the typical set
-# (a tempered Sobol' pass), so the transient is short: on JARI 1 (24 walkers, 8000 steps)
-# the R-hat over the last three quarters is below the one over the last half at every
-# length from 1000 steps on (1.081 against 1.124 at 1000, 1.011 against 1.018 at 8000),
-# which a transient left in the kept part would reverse.  BDA3's rule, a half, is safe but
-# doubles the cost of the convergence rule.
+# (a tempered Sobol' pass), so the transient is short: a quarter is enough if the R-hat over
+# the last three quarters stays below the one over the last half, which a transient left in
+# the kept part would reverse (checked on JARI 1: docs/performance.md, "Where the figures in
+# the code went").  BDA3's rule, a half, is safe but doubles the cost of the convergence rule.
 WARM_UP_FRACTION = 0.25
-# The whole chain is saved at most this often (and when sampling ends): 33 MB at 8600
-# steps of 24 walkers, 0.3 s to write, which every 200-step block would pay.  A resume
-# continues from the last save exactly as the run would have (the generator's state is
-# saved with the chain), so only the time since then is lost.
+# The whole chain is saved at most this often (and when sampling ends): a long chain is tens
+# of megabytes, and writing it after every block would cost a noticeable share of the run.
+# A resume continues from the last save exactly as the run would have (the generator's
+# state is saved with the chain), so only the time since then is lost.
 CHECKPOINT_EVERY_S = 20.0
 # Stranded walkers.  An ensemble walker that reaches a secondary mode of far lower density
 # from its start may stay there for thousands of steps: the differential-evolution moves
 # scale with the spread of the other walkers, so no single proposal carries it back, and
-# R-hat (rightly) stays high.  Calibration twins showed it (JARI 1 twins 5 and 12: one
-# walker of 24 held for 12000 and 7500 steps at a log-density 5-13 below the others, R-hat
-# 1.13 and 1.28).  Such a walker is a left-over of the start, not a sample: during the
+# R-hat (rightly) stays high (seen on calibration twins: docs/calibration_emcee.md,
+# "Stranded walkers").  Such a walker is a left-over of the start, not a sample: during the
 # warm-up it is moved next to a walker of the bulk (Hogg & Foreman-Mackey 2018, "Data analysis
 # recipes: using Markov chain Monte Carlo", sec. 8), and the warm-up then lasts at least to
 # the last move, so no kept draw comes from before it.  A walker is stranded when over the
@@ -78,8 +76,7 @@ CHECKPOINT_EVERY_S = 20.0
 # walker's (d / 2 is how far the typical set of a d-dimensional posterior lies below its
 # peak) and even its best value stays below that median.  Checked after each block from
 # STRANDED_FROM steps (the start's own transient has passed by then) to the first quarter
-# of the step budget.  On the JARI 1 and JARI 4 posteriors no walker is moved (their chains
-# are those of revision 1); on JARI 5 three are, and on 13 of the first 24 calibration twins.
+# of the step budget.  A run in which no walker is stranded keeps revision 1's chain.
 STRANDED_WINDOW = 200  # [steps]
 STRANDED_FROM = 1000  # [steps]
 STRANDED_JITTER = 1e-3  # [-] of the bulk's sd: how far from its new neighbour a moved walker lands
@@ -362,8 +359,8 @@ class StoppingRule:
     """Converged (R-hat and ESS of every free parameter) and at the target ESS?
 
     The same decision as a full ``check_convergence`` after every block, for
-    less: the diagnostics of a long chain cost up to a second per parameter, and while
-    any R-hat is above 1.01 nothing else matters.  So the parameter that failed
+    less: the diagnostics of a long chain cost more as it grows, parameter by parameter,
+    and while any R-hat is above 1.01 nothing else matters.  So the parameter that failed
     last is tried first, and the first failure ends the check.
     """
 

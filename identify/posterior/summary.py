@@ -137,7 +137,7 @@ def error_model_check(log_likelihood: np.ndarray) -> dict[str, Any]:
     of a correct model: below ``MISFIT_P`` the gap is not noise.  ``misfit``
     (no draw within the admissible errors) fires on most correct models with
     the default sd (half the admissible errors: the cost of eq. 6 at the truth
-    is above 1 in 97 % of data sets, docs/calibration.md); this test does not.
+    is above 1 in nearly every data set, docs/calibration.md); this test does not.
     """
     finite = log_likelihood[np.isfinite(log_likelihood)]
     if finite.size == 0:
