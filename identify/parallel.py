@@ -80,7 +80,7 @@ def run_ordered(
     counter = context.Value("q", 0)
     stop_event = context.Event()
     pool = context.Pool(min(workers, len(tasks)), initializer=_ignore_signals,
-                        initargs=(counter, stop_event))  # fmt: skip
+                        initargs=(counter, stop_event))
 
     def collect(pending: dict) -> None:
         for i in [i for i, handle in pending.items() if handle.ready()]:

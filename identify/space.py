@@ -62,4 +62,4 @@ class ParameterSpace:
 
     def to_dict(self) -> dict[str, list[float]]:
         return {n: [float(lo), float(hi)] for n, lo, hi in
-                zip(PARAMETER_NAMES, self.low, self.high, strict=True)}  # fmt: skip
+                zip(PARAMETER_NAMES, self.low, self.high, strict=True)}

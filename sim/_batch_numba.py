@@ -34,7 +34,7 @@ _TRAPEZOID = INTEGRATORS.index("trapezoid")
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def _body_force(k, pa, ux, uy, w, wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu,
-                rolling, alpha_max, v_eps):  # fmt: skip
+                rolling, alpha_max, v_eps):
     """sim.tyres.body_force for vehicle k: ground-frame force [N] and yaw moment [N m]."""
     c = math.cos(pa)
     s = math.sin(pa)
@@ -49,7 +49,7 @@ def _body_force(k, pa, ux, uy, w, wheel_x, wheel_y, cos_steer, sin_steer, load, 
         wfx, wfy = _wheel_force(
             vbx - w * ry, vby + w * rx, cos_steer[k, i], sin_steer[k, i],
             load[k, i], mu[k], rolling[k], alpha_max[k], blocked[k, i], v_eps,
-        )  # fmt: skip
+        )
         fx += wfx
         fy += wfy
         mz += rx * wfy - ry * wfx
@@ -63,7 +63,7 @@ GROUP = 4  # [vehicles] advanced side by side in one step loop (see _run_group)
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def _trapezoid_step(s, g, k, wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling,
-                    alpha_max, dt, v_eps):  # fmt: skip
+                    alpha_max, dt, v_eps):
     """One "trapezoid" step of vehicle k, row g of the state ``s``, in sim.engine_pymunk's order."""
     ux, uy, w = s[g, _VX], s[g, _VY], s[g, _OMEGA]
     ax, ay, aw = s[g, _AX], s[g, _AY], s[g, _AW]
@@ -74,7 +74,7 @@ def _trapezoid_step(s, g, k, wheel_x, wheel_y, cos_steer, sin_steer, load, block
     py = s[g, _Y] + ((uy + qy) * 0.5) * dt
     pa = s[g, _YAW] + ((w + qw) * 0.5) * dt
     fx, fy, mz = _body_force(k, pa, qx, qy, qw, wheel_x, wheel_y, cos_steer, sin_steer,
-                             load, blocked, mu, rolling, alpha_max, v_eps)  # fmt: skip
+                             load, blocked, mu, rolling, alpha_max, v_eps)
     bx = fx * s[g, _INV_M]
     by = fy * s[g, _INV_M]
     bw = mz * s[g, _INV_J]
@@ -87,14 +87,14 @@ def _trapezoid_step(s, g, k, wheel_x, wheel_y, cos_steer, sin_steer, load, block
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def _euler_step(s, g, k, wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling,
-                alpha_max, dt, v_eps):  # fmt: skip
+                alpha_max, dt, v_eps):
     """One "euler" step (Chipmunk's order) of vehicle k, row g of the state ``s``."""
     ux, uy, w = s[g, _VX], s[g, _VY], s[g, _OMEGA]
     px = s[g, _X] + ux * dt
     py = s[g, _Y] + uy * dt
     pa = s[g, _YAW] + w * dt
     fx, fy, mz = _body_force(k, pa, ux, uy, w, wheel_x, wheel_y, cos_steer, sin_steer,
-                             load, blocked, mu, rolling, alpha_max, v_eps)  # fmt: skip
+                             load, blocked, mu, rolling, alpha_max, v_eps)
     s[g, _VX] = ux + (fx * s[g, _INV_M]) * dt
     s[g, _VY] = uy + (fy * s[g, _INV_M]) * dt
     s[g, _OMEGA] = w + (mz * s[g, _INV_J]) * dt
@@ -106,7 +106,7 @@ def _run_group(
     first, count, wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling, alpha_max,
     mass, inertia, x, y, yaw, vx, vy, omega,
     dt, max_steps, rest_speed, rest_yaw_rate, v_eps, scheme, time_out, rest_out,
-):  # fmt: skip
+):
     """Vehicles first .. first + count - 1 to rest, side by side.
 
     One vehicle's steps form a chain (each needs the last one's velocity), so the
@@ -128,7 +128,7 @@ def _run_group(
         # trapezoid: the acceleration at the start (then each step's end-of-step one, reused)
         fx, fy, mz = _body_force(k, yaw[k], vx[k], vy[k], omega[k], wheel_x, wheel_y,
                                  cos_steer, sin_steer, load, blocked, mu, rolling, alpha_max,
-                                 v_eps)  # fmt: skip
+                                 v_eps)
         s[g, _AX], s[g, _AY], s[g, _AW] = fx * s[g, _INV_M], fy * s[g, _INV_M], mz * s[g, _INV_J]
     trapezoid = scheme == _TRAPEZOID
     moving = count
@@ -136,14 +136,14 @@ def _run_group(
         for g in range(count):
             if live[g] and trapezoid:
                 _trapezoid_step(s, g, first + g, wheel_x, wheel_y, cos_steer, sin_steer, load,
-                                blocked, mu, rolling, alpha_max, dt, v_eps)  # fmt: skip
+                                blocked, mu, rolling, alpha_max, dt, v_eps)
             elif live[g]:
                 _euler_step(s, g, first + g, wheel_x, wheel_y, cos_steer, sin_steer, load,
-                            blocked, mu, rolling, alpha_max, dt, v_eps)  # fmt: skip
+                            blocked, mu, rolling, alpha_max, dt, v_eps)
         for g in range(count):
             ux, uy = s[g, _VX], s[g, _VY]
             if live[g] and (math.sqrt(ux * ux + uy * uy) < rest_speed
-                            and abs(s[g, _OMEGA]) < rest_yaw_rate):  # fmt: skip
+                            and abs(s[g, _OMEGA]) < rest_yaw_rate):
                 live[g] = False
                 stop[g] = step
                 moving -= 1
@@ -161,13 +161,13 @@ def _advance_serial(
     wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling, alpha_max,
     mass, inertia, x, y, yaw, vx, vy, omega,
     dt, max_steps, rest_speed, rest_yaw_rate, v_eps, scheme, time_out, rest_out, group,
-):  # fmt: skip
+):
     n = x.shape[0]
     for first in range(0, n, group):
         _run_group(first, min(group, n - first), wheel_x, wheel_y, cos_steer, sin_steer, load,
                    blocked, mu, rolling, alpha_max, mass, inertia, x, y, yaw, vx, vy, omega, dt,
                    max_steps, rest_speed, rest_yaw_rate, v_eps, scheme, time_out,
-                   rest_out)  # fmt: skip
+                   rest_out)
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
@@ -175,14 +175,14 @@ def _advance_parallel(
     wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling, alpha_max,
     mass, inertia, x, y, yaw, vx, vy, omega,
     dt, max_steps, rest_speed, rest_yaw_rate, v_eps, scheme, time_out, rest_out, group,
-):  # fmt: skip
+):
     n = x.shape[0]
     for j in numba.prange((n + group - 1) // group):
         first = j * group
         _run_group(first, min(group, n - first), wheel_x, wheel_y, cos_steer, sin_steer, load,
                    blocked, mu, rolling, alpha_max, mass, inertia, x, y, yaw, vx, vy, omega, dt,
                    max_steps, rest_speed, rest_yaw_rate, v_eps, scheme, time_out,
-                   rest_out)  # fmt: skip
+                   rest_out)
 
 
 def _group_size(vehicles: int, threads: int) -> int:
@@ -219,7 +219,7 @@ def run_out_numba(setups, starts, settings: RunoutSettings, threads: int = 1):
         float(settings.dt), int(settings.max_steps), float(settings.rest_speed),
         float(settings.rest_yaw_rate), float(settings.regularisation_speed),
         INTEGRATORS.index(settings.integrator), time, at_rest, _group_size(n, threads),
-    )  # fmt: skip
+    )
     # the time cap is reported as max_time exactly, as the other engines do
     time = np.where(at_rest, time, settings.max_time)
     return BatchRest(x=x, y=y, yaw=yaw, time=time, at_rest=at_rest)
@@ -231,6 +231,6 @@ def compile_kernels() -> None:
     signature = (f2, f2, f2, f2, f2, f2, f1, f1, f1, f1, f1, f1, f1, f1, f1, f1, f1,
                  numba.types.float64, numba.types.int64, numba.types.float64,
                  numba.types.float64, numba.types.float64, numba.types.int64, f1,
-                 numba.types.boolean[::1], numba.types.int64)  # fmt: skip
+                 numba.types.boolean[::1], numba.types.int64)
     _advance_serial.compile(signature)
     _advance_parallel.compile(signature)

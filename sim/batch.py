@@ -46,7 +46,7 @@ def set_kernel_threads(threads: int | None) -> None:
     """
     global _kernel_threads
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)
-                                or threads < 1):  # fmt: skip
+                                or threads < 1):
         raise ValueError(f"kernel threads must be a positive integer or None, got {threads!r}")
     _kernel_threads = threads
 
@@ -114,11 +114,11 @@ class BatchSetups:
         wheels = wheels.reshape(len(_WHEEL_FIELDS), n * k, 4)  # each [i] a C-contiguous block
         scalars = np.empty((4, n, k))  # mass, yaw_inertia, rolling, alpha_max
         scalars[:] = np.array([[s.mass, s.yaw_inertia, s.rolling, s.alpha_max]
-                               for s in setups]).T[:, None, :]  # fmt: skip
+                               for s in setups]).T[:, None, :]
         scalars = scalars.reshape(4, n * k)
         return cls(mass=scalars[0], yaw_inertia=scalars[1], rolling=scalars[2],
                    alpha_max=scalars[3], mu=mu.reshape(-1),
-                   **{name: wheels[i] for i, name in enumerate(_WHEEL_FIELDS)})  # fmt: skip
+                   **{name: wheels[i] for i, name in enumerate(_WHEEL_FIELDS)})
 
     def __len__(self) -> int:
         return len(self.mass)
@@ -143,7 +143,7 @@ class BatchStarts:
     def interleave(cls, parts: list[BatchStarts]) -> BatchStarts:
         """Equal-sized parts merged vehicle by vehicle: p0[0], p1[0], ..., p0[1], p1[1], ..."""
         return cls(**{name: _interleave([getattr(p, name) for p in parts])
-                      for name in cls.__dataclass_fields__})  # fmt: skip
+                      for name in cls.__dataclass_fields__})
 
 
 @dataclass(frozen=True)

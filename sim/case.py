@@ -206,7 +206,7 @@ def run_outs(
                 np.array([getattr(r, name) for r in details[side]], dtype=dtype)
                 for name, dtype in (("x", float), ("y", float), ("yaw", float), ("time", float),
                                     ("at_rest", bool))
-            )  # fmt: skip
+            )
     for side in SIDES:
         cx, cy, cyaw, time, at_rest = cg_rest[side]
         # back from the CG to the reference point, docs/model.md: rest = position of R
@@ -233,7 +233,7 @@ def _batch_run_outs(scenario, params, post, settings, kernel) -> dict[str, tuple
     # rows differ only in friction: one setup per side, with each row's friction (the arrays
     # of BatchSetups.stack over runout_vehicle(scenario, side, f) for every row and side)
     setups = BatchSetups.alternate([_runout_setup(scenario.vehicles[side]) for side in SIDES],
-                                   params[:, [COLUMN[f"f_{side}"] for side in SIDES]])  # fmt: skip
+                                   params[:, [COLUMN[f"f_{side}"] for side in SIDES]])
     starts = BatchStarts.interleave([post.states[side] for side in SIDES])
     out = run_out_batch(setups, starts, settings, kernel=kernel)
     return {
@@ -251,7 +251,7 @@ def _pymunk_run_outs(scenario, side, params, post, settings) -> list:
         state = BodyState(
             float(start.x[i]), float(start.y[i]), float(start.yaw[i]),
             float(start.vx[i]), float(start.vy[i]), float(start.omega[i]),
-        )  # fmt: skip
+        )
         results.append(engine_pymunk.run_out([setup], [state], settings)[0])
     return results
 
@@ -274,7 +274,7 @@ class ErrorArrays:
         """(N, 6) columns e_xA, e_yA, e_thA, e_xB, e_yB, e_thB (yaw in degrees)."""
         return np.stack(
             [self.x["A"], self.y["A"], self.yaw_deg["A"], self.x["B"], self.y["B"],
-             self.yaw_deg["B"]], axis=-1)  # fmt: skip
+             self.yaw_deg["B"]], axis=-1)
 
 
 def rest_errors(scenario: Scenario, rest: RestArrays) -> ErrorArrays:
@@ -335,7 +335,7 @@ def simulate_cases(
         sub_impact, sub_params = _take(impact, keep), params[keep]
     post = post_impact(scenario, sub_pre, sub_impact)
     rest, _ = run_outs(scenario, sub_params, post, engine=engine, settings=settings,
-                       kernel=kernel)  # fmt: skip
+                       kernel=kernel)
     errors = rest_errors(scenario, rest)
     costs[keep] = cost(scenario, errors)
     return CaseBatch(params, impact, consistent, rest, errors, costs)

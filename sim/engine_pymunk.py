@@ -56,7 +56,7 @@ class _TyreCallback:
     """
 
     def __init__(self, setup: TyreSetup, settings: RunoutSettings, start: BodyState,
-                 stopped: list[int], index: int) -> None:  # fmt: skip
+                 stopped: list[int], index: int) -> None:
         self.v_eps = settings.regularisation_speed
         self.rest_speed = settings.rest_speed
         self.rest_yaw_rate = settings.rest_yaw_rate
@@ -70,7 +70,7 @@ class _TyreCallback:
         self.wheels = wheel_rows(setup)
         self.law = (setup.mu, setup.rolling, setup.alpha_max)
         fx, fy, mz = wheels_force(self.wheels, *self.law, start.yaw, start.vx, start.vy,
-                                  start.omega, self.v_eps)  # fmt: skip
+                                  start.omega, self.v_eps)
         self.accel = (fx * self.inv_mass, fy * self.inv_mass, mz * self.inv_inertia)
         self.predicted = self.velocity
 
@@ -99,7 +99,7 @@ class _TyreCallback:
         qx, qy, qw = self.predicted
         mu, rolling, alpha_max = self.law
         fx, fy, mz = wheels_force(self.wheels, mu, rolling, alpha_max, body.angle, qx, qy, qw,
-                                  self.v_eps)  # fmt: skip
+                                  self.v_eps)
         inv_mass = self.inv_mass
         bx, by, bw = fx * inv_mass, fy * inv_mass, mz * self.inv_inertia
         self.accel = (bx, by, bw)

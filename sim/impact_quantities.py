@@ -118,7 +118,7 @@ def to_body_frame(vector: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """(N, 2) ground-frame vectors in the body frame of heading ``yaw`` [rad] (x fwd, y left)."""
     c, s = np.cos(yaw), np.sin(yaw)
     return np.stack([c * vector[..., 0] + s * vector[..., 1],
-                     -s * vector[..., 0] + c * vector[..., 1]], axis=-1)  # fmt: skip
+                     -s * vector[..., 0] + c * vector[..., 1]], axis=-1)
 
 
 def pdof_degrees(delta_v_body: np.ndarray) -> np.ndarray:
@@ -175,7 +175,7 @@ def impact_quantities(
     if split:
         moduli = _crush_moduli(params)
         crush = {s: np.asarray(crush_energy(moduli[s], scenario.crush[s]), float) * np.ones(n)
-                 for s in SIDES}  # fmt: skip
+                 for s in SIDES}
         total = crush["A"] + crush["B"]
         with np.errstate(invalid="ignore", divide="ignore"):
             for s in SIDES:

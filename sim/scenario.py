@@ -136,7 +136,7 @@ def load_scenario(path: str | Path) -> Scenario:
     except UnicodeDecodeError as exc:
         raise ScenarioError(
             [Problem(shown, "<file>", "<bytes>", f"not UTF-8 text ({exc.reason} at byte "
-                     f"{exc.start})")]  # fmt: skip
+                     f"{exc.start})")]
         ) from None
     return parse_scenario(text, source=shown, sha256=hashlib.sha256(raw).hexdigest())
 
@@ -218,7 +218,7 @@ def _duplicate_keys(r: Reader, root: yaml.Node) -> None:
                     if (key_node.tag, name) in first:
                         r.fail(where, f"<line {line}>", f"duplicate key (first given on line "
                                f"{first[key_node.tag, name]}); YAML would silently keep the "
-                               "last")  # fmt: skip
+                               "last")
                     else:
                         first[key_node.tag, name] = line
                     stack.append((value_node, where))
@@ -233,7 +233,7 @@ def _duplicate_keys(r: Reader, root: yaml.Node) -> None:
 
 _ROOT_KEYS = {"name", "description", "source", "vehicles", "impact", "rest", "admissible",
               "parameters", "reference", "settings", "identification", "priors",
-              "uncertainty", "notes"}  # fmt: skip
+              "uncertainty", "notes"}
 BOUNDS_MODES = ("scenario", "auto")
 
 
@@ -259,7 +259,7 @@ def _build(r: Reader, root: dict, sha256: str) -> Scenario | None:
     impact = r.section(root, "impact", "impact")
     r.known_keys(impact, "impact", {"point_m", *SIDES, "notes"})
     point = r.pair(impact, "point_m", "impact.point_m", optional=True, default=(0.0, 0.0),
-                   limit=_MAX_COORDINATE)  # fmt: skip
+                   limit=_MAX_COORDINATE)
     at_impact = {s: _pose(r, impact, s, f"impact.{s}") for s in SIDES}
     rest_node = r.section(root, "rest", "rest")
     r.known_keys(rest_node, "rest", {*SIDES, "notes"})
@@ -276,7 +276,7 @@ def _build(r: Reader, root: dict, sha256: str) -> Scenario | None:
     settings = _settings(r, r.section(root, "settings", "settings", optional=True))
     priors = read_priors(r, r.section(root, "priors", "priors", optional=True), bounds)
     uncertainty = read_uncertainty(r, r.section(root, "uncertainty", "uncertainty",
-                                                optional=True), adm_pos, adm_yaw)  # fmt: skip
+                                                optional=True), adm_pos, adm_yaw)
     ident = r.section(root, "identification", "identification", optional=True)
     r.known_keys(ident, "identification", {"bounds", "notes"})
     bounds_mode = r.text(ident, "bounds", "identification.bounds", default="scenario")
@@ -292,7 +292,7 @@ def _build(r: Reader, root: dict, sha256: str) -> Scenario | None:
     if (r.problems or len(vehicles) < 2 or point is None or adm_pos is None or adm_yaw is None
             or bounds is None or settings is None or uncertainty is None
             or any(p is None for p in at_impact.values())
-            or any(p is None for p in rest.values())):  # fmt: skip
+            or any(p is None for p in rest.values())):
         return None
     return Scenario(
         path=r.path,
@@ -321,18 +321,18 @@ def _build(r: Reader, root: dict, sha256: str) -> Scenario | None:
 _VEHICLE_KEYS = {"mass_kg", "yaw_inertia_kgm2", "cg_to_front_axle_m", "cg_offset_m", "wheelbase_m",
                  "track_m", "length_m", "width_m", "front_overhang_m", "rolling_resistance",
                  "max_slip_angle_deg", "steer_deg", "blocked_wheels", "post_impact", "crush_m",
-                 "notes"}  # fmt: skip
+                 "notes"}
 
 
 def _limited(r: Reader, node: dict, name: str, key: str) -> float | None:
     """A positive vehicle quantity inside the road-vehicle limits of ``_VEHICLE_LIMITS``."""
     low, high = _VEHICLE_LIMITS[name]
     return r.number(node, name, f"{key}.{name}", positive=True, low=low, high=high,
-                    why=_NOT_ROAD_VEHICLE)  # fmt: skip
+                    why=_NOT_ROAD_VEHICLE)
 
 
 def _vehicle(r: Reader, node: dict | None,
-             key: str) -> tuple[Vehicle | None, Vehicle | None, float | None]:  # fmt: skip
+             key: str) -> tuple[Vehicle | None, Vehicle | None, float | None]:
     """The vehicle (None if it has problems), its shape alone (for the contact check), crush_m."""
     if node is None:
         return None, None, None
@@ -342,17 +342,17 @@ def _vehicle(r: Reader, node: dict | None,
     inertia = r.number(node, "yaw_inertia_kgm2", f"{key}.yaw_inertia_kgm2", positive=True)
     l_f = r.number(node, "cg_to_front_axle_m", f"{key}.cg_to_front_axle_m", positive=True)
     offset = r.pair(node, "cg_offset_m", f"{key}.cg_offset_m", optional=True, default=(0.0, 0.0),
-                    limit=10.0)  # fmt: skip
+                    limit=10.0)
     wheelbase = _limited(r, node, "wheelbase_m", key)
     track = _limited(r, node, "track_m", key)
     length = _limited(r, node, "length_m", key)
     width = _limited(r, node, "width_m", key)
     overhang = r.number(node, "front_overhang_m", f"{key}.front_overhang_m", optional=True,
-                        nonnegative=True)  # fmt: skip
+                        nonnegative=True)
     rolling = r.number(node, "rolling_resistance", f"{key}.rolling_resistance", nonnegative=True,
-                       high=1.0)  # fmt: skip
+                       high=1.0)
     slip = r.number(node, "max_slip_angle_deg", f"{key}.max_slip_angle_deg", positive=True,
-                    high=90.0)  # fmt: skip
+                    high=90.0)
     steer = r.pair(node, "steer_deg", f"{key}.steer_deg", optional=True, default=(0.0, 0.0))
     if steer is not None and any(abs(s) >= 90.0 for s in steer):
         r.fail(f"{key}.steer_deg", list(steer), "steer angles must lie within (-90, 90) degrees")
@@ -363,17 +363,17 @@ def _vehicle(r: Reader, node: dict | None,
         overhang is not None or "front_overhang_m" not in node)
     if wheelbase is not None and l_f is not None and not l_f < wheelbase:
         r.fail(f"{key}.cg_to_front_axle_m", l_f, f"CG must lie between the axles (wheelbase "
-               f"{wheelbase} m)")  # fmt: skip
+               f"{wheelbase} m)")
         geometry_ok = False
     if length is not None and wheelbase is not None and length < wheelbase:
         r.fail(f"{key}.length_m", length, f"shorter than the wheelbase ({wheelbase} m)")
         geometry_ok = False
     if width is not None and track is not None and not track < width:
         r.fail(f"{key}.width_m", width, f"must be wider than the track ({track} m): the tyres "
-               "stand inside the body")  # fmt: skip
+               "stand inside the body")
         geometry_ok = False
     if (overhang is not None and length is not None and wheelbase is not None
-            and overhang > length - wheelbase):  # fmt: skip
+            and overhang > length - wheelbase):
         r.fail(f"{key}.front_overhang_m", overhang, "longer than length minus wheelbase")
         geometry_ok = False
     if crush is not None and length is not None and crush >= length:
@@ -382,11 +382,11 @@ def _vehicle(r: Reader, node: dict | None,
     # the shape alone, to check mass properties against (friction etc. come later)
     geometry = None
     if (geometry_ok and l_f is not None and wheelbase is not None and track is not None
-            and length is not None and width is not None):  # fmt: skip
+            and length is not None and width is not None):
         geometry = Vehicle(wheelbase=wheelbase, track=track, cg_to_front_axle=l_f,
                            length=length, width=width, pre=MassProperties(1.0, 1.0),
                            post=MassProperties(1.0, 1.0), friction=0.8, rolling_resistance=0.0,
-                           max_slip_angle=0.1, front_overhang=overhang)  # fmt: skip
+                           max_slip_angle=0.1, front_overhang=overhang)
     pre = None
     if mass is not None and inertia is not None and offset is not None:
         pre = MassProperties(mass, inertia, offset)
@@ -396,7 +396,7 @@ def _vehicle(r: Reader, node: dict | None,
     post = _post_impact(r, node, key, pre, geometry, crush)
 
     if (len(r.problems) > before or pre is None or post is None or geometry is None
-            or rolling is None or slip is None or steer is None or blocked is None):  # fmt: skip
+            or rolling is None or slip is None or steer is None or blocked is None):
         return None, geometry, crush
     vehicle = replace(
         geometry,
@@ -417,7 +417,7 @@ _FROM_CRUSH_KEYS = ("crush_m", "crushed_end", "deformed_mass_kg", "deformed_shif
 
 def _post_impact(r: Reader, node: dict, key: str, pre: MassProperties | None,
                  geometry: Vehicle | None,
-                 crush: float | None) -> MassProperties | None:  # fmt: skip
+                 crush: float | None) -> MassProperties | None:
     """The crashed vehicle of the run-out: as given, built from crush data, or the intact one."""
     key = f"{key}.post_impact"
     post_node = r.mapping(node.get("post_impact"), key, optional=True)
@@ -429,25 +429,25 @@ def _post_impact(r: Reader, node: dict, key: str, pre: MassProperties | None,
         if direct:
             r.fail(f"{key}.from_crush", post_node["from_crush"], "give the crashed vehicle "
                    f"either through from_crush or directly, not both (also given: "
-                   f"{', '.join(direct)})")  # fmt: skip
+                   f"{', '.join(direct)})")
         post = _from_crush(r, post_node.get("from_crush"), f"{key}.from_crush", pre, geometry,
-                           crush)  # fmt: skip
+                           crush)
     else:
         mass = r.number(post_node, "mass_kg", f"{key}.mass_kg", optional=True,
                         default=None if pre is None else pre.mass, positive=True,
                         low=_VEHICLE_LIMITS["mass_kg"][0], high=_VEHICLE_LIMITS["mass_kg"][1],
-                        why=_NOT_ROAD_VEHICLE)  # fmt: skip
+                        why=_NOT_ROAD_VEHICLE)
         inertia = r.number(post_node, "yaw_inertia_kgm2", f"{key}.yaw_inertia_kgm2",
                            optional=True, default=None if pre is None else pre.yaw_inertia,
-                           positive=True)  # fmt: skip
+                           positive=True)
         offset = r.pair(post_node, "cg_offset_m", f"{key}.cg_offset_m", optional=True,
-                        default=None if pre is None else pre.cg_offset, limit=10.0)  # fmt: skip
+                        default=None if pre is None else pre.cg_offset, limit=10.0)
         if mass is None or inertia is None or offset is None:
             return None
         post = MassProperties(mass, inertia, offset)
         if pre is not None and mass > pre.mass:
             r.warn(f"{key}.mass_kg", mass, f"the crashed vehicle is heavier than the intact one "
-                   f"({pre.mass} kg)")  # fmt: skip
+                   f"({pre.mass} kg)")
     if post is not None and geometry is not None:
         _check_cg(r, f"{key}.cg_offset_m", geometry, post)
         _check_inertia(r, f"{key}.yaw_inertia_kgm2", geometry, post, warn=False)
@@ -456,7 +456,7 @@ def _post_impact(r: Reader, node: dict, key: str, pre: MassProperties | None,
 
 def _from_crush(r: Reader, value: Any, key: str, pre: MassProperties | None,
                 geometry: Vehicle | None,
-                vehicle_crush: float | None) -> MassProperties | None:  # fmt: skip
+                vehicle_crush: float | None) -> MassProperties | None:
     """Crashed mass properties from crush data (paper Section 5.1, ``sim.massprops``)."""
     node = r.mapping(value, key)
     if node is None:
@@ -469,29 +469,29 @@ def _from_crush(r: Reader, value: Any, key: str, pre: MassProperties | None,
         crush = vehicle_crush  # the vehicle's mean residual crush
     else:
         r.fail(f"{key}.crush_m", "<missing>", "required: the crush depth at crushed_end (or give "
-               "the vehicle's crush_m)")  # fmt: skip
+               "the vehicle's crush_m)")
         crush = None
     end = node.get("crushed_end")
     if end not in CRUSHED_ENDS:
         r.fail(f"{key}.crushed_end", "<missing>" if "crushed_end" not in node else end,
-               f"expected one of {', '.join(CRUSHED_ENDS)}")  # fmt: skip
+               f"expected one of {', '.join(CRUSHED_ENDS)}")
         end = None
     deformed_mass = r.number(node, "deformed_mass_kg", f"{key}.deformed_mass_kg", optional=True,
-                             nonnegative=True)  # fmt: skip
+                             nonnegative=True)
     deformed_shift = r.number(node, "deformed_shift_m", f"{key}.deformed_shift_m", optional=True,
-                              nonnegative=True)  # fmt: skip
+                              nonnegative=True)
     if "deformed_shift_m" in node and "deformed_mass_kg" not in node:
         r.fail(f"{key}.deformed_shift_m", node["deformed_shift_m"],
-               "given without deformed_mass_kg (the mass of the deforming part)")  # fmt: skip
+               "given without deformed_mass_kg (the mass of the deforming part)")
     if crush is not None and deformed_shift is not None and deformed_shift > crush:
         r.fail(f"{key}.deformed_shift_m", deformed_shift, f"must not exceed the crush ({crush} m):"
-               " no part of the vehicle moves further than the crushed surface")  # fmt: skip
+               " no part of the vehicle moves further than the crushed surface")
     if pre is not None and deformed_mass is not None and deformed_mass > pre.mass:
         r.fail(f"{key}.deformed_mass_kg", deformed_mass, f"must not exceed the vehicle's mass "
-               f"({pre.mass} kg)")  # fmt: skip
+               f"({pre.mass} kg)")
     if crush is not None and end is not None and geometry is not None:
         size, what = ((geometry.length, "length") if end in ("front", "rear")
-                      else (geometry.width, "width"))  # fmt: skip
+                      else (geometry.width, "width"))
         if crush >= size:
             r.fail(f"{key}.crush_m", crush, f"must be less than the vehicle's {what} ({size} m)")
     if len(r.problems) > before or None in (pre, geometry, crush, end):
@@ -521,7 +521,7 @@ def _check_cg(r: Reader, key: str, vehicle: Vehicle, props: MassProperties) -> N
 
 
 def _check_inertia(r: Reader, key: str, vehicle: Vehicle, props: MassProperties, *,
-                   warn: bool) -> None:  # fmt: skip
+                   warn: bool) -> None:
     """A radius of gyration that fits in the outline; a warning far from the box estimate.
 
     No point of the body lies further from the CG than the farthest corner of
@@ -533,14 +533,14 @@ def _check_inertia(r: Reader, key: str, vehicle: Vehicle, props: MassProperties,
     if k > r_max:
         r.fail(key, props.yaw_inertia, f"impossible for {props.mass} kg in a {vehicle.length} x "
                f"{vehicle.width} m outline: radius of gyration {k:.3g} m exceeds the distance "
-               f"from the CG to the farthest corner ({r_max:.3g} m)")  # fmt: skip
+               f"from the CG to the farthest corner ({r_max:.3g} m)")
         return
     box = props.mass * (vehicle.length * vehicle.length + vehicle.width * vehicle.width) / 12.0
     ratio = props.yaw_inertia / box  # paper eq. (7)
     low, high = _BOX_RATIO_WARNING
     if warn and not low <= ratio <= high:
         r.warn(key, props.yaw_inertia, f"{ratio:.2f} times the box estimate m (L^2 + W^2) / 12 = "
-               f"{box:.0f} kg m2 (paper eq. 7); check the value and its units")  # fmt: skip
+               f"{box:.0f} kg m2 (paper eq. 7); check the value and its units")
 
 
 def _wheels(r: Reader, value: Any, key: str) -> frozenset[str] | None:
@@ -563,7 +563,7 @@ def _wheels(r: Reader, value: Any, key: str) -> frozenset[str] | None:
 
 
 def _check_contact(r: Reader, side: str, vehicle: Vehicle, pose: Pose,
-                   point: tuple[float, float]) -> None:  # fmt: skip
+                   point: tuple[float, float]) -> None:
     """Warn when O lies outside the vehicle's outline at impact (beyond EDGE_TOLERANCE)."""
     c, s = math.cos(pose.yaw), math.sin(pose.yaw)
     dx, dy = point[0] - pose.x, point[1] - pose.y
@@ -576,7 +576,7 @@ def _check_contact(r: Reader, side: str, vehicle: Vehicle, pose: Pose,
     if distance > EDGE_TOLERANCE:
         r.warn("impact.point_m", list(point), f"lies {distance:.3f} m outside vehicle {side}'s "
                f"{vehicle.length} x {vehicle.width} m outline at impact (impact.{side}); the "
-               "impulse acts at a point the vehicle does not reach")  # fmt: skip
+               "impulse acts at a point the vehicle does not reach")
 
 
 def _pose(r: Reader, parent: dict | None, side: str, key: str) -> Pose | None:
@@ -615,7 +615,7 @@ _POSITIVE_PARAMETERS = ("f_A", "f_B")  # a tyre on a road always has some fricti
 
 
 def _bounds(r: Reader, node: dict | None,
-            has_crush: bool) -> dict[str, tuple[float, float]] | None:  # fmt: skip
+            has_crush: bool) -> dict[str, tuple[float, float]] | None:
     if node is None:
         return None
     result: dict[str, tuple[float, float]] = {}
@@ -638,9 +638,9 @@ def _bounds(r: Reader, node: dict | None,
                 r.fail(key, value, "expected [low, high] or a single fixed number")
                 continue
             lo = r.check_number(value[0], f"{key}[0]", low=low_limit, high=high_limit,
-                                positive=positive)  # fmt: skip
+                                positive=positive)
             hi = r.check_number(value[1], f"{key}[1]", low=low_limit, high=high_limit,
-                                positive=positive)  # fmt: skip
+                                positive=positive)
             if lo is None or hi is None:
                 continue
             if lo > hi:
@@ -655,7 +655,7 @@ def _bounds(r: Reader, node: dict | None,
 
 
 def _reference(r: Reader, node: dict | None,
-               bounds: dict[str, tuple[float, float]] | None) -> dict[str, float]:  # fmt: skip
+               bounds: dict[str, tuple[float, float]] | None) -> dict[str, float]:
     """Measured values for validation; a parameter's value outside its bounds is a warning."""
     if node is None:
         return {}
@@ -670,12 +670,12 @@ def _reference(r: Reader, node: dict | None,
         values[str(k)] = number
         if k not in PARAMETER_NAMES:
             r.warn(key, v, f"not a parameter name ({', '.join(PARAMETER_NAMES)}): kept, but "
-                   "nothing compares it")  # fmt: skip
+                   "nothing compares it")
         elif bounds is not None and k in bounds:
             lo, hi = bounds[k]
             if not lo <= number <= hi:
                 r.warn(key, v, f"outside the bounds parameters.{k} = [{lo}, {hi}]: the "
-                       "identification cannot reach the measured value")  # fmt: skip
+                       "identification cannot reach the measured value")
     return values
 
 
@@ -717,6 +717,6 @@ def _settings(r: Reader, node: dict | None) -> RunoutSettings | None:
         return None
     if settings.max_steps > _MAX_STEPS:
         r.fail("settings.dt_s", settings.dt, f"{settings.max_steps} time steps for max_time_s = "
-               f"{settings.max_time} s; at most {_MAX_STEPS}")  # fmt: skip
+               f"{settings.max_time} s; at most {_MAX_STEPS}")
         return None
     return settings

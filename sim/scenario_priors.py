@@ -53,16 +53,16 @@ class Uncertainty:
 
     def to_dict(self) -> dict:
         return {"position_sd_m": self.position_sd, "yaw_sd_deg": math.degrees(self.yaw_sd),
-                "source": self.source}  # fmt: skip
+                "source": self.source}
 
 
 def default_uncertainty(admissible_position: float, admissible_yaw: float) -> Uncertainty:
     return Uncertainty(DEFAULT_SD_SHARE * admissible_position, DEFAULT_SD_SHARE * admissible_yaw,
-                       "default (half the admissible errors)")  # fmt: skip
+                       "default (half the admissible errors)")
 
 
 def read_priors(r: Reader, node: dict | None,
-                bounds: dict[str, tuple[float, float]] | None) -> dict[str, PriorSpec]:  # fmt: skip
+                bounds: dict[str, tuple[float, float]] | None) -> dict[str, PriorSpec]:
     """Every parameter's prior (uniform where not given); problems recorded in ``r``."""
     priors = {name: PriorSpec("uniform") for name in PARAMETER_NAMES}
     if node is None:
@@ -83,7 +83,7 @@ def read_priors(r: Reader, node: dict | None,
             if spec.kind == "normal" and not _enough_mass(spec, low, high):
                 r.fail(key, value, f"keeps almost none of its mass inside the bounds "
                        f"parameters.{name} = [{low}, {high}]: move the mean or widen the "
-                       "bounds")  # fmt: skip
+                       "bounds")
                 continue
         priors[name] = spec
     return priors
@@ -101,7 +101,7 @@ def _prior(r: Reader, value, key: str) -> PriorSpec | None:
         if kinds[0] == "uniform":
             if value["uniform"] not in (None, True):
                 r.fail(f"{key}.uniform", value["uniform"], "takes no value: the uniform prior "
-                       "lies on the parameter's bounds")  # fmt: skip
+                       "lies on the parameter's bounds")
                 return None
             return PriorSpec("uniform")
         pair = value["normal"]
@@ -124,7 +124,7 @@ def _enough_mass(spec: PriorSpec, low: float, high: float) -> bool:
 
 
 def read_uncertainty(r: Reader, node: dict | None, admissible_position: float | None,
-                     admissible_yaw_deg: float | None) -> Uncertainty | None:  # fmt: skip
+                     admissible_yaw_deg: float | None) -> Uncertainty | None:
     """The error model as given, else half the admissible errors; None if unreadable."""
     if admissible_position is None or admissible_yaw_deg is None:
         return None
@@ -133,10 +133,10 @@ def read_uncertainty(r: Reader, node: dict | None, admissible_position: float | 
         return default
     r.known_keys(node, "uncertainty", ("position_sd_m", "yaw_sd_deg", "notes"))
     position = r.number(node, "position_sd_m", "uncertainty.position_sd_m", optional=True,
-                        default=default.position_sd, positive=True, high=1000.0)  # fmt: skip
+                        default=default.position_sd, positive=True, high=1000.0)
     yaw_deg = r.number(node, "yaw_sd_deg", "uncertainty.yaw_sd_deg", optional=True,
                        default=math.degrees(default.yaw_sd), positive=True,
-                       high=180.0)  # fmt: skip
+                       high=180.0)
     if position is None or yaw_deg is None:
         return None
     return Uncertainty(position, math.radians(yaw_deg), "scenario")

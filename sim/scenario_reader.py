@@ -26,7 +26,7 @@ class Problem:
     def __str__(self) -> str:
         """One line, whatever the file holds: control and format characters are escaped."""
         return (f"{_printable(self.path)}: {_printable(self.key)} = {_shown(self.value)}: "
-                f"{_printable(self.message)}")  # fmt: skip
+                f"{_printable(self.message)}")
 
 
 def _printable(text: str) -> str:
@@ -96,7 +96,7 @@ class Reader:
         return node
 
     def section(self, parent: dict | None, name: str, key: str, *,
-                optional: bool = False) -> dict | None:  # fmt: skip
+                optional: bool = False) -> dict | None:
         """The mapping ``parent[name]``; a missing one is reported once, as missing."""
         if parent is None:
             return None
@@ -107,7 +107,7 @@ class Reader:
         return self.mapping(parent[name], key, optional=optional)
 
     def known_keys(self, node: dict | None, key: str, known: set[str] | tuple[str, ...],
-                   what: str = "key") -> None:  # fmt: skip
+                   what: str = "key") -> None:
         """An unknown key is an error: a typo must not silently drop a value."""
         if node is None:
             return
@@ -115,7 +115,7 @@ class Reader:
             if k not in known:
                 self.fail(f"{key}.{k}" if key else str(k), node[k],
                           f"unknown {what} (expected one of "
-                          f"{', '.join(sorted(map(str, known)))})")  # fmt: skip
+                          f"{', '.join(sorted(map(str, known)))})")
 
     def child(self, node: dict | None, name: str, key: str, *, optional: bool = False) -> Any:
         if node is None:
@@ -186,7 +186,7 @@ class Reader:
 
     def pair(self, node: dict | None, name: str, key: str, *, optional: bool = False,
              default: tuple[float, float] | None = None,
-             limit: float | None = None) -> tuple[float, float] | None:  # fmt: skip
+             limit: float | None = None) -> tuple[float, float] | None:
         if node is not None and name not in node and optional:
             return default
         value = self.child(node, name, key)

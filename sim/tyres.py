@@ -59,7 +59,7 @@ _PI2 = math.pi * math.pi
 
 
 def wheel_force_lean(vcx, vcy, cos_steer, sin_steer, load, mu, rolling, alpha_max, blocked,
-                     v_eps):  # fmt: skip
+                     v_eps):
     """``wheel_force`` for floats, equal to it value for value, with fewer operations.
 
     * a locked wheel (``blocked == 1``) skips the free-rolling terms, a free one
@@ -102,7 +102,7 @@ def wheel_force_lean(vcx, vcy, cos_steer, sin_steer, load, mu, rolling, alpha_ma
     slide = mu * load / (speed if speed > v_eps else v_eps)  # partly blocked: the full blend
     free = 1.0 - blocked
     return (blocked * (-slide * vcx) + free * fx_free,
-            blocked * (-slide * vcy) + free * fy_free)  # fmt: skip
+            blocked * (-slide * vcy) + free * fy_free)
 
 
 @dataclass(frozen=True)
@@ -155,13 +155,13 @@ def body_force(setup: TyreSetup, yaw, vx, vy, omega, v_eps):
     batch kernels repeat these sums in this order.
     """
     return wheels_force(wheel_rows(setup), setup.mu, setup.rolling, setup.alpha_max, yaw, vx, vy,
-                        omega, v_eps)  # fmt: skip
+                        omega, v_eps)
 
 
 def wheel_rows(setup: TyreSetup) -> tuple[tuple[float, ...], ...]:
     """(x, y, cos_steer, sin_steer, load, blocked) of each wheel: ``wheels_force``'s input."""
     return tuple(zip(setup.wheel_x, setup.wheel_y, setup.cos_steer, setup.sin_steer, setup.load,
-                     setup.blocked, strict=True))  # fmt: skip
+                     setup.blocked, strict=True))
 
 
 def wheels_force(wheels, mu, rolling, alpha_max, yaw, vx, vy, omega, v_eps):
@@ -172,7 +172,7 @@ def wheels_force(wheels, mu, rolling, alpha_max, yaw, vx, vy, omega, v_eps):
     fx = fy = mz = 0.0
     for rx, ry, cos_steer, sin_steer, load, blocked in wheels:
         wfx, wfy = wheel_force_lean(vbx - omega * ry, vby + omega * rx, cos_steer, sin_steer,
-                                    load, mu, rolling, alpha_max, blocked, v_eps)  # fmt: skip
+                                    load, mu, rolling, alpha_max, blocked, v_eps)
         fx += wfx
         fy += wfy
         mz += rx * wfy - ry * wfx

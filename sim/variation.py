@@ -83,23 +83,23 @@ def vary_mass_properties(props: MassProperties, param: str, value: float) -> Mas
 
 
 def _check_result(vehicle: Vehicle, props: MassProperties, param: str, value: float,
-                  which: str) -> None:  # fmt: skip
+                  which: str) -> None:
     """The varied CG stays between the axles and inside the track (positive wheel loads,
     ``sim.vehicle.wheel_loads``); the varied inertia stays positive."""
     shown = f"{param} = {value:+g} {UNITS[param]}"
     if param == "yaw_inertia":
         if not props.yaw_inertia > 0.0:
             raise ValueError(f"{shown}: the {which} yaw inertia becomes {props.yaw_inertia:g} "
-                             "kg m2; it must stay positive (value > -100 %)")  # fmt: skip
+                             "kg m2; it must stay positive (value > -100 %)")
         return
     behind_front = vehicle.cg_to_front_axle - props.cg_offset[0]  # [m] CG behind the front axle
     if not 0.0 < behind_front < vehicle.wheelbase:
         raise ValueError(f"{shown} moves the {which} CG outside the wheelbase: {behind_front:.3f} "
-                         f"m behind the front axle, wheelbase {vehicle.wheelbase:g} m")  # fmt: skip
+                         f"m behind the front axle, wheelbase {vehicle.wheelbase:g} m")
     half = 0.5 * vehicle.track
     if not abs(props.cg_offset[1]) < half:
         raise ValueError(f"{shown} moves the {which} CG outside the track: "
-                         f"{props.cg_offset[1]:+.3f} m from R, half track {half:g} m")  # fmt: skip
+                         f"{props.cg_offset[1]:+.3f} m from R, half track {half:g} m")
 
 
 def vary_vehicle(vehicle: Vehicle, param: str, value: float, *, phase: str = "both") -> Vehicle:
@@ -121,7 +121,7 @@ def vary_vehicle(vehicle: Vehicle, param: str, value: float, *, phase: str = "bo
 
 
 def vary_mass_property(scenario: Scenario, vehicle: str, param: str, value: float, *,
-                       phase: str = "both") -> Scenario:  # fmt: skip
+                       phase: str = "both") -> Scenario:
     """``scenario`` with one mass property of ``vehicle`` ("A" or "B") changed.
 
     ``value`` is in ``UNITS[param]``: millimetres for ``cg_x`` (positive

@@ -112,7 +112,7 @@ PROVENANCE_KEYS = ("version", "versions", "seed", "command_line", "scenario", "s
 
 
 def posterior_record(identified: dict, *, converged: bool = True, misfit: bool = False,
-                     noise_p: float = 0.0001) -> dict:  # fmt: skip
+                     noise_p: float = 0.0001) -> dict:
     """A posterior.json of the lead's schema (docs/posterior.md), around an identify result.
 
     Hand-made (the sampler is another issue): the report must render whatever
@@ -171,7 +171,7 @@ def report_inputs(tmp_path_factory) -> dict[str, Path]:
     folders = {kind: root / kind for kind in ("identify", "replay", "posterior")}
     assert main(["identify", str(TWIN), "--samples", "64", "--starts", "1",
                  "--max-evaluations", "20", "--workers", "1", "--quiet",
-                 "--out", str(folders["identify"])]) == 0  # fmt: skip
+                 "--out", str(folders["identify"])]) == 0
     assert main(["replay", str(TWIN), "--out", str(folders["replay"])]) == 0
     identified = json.loads((folders["identify"] / "result.json").read_text(encoding="utf-8"))
     folders["posterior"].mkdir()

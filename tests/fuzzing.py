@@ -44,7 +44,7 @@ def fuzz_settings(ci: int, long: int) -> settings:
         # the first failing input is reported as it was drawn
         phases=[Phase.explicit, Phase.reuse, Phase.generate],
         suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
-                               HealthCheck.filter_too_much],  # fmt: skip
+                               HealthCheck.filter_too_much],
     )
 
 

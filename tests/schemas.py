@@ -25,7 +25,7 @@ SCHEMA_FOLDER = Path(__file__).resolve().parent.parent / "docs" / "schema"
 # outputs by file name: a file of this name under a test's folder must name its schema
 OUTPUT_NAMES = {"result.json": "result", "replay.json": "replay",
                 "sensitivity.json": "sensitivity", "posterior.json": "posterior",
-                "calibration.json": "calibration"}  # fmt: skip
+                "calibration.json": "calibration"}
 
 
 @cache
@@ -83,7 +83,7 @@ def check_outputs_under(folder: Path) -> list[str]:
     found = []
     for path in sorted(folder.rglob("*.json")):
         if ("checkpoint" in path.parts or path.name.startswith(("fuzz-", "input-"))
-                or not path.is_file()):  # fmt: skip
+                or not path.is_file()):
             continue
         if not is_output(path):
             continue

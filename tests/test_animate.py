@@ -36,7 +36,7 @@ from PIL import Image  # noqa: E402
 HERE = Path(__file__).parent
 CASE = HERE / "data" / "twin_case.json"
 SNAPSHOTS = {"first": HERE / "snapshots" / "animation_first.png",
-             "last": HERE / "snapshots" / "animation_last.png"}  # fmt: skip
+             "last": HERE / "snapshots" / "animation_last.png"}
 UPDATE = os.environ.get("CRASHRECON_UPDATE_SNAPSHOTS") == "1"
 DPI = 50  # [dots per inch]: 6.4 x 5.6 in -> 320 x 280 px
 TOLERANCE = 1.0  # RMS of the pixel difference, 0-255 scale
@@ -49,7 +49,7 @@ def twin_motion(twin):
     data = json.loads(CASE.read_text(encoding="utf-8"))
     traces = {side: [tuple(p) for p in points] for side, points in data["traces"].items()}
     return motion_from_traces(twin, data["parameters"], traces, fps=10.0, speed=1.0,
-                              label="snapshot")  # fmt: skip
+                              label="snapshot")
 
 
 def test_frame_times_run_from_before_the_impact_to_the_last_stop():
@@ -206,7 +206,7 @@ def test_mp4_without_the_extra_is_a_clear_exit_2(replay_record, tmp_path, capsys
     (["--fps", "0"], "--fps 0: must be above 0"),
     (["--speed", "-1"], "--speed -1: must be above 0"),
     (["--out", "crash.avi"], "must end in .gif or .mp4"),
-])  # fmt: skip
+])
 def test_bad_options_exit_2(replay_record, capsys, options, message):
     assert main(["animate", str(replay_record), *options]) == 2
     assert message in capsys.readouterr().err

@@ -78,7 +78,7 @@ def test_posterior_record_is_what_its_command_writes(tmp_path, capsys):
     (lambda: crashrecon.posterior(TWIN, sampler="gibbs"), "sampler 'gibbs'"),
     (lambda: crashrecon.posterior(TWIN, walkers=24), "not a budget option of the nested"),
     (lambda: crashrecon.posterior(TWIN, seed=-1), "seed -1"),
-])  # fmt: skip
+])
 def test_bad_arguments_raise_usage_errors(call, message):
     with pytest.raises(crashrecon.UsageError, match=re.escape(message)):
         call()

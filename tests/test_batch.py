@@ -33,7 +33,7 @@ KERNELS = [
     "numpy",
     pytest.param("numba", marks=pytest.mark.skipif(not numba_available(),
                                                    reason="numba is not installed")),
-]  # fmt: skip
+]
 
 
 def random_vehicle(rng: np.random.Generator) -> Vehicle:
@@ -67,7 +67,7 @@ def random_start(rng: np.random.Generator) -> BodyState:
     return BodyState(
         rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0), rng.uniform(-math.pi, math.pi),
         speed * math.cos(direction), speed * math.sin(direction), rng.uniform(-2.0, 2.0),
-    )  # fmt: skip
+    )
 
 
 @pytest.fixture(scope="module")
@@ -84,7 +84,7 @@ def cases():
 
 def stack_starts(starts: list[BodyState]) -> BatchStarts:
     return BatchStarts(*(np.array([getattr(s, f) for s in starts])
-                         for f in ("x", "y", "yaw", "vx", "vy", "omega")))  # fmt: skip
+                         for f in ("x", "y", "yaw", "vx", "vy", "omega")))
 
 
 def test_random_cases_cover_locked_free_and_capped_vehicles(cases):
@@ -109,7 +109,7 @@ def test_batch_rest_positions_match_pymunk(cases, kernel):
     assert yaw_error.max() <= 1e-6, f"worst vehicle {yaw_error.argmax()}: {yaw_error.max():.3g} deg"
     np.testing.assert_array_equal(out.at_rest, [r.at_rest for r in reference])
     np.testing.assert_allclose(out.time, [r.time for r in reference], rtol=0,
-                               atol=SETTINGS.dt / 2)  # fmt: skip
+                               atol=SETTINGS.dt / 2)
 
 
 @pytest.mark.parametrize("kernel", KERNELS)
@@ -120,7 +120,7 @@ def test_batch_matches_pymunk_with_the_euler_step_too(cases, kernel):
     reference = [run_out([setups[i]], [starts[i]], euler)[0] for i in picked]
     out = run_out_batch(BatchSetups.stack([setups[i] for i in picked]),
                         stack_starts([starts[i] for i in picked]), euler,
-                        kernel=kernel)  # fmt: skip
+                        kernel=kernel)
     distance = np.hypot(out.x - [r.x for r in reference], out.y - [r.y for r in reference])
     assert distance.max() <= 1e-6
     np.testing.assert_array_equal(out.at_rest, [r.at_rest for r in reference])
@@ -133,7 +133,7 @@ def test_batch_does_not_depend_on_batch_size_or_order(cases, kernel):
     order = np.random.default_rng(SEED + 1).permutation(len(setups))[:37]
     part = run_out_batch(BatchSetups.stack([setups[i] for i in order]),
                          stack_starts([starts[i] for i in order]), SETTINGS,
-                         kernel=kernel)  # fmt: skip
+                         kernel=kernel)
     np.testing.assert_array_equal(part.x, whole.x[order])
     np.testing.assert_array_equal(part.y, whole.y[order])
     np.testing.assert_array_equal(part.yaw, whole.yaw[order])
@@ -145,7 +145,7 @@ def test_batch_stops_at_the_closed_form_distance(make_vehicle, kernel):
     """Four locked wheels, 10 m/s, mu 0.8: v^2 / (2 mu g) = 6.37 m within 1 %."""
     setup = TyreSetup.from_vehicle(make_vehicle(blocked=WHEELS))
     out = run_out_batch(BatchSetups.stack([setup]), stack_starts([BodyState(0, 0, 0, 10.0, 0, 0)]),
-                        RunoutSettings(), kernel=kernel)  # fmt: skip
+                        RunoutSettings(), kernel=kernel)
     assert out.at_rest[0]
     assert out.x[0] == pytest.approx(100.0 / (2 * 0.8 * 9.81), rel=0.01)
 
@@ -156,7 +156,7 @@ def test_batch_time_cap_reports_max_time_and_not_at_rest(make_vehicle, kernel):
     settings = RunoutSettings(max_time=0.5)
     starts = [BodyState(0, 0, 0, 10.0, 0, 0), BodyState(0, 0, 0, 1.0, 0, 0)]
     out = run_out_batch(BatchSetups.stack([setup, setup]), stack_starts(starts), settings,
-                        kernel=kernel)  # fmt: skip
+                        kernel=kernel)
     np.testing.assert_array_equal(out.at_rest, [False, True])
     assert out.time[0] == 0.5 and out.time[1] < 0.5
     assert out.x[0] == pytest.approx(10.0 * 0.5 - 0.8 * 9.81 * 0.5**2 / 2, abs=0.01)
@@ -167,7 +167,7 @@ def test_auto_kernel_is_numba_when_installed(cases):
     batch, start = BatchSetups.stack(setups[:20]), stack_starts(starts[:20])
     auto = run_out_batch(batch, start, SETTINGS, kernel="auto")
     chosen = run_out_batch(batch, start, SETTINGS,
-                           kernel="numba" if numba_available() else "numpy")  # fmt: skip
+                           kernel="numba" if numba_available() else "numpy")
     np.testing.assert_array_equal(auto.x, chosen.x)
     np.testing.assert_array_equal(auto.yaw, chosen.yaw)
 
@@ -175,9 +175,9 @@ def test_auto_kernel_is_numba_when_installed(cases):
 def test_unknown_kernel_is_refused(cases):
     setups, starts, _ = cases
     with pytest.raises(ValueError, match=r"unknown batch kernel 'cuda': expected 'auto', "
-                                         r"'numba' or 'numpy'"):  # fmt: skip
+                                         r"'numba' or 'numpy'"):
         run_out_batch(BatchSetups.stack(setups[:2]), stack_starts(starts[:2]), SETTINGS,
-                      kernel="cuda")  # fmt: skip
+                      kernel="cuda")
 
 
 def test_forward_model_gives_the_same_rest_with_either_engine(twin):
@@ -200,5 +200,5 @@ def test_forward_model_gives_the_same_rest_with_either_engine(twin):
         np.testing.assert_allclose(batch.rest.y[side], reference.rest.y[side], rtol=0, atol=1e-6)
         np.testing.assert_allclose(np.degrees(batch.rest.yaw[side]),
                                    np.degrees(reference.rest.yaw[side]), rtol=0,
-                                   atol=1e-6)  # fmt: skip
+                                   atol=1e-6)
     np.testing.assert_allclose(batch.cost, reference.cost, rtol=1e-9)

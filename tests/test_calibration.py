@@ -44,7 +44,7 @@ ROOT = Path(__file__).resolve().parents[1]
 JARI1 = ROOT / "scenarios" / "jari1.yaml"
 TINY = ["--twins", "3", "--sampler", "emcee", "--walkers", "24", "--max-steps", "16",
         "--sobol-points", "256", "--draws", "200", "--identify-samples", "256",
-        "--identify-evaluations", "20", "--seed", "3", "--quiet"]  # fmt: skip
+        "--identify-evaluations", "20", "--seed", "3", "--quiet"]
 DASK = Path(sys.executable).parent / "dask"
 
 
@@ -116,7 +116,7 @@ def test_twin_noise_follows_the_error_model():
         twin = make_twin(scenario, i, 0)
         for side in ("A", "B"):
             dx += [twin.scenario.measured_rest[side].x - twin.exact_rest[side].x,
-                   twin.scenario.measured_rest[side].y - twin.exact_rest[side].y]  # fmt: skip
+                   twin.scenario.measured_rest[side].y - twin.exact_rest[side].y]
             dyaw.append(twin.scenario.measured_rest[side].yaw - twin.exact_rest[side].yaw)
     from scipy.stats import chi2
 
@@ -145,7 +145,7 @@ def test_summary_counts_coverage_and_errors():
                 "covered": {"V_A": {"50": covered, "90": True, "95": True}},
                 "truth": {"V_A": 10.0}, "posterior": {"V_A": {"median": v}},
                 "identification": {"parameters": {"V_A": 10.0 + i}},
-                "convergence": {"converged": i % 2 == 0}, "fit": {"misfit": False}}  # fmt: skip
+                "convergence": {"converged": i % 2 == 0}, "fit": {"misfit": False}}
 
     summary = summarise_calibration([twin(i, 10.0 - i, i < 2) for i in range(4)])
     v = summary["parameters"]["V_A"]
@@ -165,7 +165,7 @@ def test_the_prior_alone_covers_truths_by_their_prior_quantiles():
     normal = TruncatedNormal(90.0, 4.0, 70.0, 110.0)
     uniform = Uniform(3.0, 20.0)
     twins = [{"truth": {"dir_B_deg": float(normal.ppf(q)), "V_B": float(uniform.ppf(q))}}
-             for q in quantiles]  # fmt: skip
+             for q in quantiles]
     counts = prior_coverage({"dir_B_deg": normal, "V_B": uniform}, twins)
     assert counts == {name: {"50": 2, "90": 4, "95": 5} for name in ("dir_B_deg", "V_B")}
 
@@ -230,7 +230,7 @@ def test_width_scaled_errors_have_unit_spread_when_the_widths_are_right():
     def twins(width_factor):
         return [{"truth": {"V_A": t}, "posterior": {"V_A": {
             "median": mi, "interval_90": [mi - k * si * width_factor, mi + k * si * width_factor]}}}
-            for t, mi, si in zip(truth, m, s, strict=True)]  # fmt: skip
+            for t, mi, si in zip(truth, m, s, strict=True)]
 
     sd, (low, high) = width_scaled_error_spread(twins(1.0), "V_A", resamples=200)
     assert sd == pytest.approx(1.0, abs=0.04) and low < 1.0 < high
@@ -271,7 +271,7 @@ def test_dask_scheduler_and_worker_give_the_same_calibration(reference, tmp_path
     scheduler = subprocess.Popen([str(DASK), "scheduler", "--host", "127.0.0.1", "--port",
                                   str(port), "--no-dashboard"], stdout=log, stderr=log)
     worker = subprocess.Popen([str(DASK), "worker", address, "--nthreads", "1", "--nworkers",
-                               "2", "--no-dashboard"], stdout=log, stderr=log)  # fmt: skip
+                               "2", "--no-dashboard"], stdout=log, stderr=log)
     try:
         from distributed import Client
 
@@ -289,9 +289,9 @@ def test_dask_scheduler_and_worker_give_the_same_calibration(reference, tmp_path
         client.close()
         out = tmp_path / "external"
         assert main(["calibrate", str(JARI1), *TINY, "--scheduler", address, "--out",
-                     str(out)]) == 0  # fmt: skip
+                     str(out)]) == 0
         assert json.loads((out / "calibration.json").read_text())["timings"]["fan_out"] == \
-            "scheduler"  # fmt: skip
+            "scheduler"
         assert comparable(out / "calibration.json") == comparable(reference)
     finally:
         for process in (worker, scheduler):
@@ -309,7 +309,7 @@ def test_sigterm_stops_cleanly_and_resume_completes_the_same_calibration(referen
     out = tmp_path / "stopped"
     command = [sys.executable, "-m", "crashrecon.tools.cli",
                "calibrate", str(JARI1), *TINY, "--workers",
-               "1", "--out", str(out)]  # fmt: skip
+               "1", "--out", str(out)]
     process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 120
     while not (out / "twins" / "twin-00000.json").exists() and time.monotonic() < deadline:
@@ -328,14 +328,14 @@ def test_sigterm_stops_cleanly_and_resume_completes_the_same_calibration(referen
     # a new run refuses to mix with the old twins unless told
     assert main(["calibrate", str(JARI1), *TINY, "--workers", "1", "--out", str(out)]) == 2
     assert main(["calibrate", str(JARI1), *TINY, "--workers", "1", "--out", str(out),
-                 "--resume"]) == 0  # fmt: skip
+                 "--resume"]) == 0
     resumed = json.loads((out / "calibration.json").read_text())
     assert resumed["timings"]["resumed_twins"] == partial["twins_done"]
     assert comparable(out / "calibration.json") == comparable(reference)
     # other inputs: the checkpoint is refused, not mixed
     other = [*TINY[:-3], "--seed", "4", "--quiet"]
     assert main(["calibrate", str(JARI1), *other, "--workers", "1", "--out", str(out),
-                 "--resume"]) == 2  # fmt: skip
+                 "--resume"]) == 2
 
 
 def test_a_pack_unpacks_to_the_same_files_and_the_command_resumes_from_them(reference, tmp_path):
@@ -357,7 +357,7 @@ def test_a_pack_unpacks_to_the_same_files_and_the_command_resumes_from_them(refe
     for name in files:
         assert (out / name).read_bytes() == (folder / name).read_bytes(), name
     assert main(["calibrate", str(JARI1), *TINY, "--workers", "1", "--out", str(out),
-                 "--resume"]) == 0  # fmt: skip
+                 "--resume"]) == 0
     assert json.loads((out / "calibration.json").read_text())["timings"]["resumed_twins"] == 3
     assert comparable(out / "calibration.json") == comparable(reference)
 
@@ -381,7 +381,7 @@ def test_pack_refuses_a_folder_whose_twin_files_are_not_its_calibration(referenc
 @pytest.mark.parametrize("address, message", [
     ("tcp://127.0.0.1:{port}", "no dask scheduler answered"),
     ("not-an-address", "expected an address like tcp://HOST:PORT"),
-])  # fmt: skip
+])
 def test_bad_scheduler_address_is_a_clear_error(tmp_path, capsys, address, message):
     """Exit 2 with one message naming the address, nothing written, within the connect
     timeout (timed in this process: the start-up of a fresh interpreter on a loaded machine
@@ -391,7 +391,7 @@ def test_bad_scheduler_address_is_a_clear_error(tmp_path, capsys, address, messa
     address = address.format(port=free_port())
     started = time.monotonic()
     code = main(["calibrate", str(JARI1), *TINY, "--scheduler", address, "--out",
-                 str(tmp_path / "x")])  # fmt: skip
+                 str(tmp_path / "x")])
     elapsed = time.monotonic() - started
     err = capsys.readouterr().err
     assert code == 2
@@ -404,7 +404,7 @@ def test_bad_scheduler_through_the_real_command_has_no_traceback(tmp_path):
     done = subprocess.run([sys.executable, "-m", "crashrecon.tools.cli",
                            "calibrate", str(JARI1), *TINY,
                            "--scheduler", "tcp://", "--out", str(tmp_path / "x")], cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)  # fmt: skip
+                          capture_output=True, text=True, timeout=120)
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert done.stderr.startswith("error: --scheduler 'tcp://'")
 

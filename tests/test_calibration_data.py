@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data"
 PACKS = sorted(DATA.glob("calibration_*.jsonl.gz"))
 DOCUMENTS = {"nested": ROOT / "docs" / "calibration.md",
-             "emcee": ROOT / "docs" / "calibration_emcee.md"}  # fmt: skip
+             "emcee": ROOT / "docs" / "calibration_emcee.md"}
 TWINS = {"calibration_nested_jari1.jsonl.gz": 100, "calibration_nested_tbone.jsonl.gz": 300,
          "calibration_emcee_jari1.jsonl.gz": 13, "calibration_emcee_tbone.jsonl.gz": 18}
 # what summarise_calibration and the document read of each twin
@@ -100,7 +100,7 @@ def test_the_documents_coverage_counts_are_the_packed_twins(path):
 
 
 @pytest.mark.parametrize("document", sorted(ROOT.glob("docs/calibration*.md")),
-                         ids=lambda p: p.name)  # fmt: skip
+                         ids=lambda p: p.name)
 def test_the_data_files_the_calibration_documents_cite_exist(document):
     text = document.read_text()
     cited = {m[1] for m in re.finditer(r"\bdata/([\w.-]*\w)(?![\w<])", text)}

@@ -38,13 +38,13 @@ def warnings_of(path: Path) -> list[str]:
 
 
 @pytest.mark.parametrize("path", [*SCENARIOS, ROOT / "tests" / "data" / "twin.yaml"],
-                         ids=lambda p: p.name)  # fmt: skip
+                         ids=lambda p: p.name)
 def test_clean_scenario_gives_exit_0_and_a_summary_line(capsys, path):
     assert main(["check", str(path)]) == 0
     out, err = capsys.readouterr()
     lines = out.splitlines()
     assert re.fullmatch(rf"{re.escape(str(path))}: ok \('.+': \d+ free and \d+ fixed parameters"
-                        r".*; \d+ warnings?; sha256 [0-9a-f]{12}\)", lines[-1])  # fmt: skip
+                        r".*; \d+ warnings?; sha256 [0-9a-f]{12}\)", lines[-1])
     assert all(line.startswith("warning: ") for line in lines[:-1])  # warnings only, if any
     assert err == ""
 
@@ -53,7 +53,7 @@ def test_twin_summary_counts_its_parameters(capsys, twin_path):
     assert main(["check", str(twin_path)]) == 0
     sha = load_scenario(twin_path).sha256[:12]
     assert capsys.readouterr().out == (f"{twin_path}: ok ('twin': 11 free and 2 fixed parameters;"
-                                       f" 0 warnings; sha256 {sha})\n")  # fmt: skip
+                                       f" 0 warnings; sha256 {sha})\n")
 
 
 # (text in jari1.yaml, replacement, key path named, message regex)
@@ -86,7 +86,7 @@ BREAKAGES = [
     ("  V_B: [5, 35]", "  V_B: [5, 3500]", "parameters.V_B[1]", r"must lie in \[0\.0, 150\.0\]"),
     ("admissible: {position_m: 1.0,", "admissible: {position_m: -1.0,", "admissible.position_m",
      r"must be positive"),
-]  # fmt: skip
+]
 
 
 @pytest.fixture
@@ -114,7 +114,7 @@ def test_check_lists_every_problem_of_a_broken_jari1(capsys, broken_jari1):
     assert len(errors) == len(BREAKAGES)  # each planted problem once, nothing else
     warning = next(line for line in lines if line.startswith("warning: "))
     assert re.search(r"impact\.point_m = \[0\.0, 0\.0\]: lies \d\.\d{3} m outside vehicle B's",
-                     warning)  # fmt: skip
+                     warning)
     assert lines[-1] == f"{broken_jari1}: {len(BREAKAGES)} errors, 1 warning"
     assert err == ""
 
@@ -146,14 +146,14 @@ def test_radius_of_gyration_must_fit_in_the_outline(twin_document, write_variant
     (problem,) = problems_of(write_variant(twin_document))
     assert re.search(r"vehicles\.A\.yaw_inertia_kgm2 = 7222\.\d+: impossible for 1200\.0 kg in a "
                      r"4\.2 x 1\.7 m outline: radius of gyration 2\.45 m exceeds the distance "
-                     r"from the CG to the farthest corner \(2\.45 m\)", problem)  # fmt: skip
+                     r"from the CG to the farthest corner \(2\.45 m\)", problem)
 
 
 def test_track_equal_to_width_is_refused(twin_document, write_variant):
     twin_document["vehicles"]["B"]["track_m"] = 1.65  # = width
     (problem,) = problems_of(write_variant(twin_document))
     assert problem.endswith("vehicles.B.width_m = 1.65: must be wider than the track (1.65 m): "
-                            "the tyres stand inside the body")  # fmt: skip
+                            "the tyres stand inside the body")
 
 
 @pytest.mark.parametrize(
@@ -191,11 +191,11 @@ def test_settings_that_cannot_finish_are_refused(twin_document, write_variant):
     twin_document["settings"] = {"dt_s": 1e-6, "max_time_s": 20}
     (problem,) = problems_of(write_variant(twin_document))
     assert problem.endswith("settings.dt_s = 1e-06: 20000000 time steps for max_time_s = 20.0 s; "
-                            "at most 10000000")  # fmt: skip
+                            "at most 10000000")
     twin_document["settings"] = {"max_time_s": 3600}
     (problem,) = problems_of(write_variant(twin_document))
     assert problem.endswith("settings.max_time_s = 3600: must be at most 600 s (a run-out lasts "
-                            "seconds)")  # fmt: skip
+                            "seconds)")
 
 
 def test_scenario_error_keeps_the_warnings_found_so_far(twin_document, write_variant):
@@ -242,7 +242,7 @@ def test_inertia_far_from_the_box_estimate_is_a_warning(twin_document, write_var
     twin_document["vehicles"]["A"]["yaw_inertia_kgm2"] = 1.6 * box
     (warning,) = warnings_of(write_variant(twin_document))
     assert warning.endswith("1.60 times the box estimate m (L^2 + W^2) / 12 = 2053 kg m2 "
-                            "(paper eq. 7); check the value and its units")  # fmt: skip
+                            "(paper eq. 7); check the value and its units")
 
 
 def test_reference_outside_the_bounds_is_a_warning(twin_document, write_variant):
@@ -281,7 +281,7 @@ def test_warnings_do_not_stop_a_run(capsys, tmp_path, twin_document, write_varia
 # ---- post_impact.from_crush ------------------------------------------------------------------
 
 FRONT_CRUSH = {"crush_m": 0.5, "crushed_end": "front", "deformed_mass_kg": 300.0,
-               "deformed_shift_m": 0.3}  # fmt: skip
+               "deformed_shift_m": 0.3}
 
 
 def test_from_crush_builds_the_crashed_vehicle_with_massprops(twin_document, write_variant):
@@ -290,7 +290,7 @@ def test_from_crush_builds_the_crashed_vehicle_with_massprops(twin_document, wri
     assert vehicle.pre == MassProperties(1200.0, 1900.0, (0.0, 0.0))  # the impulse: intact
     assert vehicle.post == crashed_mass_properties(vehicle.pre, length=4.2, width=1.7, crush=0.5,
                                                    crushed_end="front", deformed_mass=300.0,
-                                                   deformed_shift=0.3)  # fmt: skip
+                                                   deformed_shift=0.3)
     # by hand: J 1900 (3.7^2 + 1.7^2) / (4.2^2 + 1.7^2), CG 300 * 0.3 / 1200 = 0.075 m back
     assert vehicle.post.yaw_inertia == pytest.approx(1900.0 * 16.58 / 20.53, rel=1e-12)
     assert vehicle.post.cg_offset == pytest.approx((-0.075, 0.0), abs=1e-15)
@@ -318,7 +318,7 @@ def test_impulse_uses_the_intact_vehicle_and_the_run_out_the_crashed_one(
     after = simulate_case(crashed, crashed.middle(), engine="pymunk")
     assert after.impact["impulse_on_B"] == before.impact["impulse_on_B"]  # bit for bit
     moved = math.hypot(after.rest["A"]["x"] - before.rest["A"]["x"],
-                       after.rest["A"]["y"] - before.rest["A"]["y"])  # fmt: skip
+                       after.rest["A"]["y"] - before.rest["A"]["y"])
     assert moved > 0.01  # the run-out sees the crashed vehicle
 
 
@@ -352,7 +352,7 @@ def test_impulse_uses_the_intact_vehicle_and_the_run_out_the_crashed_one(
          "from_crush", r"= \{.*\}: give the crashed vehicle either through from_crush or "
          r"directly, not both \(also given: yaw_inertia_kgm2\)"),
     ],
-)  # fmt: skip
+)
 def test_from_crush_problems(twin_document, write_variant, post, key, message):
     twin_document["vehicles"]["A"]["post_impact"] = post
     problems = problems_of(write_variant(twin_document))

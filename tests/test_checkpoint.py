@@ -23,7 +23,7 @@ def test_saved_arrays_come_back_exactly(tmp_path):
 def test_a_new_run_does_not_silently_discard_an_interrupted_one(tmp_path):
     FileCheckpoint(tmp_path, MANIFEST, resume=False).save("start-00", {"cost": np.array(1.0)})
     with pytest.raises(UsageError, match=r"checkpoint of an interrupted run; add --resume .* "
-                       r"or --restart to discard it"):  # fmt: skip
+                       r"or --restart to discard it"):
         FileCheckpoint(tmp_path, MANIFEST, resume=False)
     fresh = FileCheckpoint(tmp_path, MANIFEST, resume=False, restart=True)
     assert fresh.load("start-00") is None

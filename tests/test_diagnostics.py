@@ -27,7 +27,7 @@ def test_equal_to_arviz(phi: float, shift: float) -> None:
     assert rhat_rank(chains) == pytest.approx(float(az.rhat(chains)), rel=1e-12)
     assert ess_bulk(chains) == pytest.approx(float(az.ess(chains)), rel=1e-12)
     assert mcse_median(chains) == pytest.approx(float(az.mcse(chains, method="median")),
-                                                rel=1e-12)  # fmt: skip
+                                                rel=1e-12)
 
 
 def test_ar1_ess_matches_its_closed_form() -> None:

@@ -29,13 +29,13 @@ from crashrecon.tools.cli import main
 
 def case_of(*, cost: float = 0.5, consistent: bool = True,
             at_rest: tuple[bool, bool] = (True, True),
-            speed_at_cap: float | None = None) -> CaseRecord:  # fmt: skip
+            speed_at_cap: float | None = None) -> CaseRecord:
     """A hand-made case record (no simulation): only what the findings read is filled in."""
     rest = {side: {"x": 0.0, "y": 0.0, "yaw_deg": 0.0, "at_rest": stopped, "time": 4.0 if
                    stopped else 30.0, "speed_at_cap": None if stopped else speed_at_cap}
-            for side, stopped in zip("AB", at_rest, strict=True)}  # fmt: skip
+            for side, stopped in zip("AB", at_rest, strict=True)}
     return CaseRecord(parameters={}, consistent=consistent, impact={}, rest=rest, errors=None,
-                      cost=cost, traces={})  # fmt: skip
+                      cost=cost, traces={})
 
 
 @pytest.fixture
@@ -54,7 +54,7 @@ def test_clean_case_raises_nothing(twin, clean):
 
 def test_vehicle_still_moving_at_the_time_cap(twin, clean):
     (found,) = findings_for(twin, clean, twin.bounds, case_of(at_rest=(True, False),
-                                                              speed_at_cap=1.23))  # fmt: skip
+                                                              speed_at_cap=1.23))
     assert found.code == "not_at_rest" and found.value == 1.23
     assert "vehicle B is still moving at about 1.23 m/s at the time cap of 30 s" in found.message
     assert "settings.max_time" in found.message
@@ -137,14 +137,14 @@ def test_every_code_is_listed_and_each_finding_is_kept_once():
     assert unique_findings([one, other, one]) == [one, other]
     assert one.to_dict() == {"code": "yaw_rate", "message": "a", "value": 1.0}
     assert {"not_at_rest", "cost_above_admissible", "near_bound", "yaw_rate", "sideslip",
-            "impulse_ratio", "inconsistent"} <= set(CODES)  # fmt: skip
+            "impulse_ratio", "inconsistent"} <= set(CODES)
 
 
 def test_replay_prints_the_impact_table_and_records_the_warnings(capsys, tmp_path: Path,
-                                                                 twin_path):  # fmt: skip
+                                                                 twin_path):
     out = tmp_path / "out"
     argv = ["replay", str(twin_path), "--engine", "batch", "--set", "omega_A=0.6", "--out",
-            str(out)]  # fmt: skip
+            str(out)]
     assert main(argv) == 0
     printed = capsys.readouterr()
     assert "PDOF [deg]" in printed.out and "delta-V [m/s]" in printed.out
@@ -156,18 +156,18 @@ def test_replay_prints_the_impact_table_and_records_the_warnings(capsys, tmp_pat
     quantities = record["impact"]["quantities"]
     assert quantities["A"]["pdof_clock"] in range(1, 13)
     assert math.isclose(quantities["A"]["delta_v_magnitude_kmh"],
-                        3.6 * quantities["A"]["delta_v_magnitude_m_s"])  # fmt: skip
+                        3.6 * quantities["A"]["delta_v_magnitude_m_s"])
 
 
 def test_replay_of_a_vehicle_that_never_stops(capsys, tmp_path: Path, twin_document,
-                                              write_variant):  # fmt: skip
+                                              write_variant):
     twin_document["vehicles"]["B"]["blocked_wheels"] = []
     twin_document["settings"] = {"max_time_s": 0.5}
     path = write_variant(twin_document)
     assert main(["replay", str(path), "--out", str(tmp_path / "out")]) == 0  # pymunk: a trace
     record = json.loads((tmp_path / "out" / "replay.json").read_text(encoding="utf-8"))
     (found,) = [w for w in record["warnings"]
-                if w["code"] == "not_at_rest" and "vehicle B" in w["message"]]  # fmt: skip
+                if w["code"] == "not_at_rest" and "vehicle B" in w["message"]]
     assert record["rest"]["B"]["at_rest"] is False
     assert found["value"] == record["rest"]["B"]["speed_at_cap"] > 1.0  # still rolling fast
     assert "vehicle B is still moving" in capsys.readouterr().err

@@ -102,9 +102,9 @@ def assert_accepts_or_refuses(load) -> Scenario | None:
 # ---- mutations of the parsed document ----------------------------------------------------------
 
 NASTY_NUMBERS = [float("nan"), float("inf"), float("-inf"), 1e308, -1e308, 5e-324, -5e-324, 0.0,
-                 -0.0, -1, -1000.0, 1e12, 10**400, -(10**30), 2**63, 1e-9]  # fmt: skip
+                 -0.0, -1, -1000.0, 1e12, 10**400, -(10**30), 2**63, 1e-9]
 NASTY_TEXT = ["", " ", "nan", "1e3", "1.2e3", "-", "~", "yes", "NaN", "∞", "ｍａｓｓ", "é",
-              "\u202e1200", "😀", "A\u0301", "0x10", "12 kg", "null", "<missing>"]  # fmt: skip
+              "\u202e1200", "😀", "A\u0301", "0x10", "12 kg", "null", "<missing>"]
 
 scalars = st.one_of(
     st.none(),
@@ -119,12 +119,12 @@ values = st.recursive(
     scalars,
     lambda inner: (
         st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner, max_size=3)
-    ),  # fmt: skip
+    ),
     max_leaves=8,
 )
 keys = st.one_of(st.sampled_from(["mass_kg", "A", "B", "x_m", "notes", "V_A", "crush_m",
                                   "post_impact", "from_crush", "Mass_kg", "mass_kg ", "<<"]),
-                 st.text(min_size=1, max_size=8))  # fmt: skip
+                 st.text(min_size=1, max_size=8))
 
 
 def node_paths(document) -> list[tuple]:
@@ -134,7 +134,7 @@ def node_paths(document) -> list[tuple]:
     while stack:
         path, node = stack.pop()
         items = node.items() if isinstance(node, dict) else enumerate(node) \
-            if isinstance(node, list) else ()  # fmt: skip
+            if isinstance(node, list) else ()
         for k, child in items:
             found.append((*path, k))
             stack.append(((*path, k), child))
@@ -169,7 +169,7 @@ def mutated_documents(draw) -> tuple[str, object]:
         elif kind == "add" and isinstance(parent, dict):
             parent[draw(keys)] = draw(values)
         elif kind in ("scale", "negate") and isinstance(parent[last], int | float) \
-                and not isinstance(parent[last], bool):  # fmt: skip
+                and not isinstance(parent[last], bool):
             factor = -1 if kind == "negate" else draw(st.sampled_from([0, 1e-3, 1e3, 1e300]))
             parent[last] = parent[last] * factor
     return name, document
@@ -264,7 +264,7 @@ def test_merge_keys_build_vehicle_b_from_a():
     text = SEED_TEXTS["twin.yaml"]
     start, end = text.index("  B:\n    mass_kg: 1000"), text.index("impact:")
     text = text[:start] + "  B:\n    <<: *car\n    mass_kg: 1000\n    blocked_wheels: [RL]\n" \
-        + text[end:]  # fmt: skip
+        + text[end:]
     text = text.replace("  A:\n    mass_kg: 1200", "  A: &car\n    mass_kg: 1200")
     scenario = assert_accepts_or_refuses(lambda: parse_scenario(text))
     assert scenario is not None
@@ -290,7 +290,7 @@ HOSTILE_TEXTS = [
     ("l0: &l0 [lol, lol, lol, lol, lol, lol, lol, lol, lol]\n"
      + "".join(f"l{i}: &l{i} [{', '.join([f'*l{i - 1}'] * 9)}]\n" for i in range(1, 10))
      + "vehicles: *l9\nimpact: *l9\nname: *l9\n"),  # "billion laughs"
-]  # fmt: skip
+]
 
 
 @FUZZ
@@ -299,7 +299,7 @@ def test_loader_on_mutated_text(name, data):
     tally("scenario text (mutated)")
     text = SEED_TEXTS[name]
     kind = data.draw(st.sampled_from(["truncate", "splice", "delete", "hostile", "prefix",
-                                      "lines"]))  # fmt: skip
+                                      "lines"]))
     _note(kind)
     at = data.draw(st.integers(min_value=0, max_value=len(text)))
     if kind == "truncate":
@@ -328,7 +328,7 @@ def test_loader_on_each_hostile_text(index):
 
 @FUZZ
 @given(st.sampled_from(sorted(SEED_TEXTS)), st.binary(max_size=8), st.data(),
-       st.sampled_from(["utf-8", "utf-16", "latin-1", "utf-8-sig"]))  # fmt: skip
+       st.sampled_from(["utf-8", "utf-16", "latin-1", "utf-8-sig"]))
 def test_loader_on_bytes(tmp_path_factory, name, junk, data, encoding):
     """Files as bytes: other encodings, junk bytes spliced in."""
     tally("scenario file (bytes, encodings)")
@@ -405,7 +405,7 @@ def test_cli_subprocess_exit_code_2_without_traceback(tmp_path, command):
 # ---- priors: and uncertainty: (the posterior's inputs) -----------------------------------------
 
 PARAMETER_KEYS = ["a_deg", "e", "lambda", "K_A", "K_B", "f_A", "f_B", "V_A", "V_B", "dir_A_deg",
-                  "dir_B_deg", "omega_A", "omega_B"]  # fmt: skip
+                  "dir_B_deg", "omega_A", "omega_B"]
 GOOD_SD = [0.1, 1, 2.5, 1e-6, 300]
 BAD_SD = [0, -1, "1", None, True]
 # YAML's .nan and .inf are numbers to a JSON Schema, which has no way to refuse them (JSON
@@ -419,7 +419,7 @@ def prior_sections(draw) -> tuple[dict, bool, dict, bool]:
     good = True
     priors: dict = {}
     for name in draw(st.lists(st.sampled_from([*PARAMETER_KEYS, "notes", "speed", "V_a"]),
-                              max_size=5, unique=True)):  # fmt: skip
+                              max_size=5, unique=True)):
         if name == "notes":
             priors[name] = draw(st.sampled_from(["staged test: driven straight", ""]))
             continue
@@ -429,7 +429,7 @@ def prior_sections(draw) -> tuple[dict, bool, dict, bool]:
             priors[name] = "uniform"
         elif form == "normal":
             priors[name] = {"normal": [draw(st.sampled_from([0, -1.5, 13.9, 0.8])),
-                                       draw(st.sampled_from(GOOD_SD))]}  # fmt: skip
+                                       draw(st.sampled_from(GOOD_SD))]}
             if draw(st.booleans()):
                 priors[name]["notes"] = "why this prior"
         elif form == "bad sd":
@@ -439,12 +439,12 @@ def prior_sections(draw) -> tuple[dict, bool, dict, bool]:
         else:
             priors[name] = draw(st.sampled_from(["normal", "Uniform", {"normal": 3},
                                                  {"normal": [1]}, {"normal": [1, 2, 3]},
-                                                 {"beta": [1, 2]}, None, 5, []]))  # fmt: skip
+                                                 {"beta": [1, 2]}, None, 5, []]))
             good = False
     priors_good, good = good, True
     uncertainty: dict = {}
     for key in draw(st.lists(st.sampled_from(["position_sd_m", "yaw_sd_deg", "notes", "sd"]),
-                             max_size=3, unique=True)):  # fmt: skip
+                             max_size=3, unique=True)):
         if key == "notes":
             uncertainty[key] = "half the admissible errors"
         elif key == "sd":

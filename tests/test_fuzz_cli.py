@@ -60,7 +60,7 @@ def sub_parsers() -> dict[str, argparse.ArgumentParser]:
     parser = build_parser()
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     return {name: p for name, p in sub.choices.items() if name in COMMANDS
-            and name not in NOT_FUZZED}  # fmt: skip
+            and name not in NOT_FUZZED}
 
 
 PARSERS = sub_parsers()
@@ -96,7 +96,7 @@ def inputs(tmp_path_factory) -> dict[str, Path]:
     cheap["settings"] = {"dt_s": 0.005, "max_time_s": 5.0}  # [s] short run-outs: a fast fuzz
     paths = {"scenario": folder / "fuzz-cheap.yaml", "empty": folder / "fuzz-empty.yaml",
              "binary": folder / "fuzz-binary.yaml", "folder": folder,
-             "missing": folder / "fuzz-missing.yaml"}  # fmt: skip
+             "missing": folder / "fuzz-missing.yaml"}
     paths["scenario"].write_text(yaml.safe_dump(cheap), encoding="utf-8")
     paths["empty"].write_text("")
     paths["binary"].write_bytes(b"\xff\xfe\x00junk")
@@ -104,9 +104,9 @@ def inputs(tmp_path_factory) -> dict[str, Path]:
     with silenced():
         assert main(["identify", str(paths["scenario"]), "--samples", "16", "--starts", "1",
                      "--max-evaluations", "5", "--workers", "1", "--quiet", "--out",
-                     str(out / "identify")]) == 0  # fmt: skip
+                     str(out / "identify")]) == 0
         assert main(["replay", str(paths["scenario"]), "--engine", "batch", "--out",
-                     str(out / "replay")]) == 0  # fmt: skip
+                     str(out / "replay")]) == 0
     paths["result"] = out / "identify" / "result.json"
     paths["replay"] = out / "replay" / "replay.json"
     return paths
@@ -135,10 +135,10 @@ JSON_TEXTS = ["", "null", "[]", "{}", "42", '"text"', "{", '{"parameters": ', "[
               '{"parameters": {"V_A": ' + "1" * 5000 + "}}", '{"a": NaN}', "\ufeff{}",
               '{"parameters": {"V_A": Infinity}}', '{"schema": 7}', '{"schema": "crashrecon"}',
               '{"kind": "posterior", "schema": "crashrecon/posterior/1",'
-              ' "parameters": {}}']  # fmt: skip
+              ' "parameters": {}}']
 SCHEMA_TAGS = ["crashrecon/result/1", "crashrecon/result/2", "crashrecon/replay/1",
                "crashrecon/posterior/1", "crashrecon/calibration/1", "crashrecon/x/y", "", None,
-               7, ["crashrecon/result/1"]]  # fmt: skip
+               7, ["crashrecon/result/1"]]
 
 
 @st.composite
@@ -163,7 +163,7 @@ def result_texts(draw, base: dict) -> bytes:
                 parent[last] = draw(values)
             else:
                 parent[last] = draw(st.sampled_from([math.nan, math.inf, -math.inf, 1e308,
-                                                     -0.0, 10**400]))  # fmt: skip
+                                                     -0.0, 10**400]))
     text = json.dumps(record, allow_nan=True, default=str)
     if how == "text":
         at = draw(st.integers(min_value=0, max_value=len(text)))
@@ -177,13 +177,13 @@ def result_texts(draw, base: dict) -> bytes:
 
 INVALID_INTS = ["0", "-1", "-16", "3", "x", "1.5", "", "1e3", "9" * 25, "nan", "0x10", " 2"]
 SMALL_INTS = {"samples": ["16", "32", "2"], "starts": ["1", "0", "2"], "seed": ["0", "7", "12345"],
-              "max_evaluations": ["5", "1"], "workers": ["1", "1", "1", "2"]}  # fmt: skip
+              "max_evaluations": ["5", "1"], "workers": ["1", "1", "1", "2"]}
 FLOATS = ["1000", "1.5", "0", "-5", "nan", "inf", "-inf", "1e308", "x", "", " 12 ", "1e-300"]
 WORDS = ["--", "-", "--bogus", "-x", "extra", "--out", "--help", "--version", "é", "--=", "-1"]
 SET_VALUES = ["V_A=12", "V_A=1e3", "V_A=nan", "V_A=", "V_A", "=3", "speed=3", "e=0.2", "a_deg=-5",
-              "omega_B=1e308", "lambda=-1", "f_A=inf", " V_B = 7 "]  # fmt: skip
+              "omega_B=1e308", "lambda=-1", "f_A=inf", " V_B = 7 "]
 VALUE_LISTS = ["10", "-50,-30,10", "10,,20", "x", "", "1e9", "nan", "-500", "0", "5" * 40,
-               "10,10", "+10, -10"]  # fmt: skip
+               "10,10", "+10, -10"]
 
 
 def option_values(draw, action: argparse.Action, files: dict[str, str]) -> list[str]:
@@ -192,7 +192,7 @@ def option_values(draw, action: argparse.Action, files: dict[str, str]) -> list[
     if action.choices:
         pool = [str(c) for c in action.choices]
         return [draw(st.sampled_from(pool) if draw(st.integers(0, 4)) else st.sampled_from(
-            ["", "bogus", pool[0].upper(), pool[0] + " "]))]  # fmt: skip
+            ["", "bogus", pool[0].upper(), pool[0] + " "]))]
     if takes_result_file(action):
         return [files["result"]]
     if dest == "out":
@@ -200,7 +200,7 @@ def option_values(draw, action: argparse.Action, files: dict[str, str]) -> list[
     if action.type is int:
         good = SMALL_INTS.get(dest, ["1", "2", "4", "8", "16"])
         return [draw(st.sampled_from(good) if draw(st.booleans()) else st.sampled_from(
-            INVALID_INTS))]  # fmt: skip
+            INVALID_INTS))]
     if action.type is float:
         return [draw(st.sampled_from(FLOATS))]
     if dest == "assignments":
@@ -221,7 +221,7 @@ def positional_values(draw, action: argparse.Action, files: dict[str, str]) -> l
         count = draw(st.integers(min_value=0 if action.nargs == "*" else 1, max_value=3))
     return [files[draw(st.sampled_from(["scenario", "scenario", "scenario", "empty", "binary",
                                         "missing", "folder", "mutated"]))]
-            for _ in range(count)]  # fmt: skip
+            for _ in range(count)]
 
 
 @st.composite
@@ -260,7 +260,7 @@ def argument_vectors(draw, name: str, files: dict[str, str]) -> list[str]:
 # ---- the output folders -----------------------------------------------------------------------
 
 OUT_KINDS = ["fresh", "fresh", "fresh", "nested", "existing", "file", "under file", "stale lock",
-             "held"]  # fmt: skip
+             "held"]
 
 
 def prepare_out(kind: str, folder: Path) -> Path:
@@ -278,13 +278,13 @@ def prepare_out(kind: str, folder: Path) -> Path:
     elif kind == "stale lock":
         out.mkdir()
         (out / LOCK_NAME).write_text('{"pid": 999999999, "command": "identify", '
-                                     '"started": "2020-01-01T00:00:00+0000"}\n')  # fmt: skip
+                                     '"started": "2020-01-01T00:00:00+0000"}\n')
     return out
 
 
 def files_of(folder: Path) -> dict[str, bytes]:
     return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
-            if p.is_file()}  # fmt: skip
+            if p.is_file()}
 
 
 def run_cli(argv: list[str]) -> tuple[int, str, str]:
@@ -299,7 +299,7 @@ def run_cli(argv: list[str]) -> tuple[int, str, str]:
 
 
 def assert_clean_ending(argv: list[str], code: int, stdout: str, stderr: str, folder: Path,
-                        before: dict[str, bytes]) -> None:  # fmt: skip
+                        before: dict[str, bytes]) -> None:
     shown = f"crashrecon {' '.join(argv)}\n{stderr[-2000:]}"
     assert "Traceback" not in stdout + stderr, shown
     assert code in (0, 1, 2), shown
@@ -325,7 +325,7 @@ def assert_clean_ending(argv: list[str], code: int, stdout: str, stderr: str, fo
 
 # (ci, long) examples per command; a command not listed (a new one) gets (15, 200)
 ARGV_EXAMPLES = {"check": (25, 300), "massprops": (25, 300), "momentum": (25, 300),
-                 "replay": (20, 250), "identify": (10, 120), "sensitivity": (10, 120)}  # fmt: skip
+                 "replay": (20, 250), "identify": (10, 120), "sensitivity": (10, 120)}
 RESULT_EXAMPLES = {"replay": (25, 250), "sensitivity": (15, 150)}
 
 
@@ -365,7 +365,7 @@ def test_every_result_file_is_read_or_refused_cleanly(name, inputs, tmp_path_fac
     scenario = str(inputs["scenario"])
     good = {"replay": [scenario, "--engine", "batch"],
             "sensitivity": [scenario, "--param", "cg_x", "--vehicle", "A", "--values", "10",
-                            "--engine", "batch", "--quiet"]}  # fmt: skip
+                            "--engine", "batch", "--quiet"]}
 
     @fuzz_settings(*RESULT_EXAMPLES.get(name, (15, 150)))
     @given(st.data())
@@ -401,19 +401,19 @@ FOUND = [
 
 
 @pytest.mark.parametrize("argv, message", FOUND, ids=lambda v: " ".join(v) if isinstance(v, list)
-                         else None)  # fmt: skip
+                         else None)
 def test_found_by_the_fuzz(argv, message):
     code, stdout, stderr = run_cli(argv)
     assert code == 2 and message in stderr and "Traceback" not in stderr
 
 
 @pytest.mark.parametrize("text", ["[" * 50_000, '{"parameters": {"V_A": ' + "1" * 5000 + "}}"],
-                         ids=["deep", "huge-int"])  # fmt: skip
+                         ids=["deep", "huge-int"])
 def test_found_by_the_fuzz_result_files(tmp_path, text):
     """Deep nesting (RecursionError) and a 5000-digit integer (ValueError) once escaped."""
     given = tmp_path / "input-result.json"
     given.write_text(text)
     code, stdout, stderr = run_cli(["replay", str(TWIN), "--from", str(given), "--out",
-                                    str(tmp_path / "out")])  # fmt: skip
+                                    str(tmp_path / "out")])
     assert code == 2 and stderr.startswith(f"error: {given}: not a usable JSON result file")
     assert not (tmp_path / "out").exists()

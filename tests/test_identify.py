@@ -28,7 +28,7 @@ TRUTH = {
     "a_deg": 6.0, "e": 0.18, "lambda": 0.42, "K_A": 0.0, "K_B": 0.0, "f_A": 0.78, "f_B": 0.84,
     "V_A": 12.5, "V_B": 6.4, "dir_A_deg": 2.0, "dir_B_deg": -93.0, "omega_A": 0.10,
     "omega_B": -0.20,
-}  # fmt: skip
+}
 
 
 def twin_scenario(truth: dict[str, float], bounds: dict[str, tuple[float, float]]):
@@ -36,7 +36,7 @@ def twin_scenario(truth: dict[str, float], bounds: dict[str, tuple[float, float]
     base = load_scenario(TWIN)
     case = simulate_case(base, truth, engine="pymunk")
     rest = {s: Pose(case.rest[s]["x"], case.rest[s]["y"], math.radians(case.rest[s]["yaw_deg"]))
-            for s in "AB"}  # fmt: skip
+            for s in "AB"}
     return dataclasses.replace(base, measured_rest=rest, bounds=bounds)
 
 
@@ -50,7 +50,7 @@ def paper_protocol_bounds(truth: dict[str, float]) -> dict[str, tuple[float, flo
         "V_A": (0.8 * nominal_a, 1.2 * nominal_a), "V_B": (0.8 * nominal_b, 1.2 * nominal_b),
         "dir_A_deg": (-6.0, 14.0), "dir_B_deg": (-101.0, -81.0),
         "omega_A": (-0.3, 0.4), "omega_B": (-0.5, 0.2),
-    }  # fmt: skip
+    }
 
 
 # ---- steps ------------------------------------------------------------------------------------
@@ -178,7 +178,7 @@ def test_result_does_not_depend_on_the_number_of_workers():
     scenario = twin_scenario(TRUTH, paper_protocol_bounds(TRUTH))
     runs = [identify(scenario, options=IdentifyOptions(samples=256, seed=5, starts=2, workers=w,
                                                        max_evaluations=80))
-            for w in (1, 2)]  # fmt: skip
+            for w in (1, 2)]
     one, two = runs
     assert np.array_equal(one.best_row, two.best_row)
     assert one.best_cost == two.best_cost
@@ -195,7 +195,7 @@ def test_lockstep_refinement_gives_each_start_its_own_sequential_answer():
     together = refine_lockstep(scenario, space, starts, max_evaluations=40)
     for a, b in zip(alone, together, strict=True):
         assert (a.nfev, a.nit, a.message, a.evidence.count) == (b.nfev, b.nit, b.message,
-                                                                b.evidence.count)  # fmt: skip
+                                                                b.evidence.count)
         assert a.cost == b.cost and np.array_equal(a.row, b.row)  # bit for bit
 
 
@@ -210,7 +210,7 @@ def test_lockstep_stops_every_search_and_hands_on_a_failed_evaluation():
         return calls[0] > 10
 
     stopped = refine_lockstep(scenario, space, [(rows[0], 1e9), (rows[1], 1e9)],
-                              max_evaluations=500, should_stop=stop_after_ten)  # fmt: skip
+                              max_evaluations=500, should_stop=stop_after_ten)
     assert all(r.stopped and r.nfev < 500 for r in stopped)
 
     def broken(batch):
@@ -218,4 +218,4 @@ def test_lockstep_stops_every_search_and_hands_on_a_failed_evaluation():
 
     with pytest.raises(RuntimeError, match="engine failed"):
         run_lockstep([lambda objective: objective(rows[0]), lambda objective: objective(rows[1])],
-                     broken)  # fmt: skip
+                     broken)

@@ -113,7 +113,7 @@ def test_angular_momentum_about_o_is_conserved(cases, results):
         + cases[f"inertia_{s}"] * (np.abs(cases[f"omega_{s}"])
                                    + np.abs(getattr(results, f"omega_{s}")))
         for s in ("a", "b")
-    )  # fmt: skip
+    )
     assert np.all(np.abs(after - before) <= 1e-9 * scale)
 
 
@@ -137,7 +137,7 @@ def test_impulse_has_the_stated_direction(cases, results):
     g_t = np.sum(before * t, axis=-1)
     expected_t = results.impulse_normal * cases["impulse_ratio"] * np.sign(g_t)
     np.testing.assert_allclose(np.sum(p * t, axis=-1), expected_t, rtol=1e-12,
-                               atol=1e-12 * np.abs(results.impulse_normal).max())  # fmt: skip
+                               atol=1e-12 * np.abs(results.impulse_normal).max())
 
 
 def test_energy_lost_equals_impulse_times_mean_relative_velocity(cases, results):
@@ -156,9 +156,9 @@ def test_energies_are_the_kinetic_energies_of_both_bodies(cases, results):
         return 0.5 * mass * np.sum(v * v, axis=-1) + 0.5 * inertia * omega**2
 
     before = energy(cases["mass_a"], cases["inertia_a"], cases["v_a"], cases["omega_a"]) + energy(
-        cases["mass_b"], cases["inertia_b"], cases["v_b"], cases["omega_b"])  # fmt: skip
+        cases["mass_b"], cases["inertia_b"], cases["v_b"], cases["omega_b"])
     after = energy(cases["mass_a"], cases["inertia_a"], results.v_a, results.omega_a) + energy(
-        cases["mass_b"], cases["inertia_b"], results.v_b, results.omega_b)  # fmt: skip
+        cases["mass_b"], cases["inertia_b"], results.v_b, results.omega_b)
     np.testing.assert_allclose(results.energy_before, before, rtol=1e-12)
     np.testing.assert_allclose(results.energy_after, after, rtol=1e-12)
 
@@ -249,7 +249,7 @@ def test_equals_paper_a10_to_a13_when_a_is_zero(cases):
         xa=xa, ya=ya, xb=xb, yb=yb, va=va, ua=ua, wa=wa, vb=vb, ub=ub, wb=wb,
         ma=case["mass_a"], mb=case["mass_b"], ka=np.sqrt(case["inertia_a"] / case["mass_a"]),
         kb=np.sqrt(case["inertia_b"] / case["mass_b"]), e=case["restitution"], lam=lam_paper,
-    )  # fmt: skip
+    )
     speed = np.abs(va) + np.abs(ua) + np.abs(vb) + np.abs(ub) + np.abs(i_x) / 800.0
 
     def close(actual, expected, scale):
@@ -274,14 +274,14 @@ def test_rotating_the_whole_scene_rotates_the_result(cases, results):
         return np.stack([c * p[:, 0] - s * p[:, 1], s * p[:, 0] + c * p[:, 1]], axis=-1)
 
     rotated = dict(cases, angle=cases["angle"] + phi,
-                   **{k: turn(cases[k]) for k in ("r_a", "r_b", "v_a", "v_b")})  # fmt: skip
+                   **{k: turn(cases[k]) for k in ("r_a", "r_b", "v_a", "v_b")})
     turned = collide(**rotated)
     np.testing.assert_allclose(turned.v_a, turn(results.v_a), atol=1e-9 * 25)
     np.testing.assert_allclose(turned.v_b, turn(results.v_b), atol=1e-9 * 25)
     np.testing.assert_allclose(turned.omega_a, results.omega_a, atol=1e-9 * 25)
     np.testing.assert_allclose(turned.omega_b, results.omega_b, atol=1e-9 * 25)
     np.testing.assert_allclose(turned.energy_lost, results.energy_lost,
-                               atol=1e-9 * results.energy_before.max())  # fmt: skip
+                               atol=1e-9 * results.energy_before.max())
 
 
 def test_one_case_as_floats_equals_its_row_in_a_batch(cases, results):
@@ -303,13 +303,13 @@ def central(*, v_a, v_b, mass_a, mass_b, e, lam=0.0, inertia_a=1500.0, inertia_b
         v_a=np.asarray(v_a, float), v_b=np.asarray(v_b, float), omega_a=0.0, omega_b=0.0,
         mass_a=mass_a, mass_b=mass_b, inertia_a=inertia_a, inertia_b=inertia_b,
         angle=0.0, restitution=e, impulse_ratio=lam,
-    )  # fmt: skip
+    )
 
 
 def test_head_on_equal_masses_elastic_swap_velocities():
     # lambda = 0.5, but nothing slides at O: no tangential impulse either
     result = central(v_a=[10.0, 0.0], v_b=[-4.0, 0.0], mass_a=1200.0, mass_b=1200.0, e=1.0,
-                     lam=0.5)  # fmt: skip
+                     lam=0.5)
     np.testing.assert_allclose(result.v_a, [-4.0, 0.0], atol=1e-12)
     np.testing.assert_allclose(result.v_b, [10.0, 0.0], atol=1e-12)
     assert result.omega_a == 0.0 and result.omega_b == 0.0
@@ -338,7 +338,7 @@ def test_eccentric_impulse_gives_the_lever_arm_yaw_rate():
         v_a=np.array([6.0, 0.0]), v_b=np.array([0.0, 0.0]), omega_a=0.0, omega_b=0.0,
         mass_a=1000.0, mass_b=1000.0, inertia_a=1000.0, inertia_b=1000.0,
         angle=0.0, restitution=0.5, impulse_ratio=0.4,  # nothing slides: lambda is idle
-    )  # fmt: skip
+    )
     assert result.impulse_normal == pytest.approx(3000.0, rel=1e-12)
     np.testing.assert_allclose(result.impulse_on_b, [3000.0, 0.0], atol=1e-9)
     np.testing.assert_allclose(result.v_b, [3.0, 0.0], atol=1e-12)
@@ -360,7 +360,7 @@ def test_friction_impulse_opposes_sliding_and_spins_both_cars(side_speed, sign):
         v_a=np.array([10.0, side_speed]), v_b=np.array([0.0, 0.0]), omega_a=0.0, omega_b=0.0,
         mass_a=1000.0, mass_b=1000.0, inertia_a=1500.0, inertia_b=1200.0,
         angle=0.0, restitution=0.2, impulse_ratio=0.3,
-    )  # fmt: skip
+    )
     np.testing.assert_allclose(result.impulse_on_b, [6000.0, sign * 1800.0], rtol=1e-12)
     np.testing.assert_allclose(result.v_b, [6.0, sign * 1.8], rtol=1e-12)
     np.testing.assert_allclose(result.v_a, [4.0, side_speed - sign * 1.8], rtol=1e-12)

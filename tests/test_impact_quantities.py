@@ -39,13 +39,13 @@ def parameters(**values: float) -> dict[str, float]:
     """A full parameter set: straight central impact defaults, overridden by ``values``."""
     base = {"a_deg": 0.0, "e": 0.0, "lambda": 0.0, "K_A": 0.0, "K_B": 0.0, "f_A": 0.8,
             "f_B": 0.8, "V_A": 10.0, "V_B": 8.0, "dir_A_deg": 0.0, "dir_B_deg": 180.0,
-            "omega_A": 0.0, "omega_B": 0.0}  # fmt: skip
+            "omega_A": 0.0, "omega_B": 0.0}
     base.update(values)
     return base
 
 
 def posed(scenario: Scenario, a: tuple[float, float, float], b: tuple[float, float, float],
-          ) -> Scenario:  # fmt: skip
+          ) -> Scenario:
     """The scenario with O at the origin and these (x [m], y [m], yaw [deg]) poses at impact."""
     return replace(scenario, impact_point=(0.0, 0.0), at_impact={
         "A": Pose(a[0], a[1], math.radians(a[2])), "B": Pose(b[0], b[1], math.radians(b[2]))})
@@ -127,7 +127,7 @@ def random_rows(scenario: Scenario, rng: np.random.Generator, n: int) -> np.ndar
     ranges = {"a_deg": (-180, 180), "e": (0, 1), "lambda": (0, 1), "K_A": (1e5, 2e6),
               "K_B": (1e5, 2e6), "f_A": (0.7, 0.9), "f_B": (0.7, 0.9), "V_A": (0, 30),
               "V_B": (0, 30), "dir_A_deg": (-180, 180), "dir_B_deg": (-180, 180),
-              "omega_A": (-2, 2), "omega_B": (-2, 2)}  # fmt: skip
+              "omega_A": (-2, 2), "omega_B": (-2, 2)}
     return np.stack([rng.uniform(*ranges[name], n) for name in PARAMETER_NAMES], axis=-1)
 
 
@@ -208,7 +208,7 @@ def test_terminal_table_shows_ees_with_crush_data_and_says_so_without(twin):
 
     row = named_to_row(parameters(K_A=8e5, K_B=5e5, V_A=12.0, V_B=6.0))
     scenario = posed(replace(twin, crush={"A": 0.25, "B": 0.15}), (-1.8, 0.0, 0.0),
-                     (1.7, 0.0, 180.0))  # fmt: skip
+                     (1.7, 0.0, 180.0))
     with_crush = quantities_record(quantities_of(scenario, row)[0])
     lines = impact_table(with_crush).splitlines()
     assert lines[1].split()[-1] == f"{with_crush['A']['ees_kmh']:.1f}"  # A's EES column

@@ -36,7 +36,7 @@ TWIN = Path(__file__).resolve().parent / "data" / "twin.yaml"
 # test_posterior's straight T-bone-like case of twin.yaml, and its "measurement" errors
 TRUTH = {"a_deg": 4.0, "e": 0.2, "lambda": 0.4, "K_A": 0.0, "K_B": 0.0, "f_A": 0.8, "f_B": 0.8,
          "V_A": 12.0, "V_B": 7.0, "dir_A_deg": 0.0, "dir_B_deg": -90.0, "omega_A": 0.0,
-         "omega_B": 0.0}  # fmt: skip
+         "omega_B": 0.0}
 NOISE = {"A": (0.3, -0.2, 5.0), "B": (-0.25, 0.3, -4.0)}  # [m, m, deg]
 SPEEDS = {"V_A": (10.5, 13.5), "V_B": (5.0, 9.0)}
 
@@ -56,7 +56,7 @@ BOX = {"V_A": (5.0, 15.0), "V_B": (0.0, 20.0), "a_deg": (-30.0, 30.0)}
 PEAK = {"V_A": 14.0, "V_B": 8.0, "a_deg": -5.0}
 SD = {"V_A": 1.0, "V_B": 0.8, "a_deg": 4.0}
 REQUIRED = ("sampler", "khat", "ess_min", "r_hat_max", "evaluations", "converged",
-            "log_evidence", "log_evidence_error")  # fmt: skip
+            "log_evidence", "log_evidence_error")
 
 
 def gaussian_box():
@@ -93,7 +93,7 @@ def closed_log_z() -> float:
 
 
 SMALL = ImportanceOptions(repeats=2, start_points=256, round_size=400, max_rounds=20,
-                          target_ess=1000.0, draws=4000)  # fmt: skip
+                          target_ess=1000.0, draws=4000)
 
 
 @pytest.fixture(scope="module")
@@ -120,7 +120,7 @@ def test_the_gaussian_box_posterior_and_evidence_match_the_closed_form(box_poste
         errors = d["mc_error"][name]
         assert abs(summary["median"] - exact.median()) < 4 * errors["median"] + 0.01 * SD[name]
         for end, level, error in zip(summary["interval_90"], (0.05, 0.95), errors["interval_90"],
-                                     strict=True):  # fmt: skip
+                                     strict=True):
             # the kept draws are a resample: their quantiles add a resampling error of about
             # the same size as the estimate's own
             assert abs(end - exact.ppf(level)) < 4 * math.sqrt(2) * error + 0.01 * SD[name], name
@@ -173,7 +173,7 @@ def test_a_posterior_that_cannot_converge_says_why_and_hands_over(monkeypatch):
     def fake_nested(scenario, options, **kwargs):
         p = Posterior(options=options, space=posterior.space, prior=posterior.prior,
                       uncertainty=None, chain=None, convergence=None, start=None,
-                      evaluations=1000, wall_s=0.0, partial=False)  # fmt: skip
+                      evaluations=1000, wall_s=0.0, partial=False)
         p.sampler_record = {"sampler": "dynesty (stub)", "evaluations": 1000, "converged": True}
         return p
 
@@ -188,7 +188,7 @@ def test_a_posterior_that_cannot_converge_says_why_and_hands_over(monkeypatch):
 
 def test_the_same_seed_gives_the_same_draws_whatever_the_workers():
     small = ImportanceOptions(repeats=2, start_points=128, round_size=120, max_rounds=3,
-                              draws=500, handover=False)  # fmt: skip
+                              draws=500, handover=False)
     scenario = speeds_only()
     one = sample_importance(scenario, small)
     two = sample_importance(scenario, dataclasses.replace(small, workers=2))
@@ -226,7 +226,7 @@ def test_posterior_command_with_the_importance_sampler(tmp_path, capsys):
     (("--sampler", "importance", "--live-points", "12"), "--live-points: an option of "
      "--sampler nested"),
     (("--sampler", "importance", "--repeats", "0"), "--repeats 0: must be at least 1"),
-])  # fmt: skip
+])
 def test_bad_importance_options_exit_2_with_a_message(tmp_path, capsys, argv, message):
     code = main(["posterior", str(TWIN), "--out", str(tmp_path / "out"), *argv])
     stderr = capsys.readouterr().err
@@ -238,7 +238,7 @@ def test_a_calibration_twin_with_the_importance_sampler():
     from crashrecon.identify.search.driver import IdentifyOptions
 
     small = ImportanceOptions(repeats=2, start_points=128, round_size=120, max_rounds=2,
-                              draws=500, handover=False)  # fmt: skip
+                              draws=500, handover=False)
     twin = run_twin(speeds_only(), 0, 0, small,
                     IdentifyOptions(samples=16, starts=1, max_evaluations=10, workers=1))
     assert twin is not None and set(twin["covered"]) == {"V_A", "V_B"}

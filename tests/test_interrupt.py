@@ -17,7 +17,7 @@ def test_first_signal_sets_the_flag_second_aborts_and_handlers_are_restored(sig,
         os.kill(os.getpid(), sig)
         assert stop() and stop.signal_name == sig.name
         assert f"{sig.name}: stopping; writing the best result so far (send it again to " \
-            "abort)" in capsys.readouterr().err  # fmt: skip
+            "abort)" in capsys.readouterr().err
         with pytest.raises(KeyboardInterrupt):
             os.kill(os.getpid(), sig)
     assert {s: signal.getsignal(s) for s in before} == before

@@ -29,7 +29,7 @@ from twins import TWIN, TWIN_CASES, replay_twin
 def problem(scenario: Scenario, side: str) -> RunoutProblem:
     friction = scenario.bounds[f"f_{side}"][0]
     return RunoutProblem(scenario.vehicles[side].with_friction(friction), scenario.at_impact[side],
-                         scenario.measured_rest[side], side)  # fmt: skip
+                         scenario.measured_rest[side], side)
 
 
 def truth(record: CaseRecord, side: str) -> np.ndarray:
@@ -41,7 +41,7 @@ def truth(record: CaseRecord, side: str) -> np.ndarray:
 def twins(tmp_path_factory) -> dict[str, tuple[Scenario, CaseRecord]]:
     folder = tmp_path_factory.mktemp("twins")
     return {k: replay_twin(folder, case, f"twin{i}.yaml")
-            for i, (k, case) in enumerate(TWIN_CASES.items())}  # fmt: skip
+            for i, (k, case) in enumerate(TWIN_CASES.items())}
 
 
 @pytest.mark.parametrize("name", list(TWIN_CASES))
@@ -52,7 +52,7 @@ def test_inverse_reproduces_the_replayed_post_impact_velocities(twins, name):
         assert result.reachable, result.message
         expected = truth(record, side)
         gaps = [np.linalg.norm(np.array([*s.velocity, s.yaw_rate]) - expected)
-                / np.linalg.norm(expected) for s in result.solutions]  # fmt: skip
+                / np.linalg.norm(expected) for s in result.solutions]
         assert min(gaps) <= 1e-6, (side, gaps)
         for s in result.solutions:  # every solution returned reaches the pose
             assert s.at_rest and s.position_error <= POSITION_TOLERANCE

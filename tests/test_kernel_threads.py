@@ -38,12 +38,12 @@ def fleet(make_vehicle, count: int, seed: int = 5) -> tuple[BatchSetups, BatchSt
     for _ in range(count):
         blocked = tuple(w for w in WHEELS if rng.random() < 0.5)
         vehicle = make_vehicle(blocked=blocked, friction=rng.uniform(0.5, 1.0),
-                               steer=(rng.uniform(-0.3, 0.3),) * 2)  # fmt: skip
+                               steer=(rng.uniform(-0.3, 0.3),) * 2)
         setups.append(TyreSetup.from_vehicle(vehicle))
     speed, heading = rng.uniform(2.0, 9.0, count), rng.uniform(-math.pi, math.pi, count)
     starts = BatchStarts(rng.uniform(-3, 3, count), rng.uniform(-3, 3, count),
                          rng.uniform(-math.pi, math.pi, count), speed * np.cos(heading),
-                         speed * np.sin(heading), rng.uniform(-3, 3, count))  # fmt: skip
+                         speed * np.sin(heading), rng.uniform(-3, 3, count))
     return BatchSetups.stack(setups), starts
 
 
@@ -58,7 +58,7 @@ def test_one_and_two_threads_give_the_same_bits(make_vehicle, integrator, count)
     setups, starts = fleet(make_vehicle, count)
     settings = replace(SETTINGS, integrator=integrator)
     same(run_out_batch(setups, starts, settings, threads=1),
-         run_out_batch(setups, starts, settings, threads=2))  # fmt: skip
+         run_out_batch(setups, starts, settings, threads=2))
 
 
 def test_alternate_builds_the_arrays_of_stack(make_vehicle):
@@ -66,9 +66,9 @@ def test_alternate_builds_the_arrays_of_stack(make_vehicle):
     b = make_vehicle(blocked=("RL", "RR"), cg_offset=(-0.2, 0.03), steer=(0.0, 0.0))
     frictions = np.array([[0.55, 0.6], [0.7, 0.81], [0.93, 0.4]])  # (rows, sides)
     stacked = BatchSetups.stack([TyreSetup.from_vehicle(v.with_friction(f)) for row in frictions
-                                 for v, f in zip((a, b), row, strict=True)])  # fmt: skip
+                                 for v, f in zip((a, b), row, strict=True)])
     alternated = BatchSetups.alternate([TyreSetup.from_vehicle(a), TyreSetup.from_vehicle(b)],
-                                       frictions)  # fmt: skip
+                                       frictions)
     for name in BatchSetups.__dataclass_fields__:
         np.testing.assert_array_equal(getattr(alternated, name), getattr(stacked, name))
         assert getattr(alternated, name).flags.c_contiguous
@@ -99,9 +99,9 @@ def test_forked_workers_finish_after_the_parent_ran_the_threaded_kernel(make_veh
     parts = [np.arange(0, 24), np.arange(24, 48)]
     tasks = [(setups.take(p), BatchStarts(*(getattr(starts, f)[p] for f in
                                             ("x", "y", "yaw", "vx", "vy", "omega"))))
-             for p in parts]  # fmt: skip
+             for p in parts]
     results = run_ordered(_run_chunk, tasks, workers=2, should_stop=lambda: False,
-                          on_result=lambda i, r: None)  # fmt: skip
+                          on_result=lambda i, r: None)
     for p, result in zip(parts, results, strict=True):
         np.testing.assert_array_equal(result.x, whole.x[p])
         np.testing.assert_array_equal(result.yaw, whole.yaw[p])

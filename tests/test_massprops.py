@@ -122,7 +122,7 @@ def test_builder_front_crush_moves_cg_backwards():
     crashed = crashed_mass_properties(
         intact(cg=(0.1, 0.02)), length=LENGTH, width=WIDTH, crush=CRUSH,
         deformed_mass=500.0, deformed_shift=0.3,
-    )  # fmt: skip
+    )
     assert crashed.cg_offset[0] == pytest.approx(0.1 - 500.0 * 0.3 / MASS)
     assert crashed.cg_offset[1] == pytest.approx(0.02)
 
@@ -131,7 +131,7 @@ def test_builder_rear_crush_moves_cg_forwards():
     crashed = crashed_mass_properties(
         intact(), length=LENGTH, width=WIDTH, crush=CRUSH, crushed_end="rear",
         deformed_mass=500.0, deformed_shift=0.3,
-    )  # fmt: skip
+    )
     assert crashed.cg_offset == pytest.approx((500.0 * 0.3 / MASS, 0.0))
     assert crashed.yaw_inertia == pytest.approx(box_yaw_inertia(MASS, LENGTH - CRUSH, WIDTH))
 
@@ -141,7 +141,7 @@ def test_builder_side_crush_moves_cg_away_from_struck_side(end, sign):
     crashed = crashed_mass_properties(
         intact(), length=LENGTH, width=WIDTH, crush=0.3, crushed_end=end,
         deformed_mass=300.0, deformed_shift=0.2,
-    )  # fmt: skip
+    )
     assert crashed.cg_offset == pytest.approx((0.0, sign * 300.0 * 0.2 / MASS))
     # side crush narrows the box
     assert crashed.yaw_inertia == pytest.approx(box_yaw_inertia(MASS, LENGTH, WIDTH - 0.3))
@@ -160,7 +160,7 @@ def test_builder_adds_no_parallel_axis_term():
     shifted = crashed_mass_properties(
         intact(), length=LENGTH, width=WIDTH, crush=CRUSH, deformed_mass=500.0,
         deformed_shift=0.3,
-    )  # fmt: skip
+    )
     assert shifted.yaw_inertia == plain.yaw_inertia
 
 
@@ -223,7 +223,7 @@ def test_parallel_axis_rejects():
          r"deformed_shift = -0\.1 \[m\]: must be a non-negative"),
         (None, {"deformed_mass": 1600.0}, r"deformed_mass = 1600\.0 \[kg\]: must not exceed"),
     ],
-)  # fmt: skip
+)
 def test_builder_rejects(props, kwargs, match):
     options = {"length": LENGTH, "width": WIDTH, "crush": CRUSH, **kwargs}
     with pytest.raises(ValueError, match=match):
@@ -237,7 +237,7 @@ PAPER = ["massprops", "--mass", "1550", "--length", "4.489", "--width", "1.763"]
 
 def test_cli_json_with_crush_and_deformed_part(capsys):
     code = main([*PAPER, "--crush", "0.5", "--deformed-mass", "500", "--deformed-shift", "0.3",
-                 "--json"])  # fmt: skip
+                 "--json"])
     out = capsys.readouterr().out
     assert code == 0
     record = json.loads(out)
@@ -291,7 +291,7 @@ def test_cli_table(capsys):
         ([*PAPER, "--deformed-mass", "500"], "error: --deformed-mass needs --crush"),
         ([*PAPER, "--yaw-inertia", "-3"], "error: --yaw-inertia -3.0: must be a positive"),
     ],
-)  # fmt: skip
+)
 def test_cli_bad_values_exit_2_without_traceback(capsys, argv, message):
     code = main(argv)
     captured = capsys.readouterr()

@@ -70,13 +70,13 @@ CG = {"A": (-2.0, 0.0), "B": (0.8, 0.0)}  # [m] both on the x axis through O = (
 
 def central_impact(masses: dict[str, float], inertias: dict[str, float]) -> ImpactArrays:
     v = {s: [PRE[s][0] * math.cos(math.radians(PRE[s][1])),
-             PRE[s][0] * math.sin(math.radians(PRE[s][1]))] for s in SIDES}  # fmt: skip
+             PRE[s][0] * math.sin(math.radians(PRE[s][1]))] for s in SIDES}
     return collide(
         r_a=-np.array(CG["A"]), r_b=-np.array(CG["B"]),
         v_a=np.array(v["A"]), v_b=np.array(v["B"]), omega_a=0.0, omega_b=0.0,
         mass_a=masses["A"], mass_b=masses["B"], inertia_a=inertias["A"], inertia_b=inertias["B"],
         angle=0.0, restitution=0.2, impulse_ratio=0.0,
-    )  # fmt: skip
+    )
 
 
 def exact_document(*, yaw_b_deg: float | None = None) -> tuple[dict, ImpactArrays]:
@@ -130,20 +130,20 @@ def test_solve_momentum_inverts_the_impulse(angle_deg, restitution, ratio, omega
     directions = {"A": math.radians(10.0), "B": math.radians(-75.0)}
     speeds = {"A": 13.0, "B": 9.0}
     v = {s: np.array([speeds[s] * math.cos(directions[s]), speeds[s] * math.sin(directions[s])])
-         for s in SIDES}  # fmt: skip
+         for s in SIDES}
     impact = collide(
         r_a=np.array([1.9, -0.2]), r_b=np.array([-0.3, 1.1]), v_a=v["A"], v_b=v["B"],
         omega_a=omega[0], omega_b=omega[1], mass_a=masses["A"], mass_b=masses["B"],
         inertia_a=1900.0, inertia_b=1500.0, angle=math.radians(angle_deg),
         restitution=restitution, impulse_ratio=ratio,
-    )  # fmt: skip
+    )
     momentum = tuple(masses["A"] * impact.v_a + masses["B"] * impact.v_b)
     solved, cond = solve_momentum(masses, directions, momentum)
     assert solved["A"] == pytest.approx(speeds["A"], rel=1e-12)
     assert solved["B"] == pytest.approx(speeds["B"], rel=1e-12)
     assert cond == pytest.approx(condition_number(directions["A"], directions["B"]))
     u = np.array([[math.cos(directions["A"]), math.cos(directions["B"])],
-                  [math.sin(directions["A"]), math.sin(directions["B"])]])  # fmt: skip
+                  [math.sin(directions["A"]), math.sin(directions["B"])]])
     assert cond == pytest.approx(np.linalg.cond(u))
 
 
@@ -155,10 +155,10 @@ def test_implied_yaw_rate_inverts_the_impulse():
         r_a=r_a, r_b=r_b, v_a=v_a, v_b=v_b, omega_a=0.3, omega_b=-0.4, mass_a=1200.0,
         mass_b=950.0, inertia_a=1900.0, inertia_b=1500.0, angle=math.radians(20.0),
         restitution=0.3, impulse_ratio=0.5,
-    )  # fmt: skip
+    )
     assert abs(float(impact.omega_a) - 0.3) > 0.5  # the impulse does spin A
     cases = (("A", -r_a, v_a, impact.v_a, impact.omega_a, 1200.0, 1900.0, 0.3),
-             ("B", -r_b, v_b, impact.v_b, impact.omega_b, 950.0, 1500.0, -0.4))  # fmt: skip
+             ("B", -r_b, v_b, impact.v_b, impact.omega_b, 950.0, 1500.0, -0.4))
     for _side, lever, v1, v2, w2, mass, inertia, w1 in cases:
         got = implied_yaw_rate(mass, inertia, tuple(lever), tuple(v1), tuple(v2), float(w2))
         assert got == pytest.approx(w1, rel=1e-12)
@@ -174,7 +174,7 @@ def test_collinear_directions_raise_a_clear_error(tmp_path, yaw_b):
     scenario = write_scenario(tmp_path, doc, "collinear.yaml")
     with pytest.raises(MomentumError, match=r"collinear.yaml: the approach directions of A "
                        r"\(0\.0 deg\) and B \(.*\) are nearly collinear.*condition number "
-                       r"(inf|[0-9.e+]+) > 10\).*cannot be separated"):  # fmt: skip
+                       r"(inf|[0-9.e+]+) > 10\).*cannot be separated"):
         estimate_momentum(scenario)
 
 
@@ -220,7 +220,7 @@ def test_friction_range_widens_the_estimate_monotonically(tmp_path):
         estimate_momentum(write_scenario(tmp_path, with_friction(twin_document(), lo, hi),
                                          f"f{i}.yaml"))
         for i, (lo, hi) in enumerate(ranges)
-    ]  # fmt: skip
+    ]
     for field in ("speed", "post_speed"):
         for s in SIDES:
             intervals = [getattr(e, field)[s] for e in estimates]
@@ -249,7 +249,7 @@ def twin_vehicle(blocked):
 def straight(distance, direction_deg, yaw_deg, turn_deg=0.0) -> RunOut:
     return RunOut(start=(0.0, 0.0), end=(0.0, 0.0), distance=distance,
                   direction=math.radians(direction_deg), yaw_start=math.radians(yaw_deg),
-                  yaw_change=math.radians(turn_deg))  # fmt: skip
+                  yaw_change=math.radians(turn_deg))
 
 
 def test_locked_skid_works_mu_m_g_d():
@@ -330,7 +330,7 @@ def test_intact_cg_velocity_is_the_inverse_of_the_run_out_start(tmp_path):
         impulse_normal=zeros, impulse_on_b=np.zeros((1, 2)), v_a=np.array([state.velocity]),
         omega_a=state.yaw_rate * one, v_b=np.zeros((1, 2)), omega_b=zeros,
         energy_before=zeros, energy_after=zeros,
-    )  # fmt: skip
+    )
     start = post_impact(scenario, pre, impact).states["A"]  # what the forward model runs out
     assert float(start.vx[0]) == pytest.approx(state.speed * math.cos(runout.direction))
     assert float(start.vy[0]) == pytest.approx(state.speed * math.sin(runout.direction))
@@ -384,7 +384,7 @@ def test_estimate_is_close_to_the_forward_model(tmp_path, speed_a, speed_b, angl
 def replayed(tmp_path_factory):
     folder = tmp_path_factory.mktemp("replayed")
     return {k: replay_twin(folder, case, f"twin{i}.yaml")
-            for i, (k, case) in enumerate(TWIN_CASES.items())}  # fmt: skip
+            for i, (k, case) in enumerate(TWIN_CASES.items())}
 
 
 @pytest.mark.parametrize("name", list(TWIN_CASES))
@@ -417,7 +417,7 @@ def test_runout_flags_where_the_straight_run_out_disagrees(replayed):
     off = (estimate.straight.speed["B"].nominal - 7.0) / 7.0
     assert off > SPEED_SPREAD
     assert any(f.startswith("the straight run-out puts V_B at") and f"{100 * off:+.0f} %" in f
-               for f in estimate.flags)  # fmt: skip
+               for f in estimate.flags)
 
 
 def test_runout_flags_a_pre_impact_yaw_rate(tmp_path):
@@ -537,11 +537,11 @@ def test_auto_bounds_centre_on_the_estimate():
         assert lo <= min(r.low, (1 - SPEED_SPREAD) * r.nominal)
         assert hi >= max(r.high, (1 + SPEED_SPREAD) * r.nominal)
         assert (lo, hi) == pytest.approx(((1 - SPEED_SPREAD) * r.nominal,
-                                          (1 + SPEED_SPREAD) * r.nominal))  # fmt: skip
+                                          (1 + SPEED_SPREAD) * r.nominal))
         assert origin[f"V_{s}"].startswith("momentum estimate")
         yaw = math.degrees(scenario.at_impact[s].yaw)
         assert bounds[f"dir_{s}_deg"] == pytest.approx((yaw - DIRECTION_SPREAD_DEG,
-                                                        yaw + DIRECTION_SPREAD_DEG))  # fmt: skip
+                                                        yaw + DIRECTION_SPREAD_DEG))
         assert origin[f"dir_{s}_deg"].startswith("yaw at impact")
         assert origin[f"dir_{s}_deg"].endswith("+/-10 deg")
         assert bounds[f"omega_{s}"] == (-YAW_RATE_SPREAD, YAW_RATE_SPREAD)  # twin: +/-0.5
@@ -559,7 +559,7 @@ def test_auto_bounds_centre_on_the_runout_estimate_by_default():
     for s in SIDES:
         r = runout.speed[s]
         assert bounds[f"V_{s}"] == pytest.approx((min(r.low, 0.8 * r.nominal),
-                                                  max(r.high, 1.2 * r.nominal)))  # fmt: skip
+                                                  max(r.high, 1.2 * r.nominal)))
         assert origin[f"V_{s}"].startswith(f"momentum estimate (run-out) {r.nominal:.3f} m/s")
 
 
@@ -633,7 +633,7 @@ def test_command_json_has_the_same_fields(capsys, method):
     assert record.pop("scenario_document") == json.loads(json.dumps(scenario.document))
     # the provenance block every JSON output carries (tools.output.provenance)
     assert record.pop("command_line") == ["crashrecon", "momentum", str(TWIN), "--json",
-                                          "--method", method]  # fmt: skip
+                                          "--method", method]
     for key in ("version", "versions", "seed"):
         record.pop(key)
     # warnings in the {code, message, value} form of every JSON output (identify.checks.findings)
@@ -655,7 +655,7 @@ def test_command_prints_both_methods_and_the_flags(capsys):
         values = [float(v) for v in line.split()[2:]]
         assert values == pytest.approx([*runout.speed[s].to_dict().values(),
                                         *runout.straight.speed[s].to_dict().values()],
-                                       abs=0.006)  # fmt: skip
+                                       abs=0.006)
     assert "impulse on B" in out and "restitution" in out
     assert ("flags (where the evidence" in out) == bool(runout.flags)
     for flag in runout.flags:
@@ -677,7 +677,7 @@ def test_command_refuses_collinear_directions_with_exit_2(capsys):
 
 
 @pytest.mark.parametrize("option", [["--max-condition", "0.5"], ["--max-condition", "nan"],
-                                    ["--dir-A", "inf"]])  # fmt: skip
+                                    ["--dir-A", "inf"]])
 def test_command_rejects_bad_options(capsys, option):
     assert main(["momentum", str(TWIN), *option]) == 2
     assert capsys.readouterr().err.startswith("error: --")

@@ -36,14 +36,14 @@ def scipy_points(function, x0, simplex, maxfev, adaptive):
 
     outcome = minimize(objective, x0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * x0.size,
                        options={"initial_simplex": simplex, "maxfev": maxfev, "xatol": 1e-4,
-                                "fatol": 1e-4, "adaptive": adaptive})  # fmt: skip
+                                "fatol": 1e-4, "adaptive": adaptive})
     return asked, int(outcome.nit), str(outcome.message)
 
 
 def generator_points(function, simplex, maxfev, adaptive):
     n = simplex.shape[1]
     steps = nelder_mead(simplex, np.zeros(n), np.ones(n), maxfev=maxfev, xatol=1e-4, fatol=1e-4,
-                        adaptive=adaptive)  # fmt: skip
+                        adaptive=adaptive)
     asked: list[np.ndarray] = []
     try:
         point = next(steps)

@@ -52,7 +52,7 @@ def grid():
     sd = {"V_A": math.sqrt(np.trapezoid(np.trapezoid(weight * (a - mean["V_A"]) ** 2, vb, axis=1),
                                         va) / mass),
           "V_B": math.sqrt(np.trapezoid(np.trapezoid(weight * (b - mean["V_B"]) ** 2, vb, axis=1),
-                                        va) / mass)}  # fmt: skip
+                                        va) / mass)}
     area = (SPEEDS["V_A"][1] - SPEEDS["V_A"][0]) * (SPEEDS["V_B"][1] - SPEEDS["V_B"][0])
     return {"mean": mean, "sd": sd, "log_z": peak + math.log(mass / area)}
 
@@ -88,7 +88,7 @@ def test_a_slice_proposal_samples_the_same_grid_posterior(grid):
     # cube; first_update makes it start proposing (here, slicing) at once
     slicing = {"sample": "rslice", "first_update": {"min_ncall": 0, "min_eff": 100.0}}
     runs = [nested_run(scenario, scenario.bounds, seed, 24, proposal=slicing)
-            for seed in (1, 2, 3)]  # fmt: skip
+            for seed in (1, 2, 3)]
     assert all(np.max(r.results["ncall"]) > 1 for r in runs)  # points came from slices
     merged = merge_runs(runs)
     weights = importance_weights(merged)
@@ -102,7 +102,7 @@ def test_a_slice_proposal_samples_the_same_grid_posterior(grid):
     assert abs(merged["logz"][-1] - grid["log_z"]) < 3 * merged["logzerr"][-1] + 0.05
     default = nested_run(scenario, scenario.bounds, 5, 12, walks=20)
     explicit = nested_run(scenario, scenario.bounds, 5, 12,
-                          proposal={"sample": "rwalk", "walks": 20})  # fmt: skip
+                          proposal={"sample": "rwalk", "walks": 20})
     assert np.array_equal(default.results["samples_u"], explicit.results["samples_u"])
 
 def test_each_draw_carries_its_own_fit(nested):
@@ -129,10 +129,10 @@ def test_stopped_and_resumed_on_two_workers_gives_the_straight_draws(nested):
     # this one is stopped once its first block is saved, then resumed on 2 worker processes
     store = MemoryCheckpoint()
     stopped = sample_nested(speeds_only(), SMALL, checkpoint=store,
-                            should_stop=lambda: len(store.saved) >= SMALL.runs)  # fmt: skip
+                            should_stop=lambda: len(store.saved) >= SMALL.runs)
     assert stopped.partial and summarise(stopped)["diagnostics"]["runs"] == SMALL.runs
     resumed = sample_nested(speeds_only(), dataclasses.replace(SMALL, workers=2),
-                            checkpoint=store)  # fmt: skip
+                            checkpoint=store)
     assert not resumed.partial and summarise(resumed)["diagnostics"]["runs"] == SMALL.max_runs
     assert np.array_equal(resumed.draws, nested.draws)
     assert np.array_equal(resumed.draw_blobs, nested.draw_blobs)
@@ -143,7 +143,7 @@ def test_a_run_stopped_inside_a_block_resumes_to_the_same_blocks(nested):
     # check the rule at 4 runs, as the uninterrupted one did, not at 3
     store = MemoryCheckpoint()
     stopped = sample_nested(speeds_only(), SMALL, checkpoint=store,
-                            should_stop=lambda: len(store.saved) >= 3)  # fmt: skip
+                            should_stop=lambda: len(store.saved) >= 3)
     assert stopped.partial and summarise(stopped)["diagnostics"]["runs"] == 3
     resumed = sample_nested(speeds_only(), SMALL, checkpoint=store)
     assert np.array_equal(resumed.draws, nested.draws)
@@ -153,15 +153,15 @@ def test_posterior_command_with_the_nested_sampler(tmp_path, capsys):
     scenario = speeds_only()
     document = yaml.safe_load(TWIN.read_text())
     document["rest"] = {s: {"x_m": p.x, "y_m": p.y, "yaw_deg": math.degrees(p.yaw)}
-                        for s, p in scenario.measured_rest.items()}  # fmt: skip
+                        for s, p in scenario.measured_rest.items()}
     document["parameters"] = {name: (list(bounds) if bounds[0] < bounds[1] else bounds[0])
-                              for name, bounds in scenario.bounds.items()}  # fmt: skip
+                              for name, bounds in scenario.bounds.items()}
     path = tmp_path / "speeds.yaml"
     path.write_text(yaml.safe_dump(document))
     out = tmp_path / "out"
     code = main(["posterior", str(path), "--sampler", "nested", "--live-points", "12",
                  "--walks", "20", "--max-runs", "4", "--draws", "500", "--workers", "1",
-                 "--out", str(out), "--quiet"])  # fmt: skip
+                 "--out", str(out), "--quiet"])
     printed = capsys.readouterr().out
     assert code == 0
     record = json.loads((out / "posterior.json").read_text())
@@ -182,7 +182,7 @@ def test_posterior_command_with_the_nested_sampler(tmp_path, capsys):
     (("--live-points", "1"), "at least 2"),
     (("--max-runs", "1"), "R-hat compares runs"),
     (("--walks", "0"), "--walks 0: must be at least 1"),
-])  # fmt: skip
+])
 def test_bad_nested_options_exit_2_with_a_message(tmp_path, capsys, argv, message):
     code = main(["posterior", str(TWIN), "--out", str(tmp_path / "out"), *argv])
     stderr = capsys.readouterr().err
@@ -225,7 +225,7 @@ def test_walks_together_take_dynestys_own_steps():
             u=start, loglstar=1.0 if k == 3 else gauss(start) - 2.0,
             axes=np.diag(rng.uniform(0.05, 0.3, dimension)), scale=1.0 + k / 7,
             prior_transform=lambda u: u, loglikelihood=log_l, rseed=1000 + k,
-            kwargs={"walks": 25}))  # fmt: skip
+            kwargs={"walks": 25}))
     alone = [RWalkSampler.sample(argument) for argument in arguments]
     alone_calls, calls[:] = len(calls), []
     together = walk_together(arguments, lambda points: rounds.append(len(points)))

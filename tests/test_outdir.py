@@ -24,7 +24,7 @@ from crashrecon.tools.output import UsageError
 ROOT = Path(__file__).resolve().parent.parent
 TWIN = ROOT / "tests" / "data" / "twin.yaml"
 QUICK = ["--samples", "16", "--starts", "1", "--max-evaluations", "5", "--workers", "1",
-         "--quiet"]  # fmt: skip
+         "--quiet"]
 
 
 def identify_argv(out: Path, *extra: str) -> list[str]:
@@ -41,11 +41,11 @@ def test_out_naming_a_file_is_a_usage_error(tmp_path, capsys, command):
     argv = {"identify": identify_argv(target),
             "replay": ["replay", str(TWIN), "--out", str(target)],
             "sensitivity": ["sensitivity", str(TWIN), "--param", "cg_x", "--vehicle", "A",
-                            "--values", "10", *QUICK, "--out", str(target)]}[command]  # fmt: skip
+                            "--values", "10", *QUICK, "--out", str(target)]}[command]
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err == (f"error: --out {target}: is a file, not a folder; give a folder (it is "
-                   "created if missing)\n")  # fmt: skip
+                   "created if missing)\n")
     assert target.read_text() == "keep me\n"  # untouched
 
 
@@ -54,7 +54,7 @@ def test_out_naming_a_file_exits_2_without_traceback_in_a_real_process(tmp_path)
     target.write_text("")
     done = subprocess.run([sys.executable, "-m", "crashrecon.tools.cli",
                            *identify_argv(target)], cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)  # fmt: skip
+                          capture_output=True, text=True, timeout=120)
     assert done.returncode == 2
     assert "Traceback" not in done.stderr and f"--out {target}: is a file" in done.stderr
 
@@ -64,7 +64,7 @@ def test_out_under_a_file_is_a_usage_error(tmp_path, capsys):
     target = tmp_path / "file" / "deeper" / "run"
     assert main(["replay", str(TWIN), "--out", str(target)]) == 2
     assert capsys.readouterr().err == (f"error: --out {target}: {tmp_path / 'file'} is a file, "
-                                       "so no folder can be made under it\n")  # fmt: skip
+                                       "so no folder can be made under it\n")
 
 
 def test_unwritable_folder_is_a_usage_error(tmp_path, monkeypatch):
@@ -107,7 +107,7 @@ def test_lock_is_held_while_the_block_runs_and_gone_after(tmp_path):
         assert record["pid"] == os.getpid() and record["command"] == "replay"
         assert "T" in record["started"]
         with pytest.raises(UsageError, match=rf"in use by process {os.getpid()} \(crashrecon "
-                           r"replay\) since "):  # fmt: skip
+                           r"replay\) since "):
             with claim_output_folder(folder, "identify"):
                 pass
     assert not (tmp_path / "run" / LOCK_NAME).exists()
@@ -135,7 +135,7 @@ def test_second_command_on_a_folder_in_use_is_refused_with_its_holder(tmp_path, 
     """The issue's second defect: not "an interrupted run; add --resume" but "in use"."""
     out = tmp_path / "run"
     holder = subprocess.Popen([sys.executable, "-c", HOLDER, str(out)], cwd=ROOT,
-                              stdout=subprocess.PIPE, text=True)  # fmt: skip
+                              stdout=subprocess.PIPE, text=True)
     try:
         assert holder.stdout is not None and holder.stdout.readline() == "held\n"
         # a checkpoint in the folder, as a running identify has one
@@ -144,7 +144,7 @@ def test_second_command_on_a_folder_in_use_is_refused_with_its_holder(tmp_path, 
         assert main(identify_argv(out)) == 2
         err = capsys.readouterr().err
         assert err.startswith(f"error: {out}: in use by process {holder.pid} (crashrecon "
-                              "identify) since ")  # fmt: skip
+                              "identify) since ")
         assert "interrupted" not in err and "--resume" not in err
         assert main(identify_argv(out, "--resume")) == 2  # --resume must not join it either
         assert f"in use by process {holder.pid}" in capsys.readouterr().err
@@ -156,7 +156,7 @@ def test_second_command_on_a_folder_in_use_is_refused_with_its_holder(tmp_path, 
     assert main(identify_argv(out, "--restart")) == 0
     err = capsys.readouterr().err
     assert f"warning: {out}: taking over a stale lock: process {holder.pid} (crashrecon " \
-        "identify) since " in err  # fmt: skip
+        "identify) since " in err
     assert "which is no longer running" in err
     assert not (out / LOCK_NAME).exists() and (out / "result.json").exists()
 
@@ -167,9 +167,9 @@ def test_a_running_identify_refuses_a_second_one(tmp_path, capsys):
     argv = [sys.executable, "-m", "crashrecon.tools.cli",
             "identify", str(TWIN), "--samples", "1024",
             "--starts", "2", "--max-evaluations", "200", "--workers", "1", "--quiet",
-            "--out", str(out)]  # fmt: skip
+            "--out", str(out)]
     first = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                             text=True)  # fmt: skip
+                             text=True)
     try:
         deadline = time.monotonic() + 60
         while not (out / "checkpoint" / "manifest.json").exists():

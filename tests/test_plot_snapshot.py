@@ -62,7 +62,7 @@ def load_case() -> tuple[dict, dict]:
 
 
 def render(scenario, traces: dict, rest: dict, path: Path, *, title: str = "cost 1.23",
-           rc: dict | None = None) -> Path:  # fmt: skip
+           rc: dict | None = None) -> Path:
     """Draw the case with every text hidden and a fixed layout; save it as PNG at ``path``.
 
     matplotlib's default style first (no user matplotlibrc leaks in), then ``rc``.
@@ -149,7 +149,7 @@ def moved_rest(rest: dict, side: str, *, dx: float = 0.0, dyaw_deg: float = 0.0)
     "change",
     ["A rest moved 0.05 m", "A rest moved 0.3 m", "B rest turned 5 deg", "A path shifted 0.3 m",
      "B measured rest moved"],
-)  # fmt: skip
+)
 def test_snapshot_fails_when_the_geometry_changes(twin, case, reference, tmp_path, change):
     """The comparison is sensitive: each small geometric change exceeds the tolerance."""
     traces, rest = case

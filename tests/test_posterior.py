@@ -40,7 +40,7 @@ TRUTH = {
     "a_deg": 4.0, "e": 0.2, "lambda": 0.4, "K_A": 0.0, "K_B": 0.0, "f_A": 0.8, "f_B": 0.8,
     "V_A": 12.0, "V_B": 7.0, "dir_A_deg": 0.0, "dir_B_deg": -90.0, "omega_A": 0.0,
     "omega_B": 0.0,
-}  # fmt: skip
+}
 NOISE = {"A": (0.3, -0.2, 5.0), "B": (-0.25, 0.3, -4.0)}  # [m, m, deg] "measurement" errors
 
 
@@ -49,7 +49,7 @@ def noisy_twin():
     base = load_scenario(TWIN)
     case = simulate_case(base, TRUTH, engine="pymunk")
     rest = {s: Pose(case.rest[s]["x"] + NOISE[s][0], case.rest[s]["y"] + NOISE[s][1],
-                    math.radians(case.rest[s]["yaw_deg"] + NOISE[s][2])) for s in "AB"}  # fmt: skip
+                    math.radians(case.rest[s]["yaw_deg"] + NOISE[s][2])) for s in "AB"}
     return dataclasses.replace(base, measured_rest=rest)
 
 
@@ -58,7 +58,7 @@ def noisy_twin():
 
 def test_priors_and_uncertainty_are_read(twin_document, write_variant):
     twin_document["priors"] = {"omega_A": {"normal": [0, 0.1]}, "V_A": "uniform",
-                               "notes": "why"}  # fmt: skip
+                               "notes": "why"}
     twin_document["uncertainty"] = {"position_sd_m": 0.3, "yaw_sd_deg": 4}
     scenario = load_scenario(write_variant(twin_document))
     assert scenario.priors["omega_A"].kind == "normal"
@@ -85,9 +85,9 @@ def test_uncertainty_defaults_to_half_the_admissible_errors(twin):
     (None, {"position_sd_m": -1}, "uncertainty.position_sd_m", "must be positive"),
     (None, {"yaw_sd_deg": "x"}, "uncertainty.yaw_sd_deg", "expected a number"),
     (None, {"position": 1}, "uncertainty.position", "unknown key"),
-])  # fmt: skip
+])
 def test_bad_priors_and_uncertainty_name_key_and_value(twin_document, write_variant, priors,
-                                                        uncertainty, key, message):  # fmt: skip
+                                                        uncertainty, key, message):
     if priors is not None:
         twin_document["priors"] = priors
     if uncertainty is not None:
@@ -96,10 +96,10 @@ def test_bad_priors_and_uncertainty_name_key_and_value(twin_document, write_vari
     with pytest.raises(ScenarioError) as caught:
         load_scenario(path)
     assert any(p.key == key and message in p.message for p in caught.value.problems), [
-        str(p) for p in caught.value.problems]  # fmt: skip
+        str(p) for p in caught.value.problems]
     done = subprocess.run([sys.executable, "-m", "crashrecon.tools.cli",
                            "check", str(path)], cwd=ROOT,
-                          capture_output=True, text=True, timeout=60)  # fmt: skip
+                          capture_output=True, text=True, timeout=60)
     assert done.returncode == 2 and key in done.stdout and str(path) in done.stdout
     assert "Traceback" not in done.stdout + done.stderr
 
@@ -139,7 +139,7 @@ def test_prior_quantiles_are_each_priors_own_bit_for_bit():
 
 def test_truncated_normal_and_uniform_densities_integrate_to_one():
     for prior in (TruncatedNormal(0.0, 0.1, -1.5, 1.5), TruncatedNormal(47.0, 3.0, 45.0, 77.0),
-                  Uniform(5.0, 35.0)):  # fmt: skip
+                  Uniform(5.0, 35.0)):
         x = np.linspace(prior.low, prior.high, 200001)
         assert np.trapezoid(np.exp(prior.log_pdf(x)), x) == pytest.approx(1.0, abs=1e-6)
         assert prior.ppf(np.array([0.0, 1.0])) == pytest.approx([prior.low, prior.high])
@@ -158,7 +158,7 @@ def test_box_transform_round_trip_and_jacobian(twin):
     log_j = transform.log_jacobian(u[:1])[0]
     slopes = [(transform.rows(u[:1] + np.eye(space.dimension)[k] * h)
                - transform.rows(u[:1] - np.eye(space.dimension)[k] * h))[0, space.free[k]] / (2 * h)
-              for k in range(space.dimension)]  # fmt: skip
+              for k in range(space.dimension)]
     assert log_j == pytest.approx(np.sum(np.log(slopes)), rel=1e-6)
 
 
@@ -166,7 +166,7 @@ def test_likelihood_is_zero_for_an_impossible_case_and_peaks_at_the_truth():
     scenario = noisy_twin()
     noiseless = dataclasses.replace(scenario, measured_rest={
         s: Pose(p.x - NOISE[s][0], p.y - NOISE[s][1], p.yaw - math.radians(NOISE[s][2]))
-        for s, p in scenario.measured_rest.items()})  # fmt: skip
+        for s, p in scenario.measured_rest.items()})
     like = RestLikelihood(noiseless, noiseless.uncertainty)
     truth = named_to_row(TRUTH)
     separating = named_to_row({**TRUTH, "V_A": 0.0, "dir_B_deg": 90.0})  # B drives away from A
@@ -177,7 +177,7 @@ def test_likelihood_is_zero_for_an_impossible_case_and_peaks_at_the_truth():
     like = RestLikelihood(scenario, scenario.uncertainty)
     s_p, s_yaw = scenario.uncertainty.position_sd, math.degrees(scenario.uncertainty.yaw_sd)
     expected = -0.5 * sum(n[0] ** 2 / s_p**2 + n[1] ** 2 / s_p**2 + n[2] ** 2 / s_yaw**2
-                          for n in NOISE.values())  # fmt: skip
+                          for n in NOISE.values())
     assert like.evaluate(truth[None, :]).log_likelihood[0] == pytest.approx(expected, rel=1e-6)
 
 
@@ -185,7 +185,7 @@ def test_two_normal_mixture_tells_one_cloud_from_two():
     rng = np.random.default_rng(0)
     two = np.r_[rng.normal(-2, 1, 2000), rng.normal(2, 1, 2000)]
     for x, separate in ((rng.normal(size=4000), False), (rng.gamma(2.0, size=4000), False),
-                        (two, True)):  # fmt: skip
+                        (two, True)):
         _, m, s, _ = _two_normal_mixture(x, x > np.median(x))
         d = abs(m[1] - m[0]) / math.sqrt((s[0] ** 2 + s[1] ** 2) / 2)
         assert (d > 2.0) == separate
@@ -218,9 +218,9 @@ def _chain_with_walker_3_stranded(seed: int = 0) -> tuple[Chain, emcee.State]:
     log_prob[:, 3] -= 20.0
     blobs = rng.normal(size=(steps, walkers, 8))
     chain = Chain(u=rng.normal(size=(steps, walkers, d)), log_prob=log_prob, blobs=blobs,
-                  accepted=np.zeros(walkers))  # fmt: skip
+                  accepted=np.zeros(walkers))
     state = emcee.State(chain.u[-1].copy(), log_prob=log_prob[-1].copy(), blobs=blobs[-1].copy(),
-                        random_state=np.random.RandomState(seed).get_state())  # fmt: skip
+                        random_state=np.random.RandomState(seed).get_state())
     return chain, state
 
 
@@ -245,7 +245,7 @@ def test_a_stranded_walker_is_moved_next_to_the_bulk_and_the_warm_up_covers_it()
     # the same seed and step move it to the same point (a resumed run moves the same way)
     again, state_again = _chain_with_walker_3_stranded()
     assert np.array_equal(move_stranded_walkers(again, state_again, 7, _standard_normal).coords,
-                          moved.coords)  # fmt: skip
+                          moved.coords)
     # and the record survives the checkpoint
     restored, _ = Chain.from_saved(chain.to_saved(moved))
     assert restored.moved.tolist() == [[1000, 3]] and restored.warm_up == 1000
@@ -254,7 +254,7 @@ def test_a_stranded_walker_is_moved_next_to_the_bulk_and_the_warm_up_covers_it()
 # ---- sampling ---------------------------------------------------------------------------------
 
 SMALL = EmceeOptions(draws=1000, walkers=32, seed=0, max_steps=400, sobol_points=1024,
-                         target_ess=1e9)  # fmt: skip
+                         target_ess=1e9)
 
 
 @pytest.fixture(scope="module")
@@ -293,14 +293,14 @@ def test_same_seed_same_draws_whatever_the_workers():
 
 def cli(*argv: str, timeout: float = 300) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "crashrecon.tools.cli", *argv], cwd=ROOT,
-                          capture_output=True, text=True, timeout=timeout)  # fmt: skip
+                          capture_output=True, text=True, timeout=timeout)
 
 
 def write_twin(path: Path) -> Path:
     scenario = noisy_twin()
     document = yaml.safe_load(TWIN.read_text())
     document["rest"] = {s: {"x_m": p.x, "y_m": p.y, "yaw_deg": math.degrees(p.yaw)}
-                        for s, p in scenario.measured_rest.items()}  # fmt: skip
+                        for s, p in scenario.measured_rest.items()}
     path.write_text(yaml.safe_dump(document))
     return path
 
@@ -310,17 +310,17 @@ def test_posterior_command_writes_every_file_and_key(tmp_path):
     out = tmp_path / "out"
     done = cli("posterior", str(scenario_path), "--out", str(out), "--sampler", "emcee",
                "--walkers", "24", "--max-steps", "24", "--draws", "300", "--start-points", "256",
-               "--exceed", "V_A=10", "--quiet")  # fmt: skip
+               "--exceed", "V_A=10", "--quiet")
     assert done.returncode == 0, done.stderr
     assert "NOT CONVERGED" in done.stdout  # 24 steps cannot converge, and it says so
     record = json.loads((out / "posterior.json").read_text())
     for key in ("parameters", "exceedance", "fit", "diagnostics", "priors", "uncertainty",
                 "wall_s", "version", "versions", "seed", "command_line", "scenario_sha256",
-                "scenario_document", "clusters"):  # fmt: skip
+                "scenario_document", "clusters"):
         assert key in record, key
     v_a = record["parameters"]["V_A"]
     for key in ("median", "mean", "sd", "interval_50", "interval_90", "interval_95", "ess",
-                "r_hat", "mc_se_median"):  # fmt: skip
+                "r_hat", "mc_se_median"):
         assert key in v_a, key
     assert v_a["interval_95"][0] <= v_a["interval_90"][0] <= v_a["interval_50"][0] <= v_a["median"]
     assert record["parameters"]["K_A"] == {"value": 0.0, "unit": "N/m"}
@@ -328,7 +328,7 @@ def test_posterior_command_writes_every_file_and_key(tmp_path):
     for key in ("best_cost", "median_cost", "fraction_admissible", "misfit", "message"):
         assert key in record["fit"], key
     for key in ("sampler", "walkers", "steps", "burn_in", "thin", "evaluations", "acceptance",
-                "autocorr_time", "ess_min", "r_hat_max", "converged"):  # fmt: skip
+                "autocorr_time", "ess_min", "r_hat_max", "converged"):
         assert key in record["diagnostics"], key
     assert record["diagnostics"]["converged"] is False
     with (out / "draws.csv").open() as handle:
@@ -344,14 +344,14 @@ def test_resume_extends_an_unconverged_chain_to_the_uninterrupted_draws(tmp_path
     # paying three interpreter starts; the command line itself is tested above
     scenario_path = write_twin(tmp_path / "twin.yaml")
     common = ["--sampler", "emcee", "--walkers", "24", "--draws", "200", "--start-points", "256",
-              "--quiet"]  # fmt: skip
+              "--quiet"]
     straight, pieces = tmp_path / "straight", tmp_path / "pieces"
     assert main(["posterior", str(scenario_path), "--out", str(straight), "--max-steps", "32",
-                 *common]) == 0  # fmt: skip
+                 *common]) == 0
     assert main(["posterior", str(scenario_path), "--out", str(pieces), "--max-steps", "16",
-                 *common]) == 0  # fmt: skip
+                 *common]) == 0
     assert main(["posterior", str(scenario_path), "--out", str(pieces), "--max-steps", "32",
-                 "--resume", *common]) == 0  # fmt: skip
+                 "--resume", *common]) == 0
     assert (straight / "draws.csv").read_bytes() == (pieces / "draws.csv").read_bytes()
 
 
@@ -362,7 +362,7 @@ def test_resume_extends_an_unconverged_chain_to_the_uninterrupted_draws(tmp_path
     (("--sampler", "emcee", "--walkers", "7"), "even number"),
     (("--sampler", "emcee", "--start-points", "100"), "power of two"),
     (("--target-ess", "-1"), "positive"),
-])  # fmt: skip
+])
 def test_bad_options_exit_2_with_a_message(tmp_path, capsys, argv, message):
     # in-process (tools.cli.main, as the console script calls it): refused before any work
     code = main(["posterior", str(TWIN), "--out", str(tmp_path / "out"), *argv])
@@ -387,7 +387,7 @@ def test_error_model_check_flags_a_correct_model_about_one_time_in_a_hundred():
     rng = np.random.default_rng(5)
     z = rng.standard_normal((4000, 6))
     fired = np.mean([not error_model_check(np.array([-0.5 * np.sum(r * r)]))["consistent"]
-                     for r in z])  # fmt: skip
+                     for r in z])
     assert 0.005 < fired < 0.016  # 1 % +- 3 binomial sd of 4000 data sets
     # errors of 3 sd on every one of the six numbers are no noise
     assert error_model_check(np.array([-0.5 * 6 * 9.0, -np.inf]))["consistent"] is False
@@ -410,7 +410,7 @@ class MemoryCheckpoint:
 def test_a_stopped_chain_is_saved_and_resumes_to_the_uninterrupted_one():
     scenario = load_scenario(TWIN)
     options = EmceeOptions(walkers=24, max_steps=48, block=8, sobol_points=256,
-                               target_ess=1e9, seed=3)  # fmt: skip
+                               target_ess=1e9, seed=3)
     straight = sample_posterior(scenario, options)
     asked = [0]
 
@@ -420,7 +420,7 @@ def test_a_stopped_chain_is_saved_and_resumes_to_the_uninterrupted_one():
 
     store = MemoryCheckpoint()
     stopped = sample_posterior(scenario, options, should_stop=stop_at_the_third_block,
-                               checkpoint=store)  # fmt: skip
+                               checkpoint=store)
     assert stopped.partial and stopped.chain.steps == 16
     assert store.saved["posterior-chain"]["u"].shape[0] == 16  # saved as it stopped
     resumed = sample_posterior(scenario, options, checkpoint=store)

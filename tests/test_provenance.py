@@ -21,12 +21,12 @@ from crashrecon.tools.output import crashrecon_version
 ROOT = Path(__file__).resolve().parent.parent
 TWIN = ROOT / "tests" / "data" / "twin.yaml"
 IDENTIFY = ["identify", str(TWIN), "--samples", "256", "--starts", "1", "--max-evaluations", "40",
-            "--seed", "11", "--workers", "1", "--quiet"]  # fmt: skip
+            "--seed", "11", "--workers", "1", "--quiet"]
 
 
 def crashrecon(*argv: str) -> subprocess.CompletedProcess:
     done = subprocess.run([sys.executable, "-m", "crashrecon.tools.cli", *argv], cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)  # fmt: skip
+                          capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert "Traceback" not in done.stderr
     return done
@@ -68,5 +68,5 @@ def test_replay_from_a_result_reproduces_its_rest_positions(runs):
         for axis in ("x", "y"):
             assert abs(replay["rest"][side][axis] - result["rest"][side][axis]) <= 1e-9
         assert replay["rest"][side]["yaw_deg"] == pytest.approx(result["rest"][side]["yaw_deg"],
-                                                                abs=1e-9)  # fmt: skip
+                                                                abs=1e-9)
     assert replay["cost"] == pytest.approx(result["cost"], abs=1e-12)

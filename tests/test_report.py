@@ -134,7 +134,7 @@ def test_case_provenance_and_pictures(full_report, report_inputs):
 def test_animation_data_is_in_the_page(full_report):
     _, html = full_report
     data = json.loads(re.search(r'<script type="application/json" id="motion-data">(.*?)'
-                                r"</script>", html, re.S).group(1))  # fmt: skip
+                                r"</script>", html, re.S).group(1))
     assert data["t"][0] == pytest.approx(-0.5) and data["t"][-1] == pytest.approx(data["stop"])
     assert set(data["sides"]) == {"A", "B"}
     assert len(data["sides"]["A"]["x"]) == len(data["t"])
@@ -146,7 +146,7 @@ def test_animation_data_is_in_the_page(full_report):
     (True, True, 0.0001, "The model does not reproduce the evidence"),
     # outside the paper's allowance, but by what the stated uncertainty allows: a warning
     (True, True, 0.5, "about what the stated measurement uncertainty allows"),
-])  # fmt: skip
+])
 def test_posterior_warning_boxes(report_inputs, tmp_path, converged, misfit, noise_p, expected):
     identified = json.loads((report_inputs["identify"] / "result.json").read_text())
     path = tmp_path / "posterior.json"
@@ -165,7 +165,7 @@ def test_exceedance_keys_in_plain_words():
 
 def test_kinds_by_keys_and_declared_kind(report_inputs):
     for kind, name in (("identify", "result.json"), ("replay", "replay.json"),
-                       ("posterior", "posterior.json")):  # fmt: skip
+                       ("posterior", "posterior.json")):
         data = json.loads((report_inputs[kind] / name).read_text())
         assert kind_of(data, Path(name)) == kind
     assert kind_of({"kind": "posterior"}, Path("x.json")) == "posterior"
@@ -179,7 +179,7 @@ def test_kinds_by_keys_and_declared_kind(report_inputs):
     ({"kind": "calibration", "coverage": 0.9}, r"kind 'calibration' is not one"),
     ({"coverage": {"V_A": 0.9}, "ranks": []}, r"not a record 'crashrecon report' knows"),
     ([1, 2, 3], r"must hold a JSON object"),
-])  # fmt: skip
+])
 def test_unknown_records_exit_2_naming_the_file(tmp_path, capsys, content, message):
     path = tmp_path / "input-calibration.json"
     path.write_text(json.dumps(content))
@@ -230,13 +230,13 @@ def test_sensitivity_record_alone_and_beside_identify(report_inputs, tmp_path):
     twin_yaml = Path(__file__).parent / "data" / "twin.yaml"
     assert main(["sensitivity", str(twin_yaml), "--param", "cg_x", "--vehicle", "A",
                  "--values=-50,50", "--from", str(result),
-                 "--quiet", "--out", str(study)]) == 0  # fmt: skip
+                 "--quiet", "--out", str(study)]) == 0
     alone = report_html(load_records([str(study)]), report_command="crashrecon report x")
     assert "Sensitivity to the mass properties" in alone and "+50 mm" in alone
     assert "No animation" in alone and "scenario_document" in alone
     assert "<title>twin: reconstruction report</title>" in alone
     both = report_html(load_records([str(report_inputs["identify"]), str(study)]),
-                       report_command="crashrecon report x")  # fmt: skip
+                       report_command="crashrecon report x")
     assert 'id="player"' in both and "The case: twin" in both
     assert both.count("data:image/png;base64,") == 3  # reconstruction, rest_positions, cost
 

@@ -33,13 +33,13 @@ RUNS = {
     "nested": ["--live-points", "22", "--walks", "5", "--max-runs", "2"],
     "emcee": ["--sampler", "emcee", "--walkers", "22", "--max-steps", "8", "--start-points",
               "32"],
-}  # fmt: skip
+}
 # what must not show: record keys (dotted, or with their unit suffix) and exponents
 KEY_NAMES = re.compile(r"\b(priors|sampler|diagnostics|options|uncertainty|settings|fit|impact)"
                        r"\.\w|\w_(m_s|kmh|N_s|J|sd_m|sd_deg)\b|\b(ess_kish|ess_min|r_hat_max|"
                        r"live_points|truncated_to_bounds|pdof_signed|kept_draws|burn_in|"
                        r"position_sd|yaw_sd|max_time|rest_speed|regularisation_speed|"
-                       r"trace_every|dir_[AB]_deg|a_deg|omega_[AB])\b")  # fmt: skip
+                       r"trace_every|dir_[AB]_deg|a_deg|omega_[AB])\b")
 EXPONENT = re.compile(r"\d[eE][+-]?\d")
 
 
@@ -136,7 +136,7 @@ def test_each_warning_once(jari1, sampler):
     assert sorted(page.codes) == sorted(set(codes)), page.codes  # one box per code
     text = page.text()
     assert text.count("No posterior draw is within the admissible errors") + text.count(
-        "does not reproduce the evidence") == 1  # fmt: skip
+        "does not reproduce the evidence") == 1
     assert text.count("The sampler did not converge") == 1
     assert record["fit"]["message"] not in text  # worded once, by the report
     for w in record["warnings"]:
@@ -149,7 +149,7 @@ def test_each_warning_once(jari1, sampler):
 def test_the_same_warning_of_two_records_is_shown_once_naming_both(jari1, tmp_path):
     record = record_of(jari1["nested"])
     record["warnings"].append({"code": "scenario", "message": "a shared scenario warning",
-                               "value": None})  # fmt: skip
+                               "value": None})
     first = tmp_path / "first"
     first.mkdir()
     (first / "posterior.json").write_text(json.dumps(record), encoding="utf-8")
@@ -157,7 +157,7 @@ def test_the_same_warning_of_two_records_is_shown_once_naming_both(jari1, tmp_pa
     second.mkdir()
     (second / "posterior.json").write_text(json.dumps(record), encoding="utf-8")
     html = report_html(load_records([str(first), str(second)]),
-                       report_command="crashrecon report x")  # fmt: skip
+                       report_command="crashrecon report x")
     page = visible(html)
     assert page.codes.count("scenario") == 1 and page.codes.count("misfit") == 1
     warnings = page.text("warnings")
@@ -236,7 +236,7 @@ def test_terminal_intervals_have_equal_decimals(jari1):
     for folder in jari1.values():
         text = terminal_summary(scenario, record_of(folder), folder)
         rows = [line for line in text.splitlines() if line.split()[:1]
-                and line.split()[0] in PARAMETER_NAMES and "(fixed)" not in line]  # fmt: skip
+                and line.split()[0] in PARAMETER_NAMES and "(fixed)" not in line]
         assert len(rows) == 11
         for line in rows:
             name, median, low, dash, high = line.split()[:5]

@@ -26,14 +26,14 @@ from crashrecon.tools.cli import main
 ROOT = Path(__file__).resolve().parent.parent
 TWIN = ROOT / "tests" / "data" / "twin.yaml"
 OPTIONS = ["--samples", "1024", "--starts", "2", "--max-evaluations", "200", "--seed", "3",
-           "--quiet"]  # fmt: skip
+           "--quiet"]
 PROVENANCE = ("version", "versions", "command_line", "scenario", "scenario_sha256", "seed")
 
 
 def command(out: Path, *extra: str, workers: int = 1) -> list[str]:
     return [sys.executable, "-m", "crashrecon.tools.cli",
             "identify", str(TWIN), *OPTIONS, "--workers",
-            str(workers), "--out", str(out), *extra]  # fmt: skip
+            str(workers), "--out", str(out), *extra]
 
 
 def comparable(record: dict) -> dict:
@@ -64,7 +64,7 @@ def uninterrupted(tmp_path_factory) -> dict:
 def interrupt(out: Path, sig: signal.Signals, after: str, workers: int) -> tuple[int, str]:
     """Start a run, wait for the checkpoint file ``after``, send ``sig``: exit code, stderr."""
     process = subprocess.Popen(command(out, workers=workers), cwd=ROOT, stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True)  # fmt: skip
+                               stderr=subprocess.PIPE, text=True)
     marker = out / "checkpoint" / after
     deadline = time.monotonic() + 60
     while not marker.exists():
@@ -99,7 +99,7 @@ def assert_valid_partial(record: dict, sig: signal.Signals) -> None:
     ids=["sigint-sampling", "sigint-refinement", "sigint-workers", "sigterm-workers"],
 )
 def test_interrupted_run_resumes_to_the_uninterrupted_result(tmp_path, uninterrupted, sig, after,
-                                                             workers):  # fmt: skip
+                                                             workers):
     out = tmp_path / "run"
     code, stderr = interrupt(out, sig, after, workers)
     assert code == 130, stderr
@@ -109,7 +109,7 @@ def test_interrupted_run_resumes_to_the_uninterrupted_result(tmp_path, uninterru
     assert (out / "checkpoint" / "manifest.json").exists()
 
     done = subprocess.run(command(out, "--resume", workers=workers), cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)  # fmt: skip
+                          capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     final = read(out)
     assert final["partial"] is False and final["interrupted_by"] is None
@@ -133,7 +133,7 @@ def test_resume_without_a_checkpoint_is_a_usage_error(tmp_path, capsys):
     argv = ["identify", str(TWIN), *OPTIONS, "--out", str(tmp_path / "none"), "--resume"]
     assert main(argv) == 2
     assert capsys.readouterr().err == (f"error: {tmp_path / 'none'}: --resume found no "
-                                       "checkpoint to resume from\n")  # fmt: skip
+                                       "checkpoint to resume from\n")
 
 
 # ---- atomic writes -------------------------------------------------------------------------

@@ -58,7 +58,7 @@ def test_locked_slide_stays_straight_whatever_the_cg_offset(make_vehicle):
     heading = 0.6  # [rad] sliding obliquely, along the heading
     speed = 10.0
     start = BodyState(1.0, -2.0, heading, speed * math.cos(heading), speed * math.sin(heading),
-                      0.0)  # fmt: skip
+                      0.0)
     result = run_one(vehicle, start)
     distance = math.hypot(result.x - 1.0, result.y + 2.0)
     assert distance == pytest.approx(speed**2 / (2 * 0.8 * G), rel=0.01)
@@ -169,7 +169,7 @@ LOAD, MU, ROLLING, ALPHA_MAX, V_EPS = 3000.0, 0.8, 0.01, math.radians(10.0), 0.2
 
 def free_wheel(vx, vy, steer=0.0):
     return wheel_force(vx, vy, math.cos(steer), math.sin(steer), LOAD, MU, ROLLING, ALPHA_MAX,
-                       0.0, V_EPS)  # fmt: skip
+                       0.0, V_EPS)
 
 
 def locked_wheel(vx, vy):

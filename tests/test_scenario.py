@@ -44,7 +44,7 @@ def test_twin_loads_with_si_units(twin, twin_path):
     a, b = twin.vehicles["A"], twin.vehicles["B"]
     assert twin.name == "twin" and twin.path == str(twin_path)
     assert (a.pre.mass, a.pre.yaw_inertia, a.wheelbase, a.cg_to_front_axle) == (
-        1200.0, 1900.0, 2.6, 1.1)  # fmt: skip
+        1200.0, 1900.0, 2.6, 1.1)
     assert a.post == a.pre  # no post_impact section: the run-out uses the intact car
     assert a.blocked == frozenset({"FL", "FR"}) and b.blocked == frozenset({"RL", "RR"})
     assert a.max_slip_angle == pytest.approx(math.radians(10.0))
@@ -58,7 +58,7 @@ def test_twin_loads_with_si_units(twin, twin_path):
 
 def test_post_impact_and_settings_sections_are_read(twin_document, write_variant):
     edit(twin_document, "vehicles.A.post_impact",
-         {"mass_kg": 1150, "yaw_inertia_kgm2": 1700, "cg_offset_m": [-0.1, 0.05]})  # fmt: skip
+         {"mass_kg": 1150, "yaw_inertia_kgm2": 1700, "cg_offset_m": [-0.1, 0.05]})
     twin_document["settings"] = {"dt_s": 0.0005, "max_time_s": 12}
     scenario = load_scenario(write_variant(twin_document))
     post = scenario.vehicles["A"].post
@@ -179,7 +179,7 @@ BAD_VALUES = [
      r"time step above 50 ms cannot resolve a run-out"),
     ("cap-below-step", "settings", {"dt_s": 0.01, "max_time_s": 0.001}, "settings.max_time_s",
      "0.001", r"shorter than one time step"),
-]  # fmt: skip
+]
 
 
 @pytest.mark.parametrize(
@@ -206,7 +206,7 @@ def test_several_problems_are_reported_together(twin_document, write_variant):
         load_scenario(path)
     keys = [p.key for p in caught.value.problems]
     assert keys == ["vehicles.A.mass_kg", "vehicles.B.yaw_inertia_kgm2", "rest.B.yaw_deg",
-                    "parameters.e"]  # fmt: skip
+                    "parameters.e"]
     message = str(caught.value)
     assert message.splitlines() == [str(p) for p in caught.value.problems]
     assert all(text.startswith(f"{path}: ") for text in message.splitlines())
@@ -249,14 +249,14 @@ def test_yaml_that_is_not_a_mapping(write_variant, text, shown, message):
 def test_empty_file(write_variant, text):
     path = write_variant(text)
     with pytest.raises(ScenarioError, match=line(path, "<document>", "<empty>",
-                                                 "the file is empty$")):  # fmt: skip
+                                                 "the file is empty$")):
         load_scenario(path)
 
 
 def test_file_of_comments_only_is_not_a_mapping(write_variant):
     path = write_variant("# a scenario, some day\n")
     with pytest.raises(ScenarioError, match=line(path, "<document>", "<missing>",
-                                                 "expected a mapping")):  # fmt: skip
+                                                 "expected a mapping")):
         load_scenario(path)
 
 
@@ -277,13 +277,13 @@ def test_invalid_yaml_tab_indentation(write_variant):
 def test_file_not_found(tmp_path):
     path = tmp_path / "no_such_scenario.yaml"
     with pytest.raises(ScenarioError, match=line(path, "<file>", "<unreadable>",
-                                                 "No such file or directory")):  # fmt: skip
+                                                 "No such file or directory")):
         load_scenario(path)
 
 
 def test_a_directory_is_not_a_scenario(tmp_path):
     with pytest.raises(ScenarioError, match=line(tmp_path, "<file>", "<unreadable>",
-                                                 "Is a directory")):  # fmt: skip
+                                                 "Is a directory")):
         load_scenario(tmp_path)
 
 
@@ -291,7 +291,7 @@ def test_file_that_is_not_utf8(tmp_path):
     path = tmp_path / "latin1.yaml"
     path.write_bytes("name: caf\u00e9\n".encode("latin-1"))
     with pytest.raises(ScenarioError, match=line(path, "<file>", "<bytes>",
-                                                 r"not UTF-8 text \(invalid")):  # fmt: skip
+                                                 r"not UTF-8 text \(invalid")):
         load_scenario(path)
 
 
@@ -310,7 +310,7 @@ def test_integer_beyond_the_float_range_is_reported(twin_document, write_variant
 def test_duplicate_key_is_reported_with_both_lines(twin_path, write_variant):
     text = twin_path.read_text(encoding="utf-8")
     doubled = text.replace("  A:\n    mass_kg: 1200\n",
-                           "  A:\n    mass_kg: 1200\n    mass_kg: 12000\n")  # fmt: skip
+                           "  A:\n    mass_kg: 1200\n    mass_kg: 12000\n")
     assert doubled != text
     first = text.splitlines().index("    mass_kg: 1200") + 1
     path = write_variant(doubled)
@@ -349,7 +349,7 @@ def test_number_as_text_hint_fits_the_value(twin_path, write_variant, text, mess
     path = write_variant(source.replace("wheelbase_m: 2.6\n", f"wheelbase_m: {text}\n", 1))
     shown = repr(text.strip("'"))
     with pytest.raises(ScenarioError, match=line(path, "vehicles.A.wheelbase_m", shown,
-                                                 message)) as caught:  # fmt: skip
+                                                 message)) as caught:
         load_scenario(path)
     assert len(caught.value.problems) == 1
 
@@ -362,5 +362,5 @@ def test_identification_bounds_mode_is_read_and_checked(twin_path, tmp_path):
     assert load_scenario(twin_path).bounds_mode == "scenario"
     path.write_text(twin_text + "identification: {bounds: wide}\n", encoding="utf-8")
     with pytest.raises(ScenarioError, match=r"identification\.bounds = 'wide': expected one of "
-                       r"scenario, auto"):  # fmt: skip
+                       r"scenario, auto"):
         load_scenario(path)

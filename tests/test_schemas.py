@@ -26,9 +26,9 @@ from schemas import (
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = sorted((ROOT / "scenarios").glob("*.yaml")) + sorted((ROOT / "tests" / "data").glob(
-    "*.yaml"))  # fmt: skip
+    "*.yaml"))
 NAMES = ["a_deg", "e", "lambda", "K_A", "K_B", "f_A", "f_B", "V_A", "V_B", "dir_A_deg",
-         "dir_B_deg", "omega_A", "omega_B"]  # fmt: skip
+         "dir_B_deg", "omega_A", "omega_B"]
 
 
 @pytest.mark.parametrize("path", sorted(SCHEMA_FOLDER.glob("*.schema.json")), ids=lambda p: p.name)
@@ -50,7 +50,7 @@ def test_scenario_files_match_the_scenario_schema(path):
 
 def test_scenario_schema_knows_priors_and_uncertainty(twin_document):
     twin_document["priors"] = {"V_A": "uniform", "omega_A": {"normal": [0.0, 0.1]},
-                               "notes": "staged test: driven straight"}  # fmt: skip
+                               "notes": "staged test: driven straight"}
     twin_document["uncertainty"] = {"position_sd_m": 0.5, "yaw_sd_deg": 8.5, "notes": "eq. 6 / 2"}
     assert_valid_scenario(twin_document)
     bad = copy.deepcopy(twin_document)
@@ -77,7 +77,7 @@ def posterior_example() -> dict:
     """A posterior.json as issue 15 specifies it, by hand."""
     free = {"median": 13.6, "mean": 13.7, "sd": 0.8, "interval_50": [13.1, 14.2],
             "interval_90": [12.4, 15.0], "interval_95": [12.2, 15.3], "ess": 512.0,
-            "r_hat": 1.004, "mc_se_median": 0.044}  # fmt: skip
+            "r_hat": 1.004, "mc_se_median": 0.044}
     return {
         "kind": "posterior", "schema": "crashrecon/posterior/1",
         "parameters": {n: ({"value": 0.0} if n in ("K_A", "K_B") else free) for n in NAMES},
@@ -96,7 +96,7 @@ def posterior_example() -> dict:
         "command_line": ["crashrecon", "posterior", "scenarios/jari1.yaml"],
         "scenario": "scenarios/jari1.yaml", "scenario_sha256": "0" * 64,
         "scenario_document": {"name": "JARI 1"},
-    }  # fmt: skip
+    }
 
 
 def test_posterior_schema_takes_the_specified_record_and_names_what_is_missing():
@@ -125,7 +125,7 @@ def test_the_hook_finds_an_output_without_schema_and_a_broken_one(tmp_path):
 @pytest.fixture
 def replay_json(tmp_path) -> Path:
     assert main(["replay", str(ROOT / "tests" / "data" / "twin.yaml"), "--engine", "batch",
-                 "--out", str(tmp_path / "replay")]) == 0  # fmt: skip
+                 "--out", str(tmp_path / "replay")]) == 0
     path = tmp_path / "replay" / "replay.json"
     assert assert_valid_output(path) == "replay"
     return path
@@ -138,16 +138,16 @@ def replay_json(tmp_path) -> Path:
      r"\(.*\) reads replay files up to version 1"),
     ("other/thing", "schema = 'other/thing': not a crashrecon schema name "
      r"\(crashrecon/<kind>/<version>\)"),
-])  # fmt: skip
+])
 def test_from_refuses_another_kind_and_a_newer_version(tmp_path, capsys, replay_json, schema,
-                                                       message):  # fmt: skip
+                                                       message):
     record = json.loads(replay_json.read_text())
     record["schema"] = schema
     given = tmp_path / "input-given.json"
     given.write_text(json.dumps(record))
     capsys.readouterr()
     assert main(["replay", str(ROOT / "tests" / "data" / "twin.yaml"), "--from", str(given),
-                 "--out", str(tmp_path / "again")]) == 2  # fmt: skip
+                 "--out", str(tmp_path / "again")]) == 2
     import re
 
     assert re.fullmatch(f"error: {re.escape(str(given))}: {message}\n", capsys.readouterr().err)

@@ -39,7 +39,7 @@ CASE = {
     "a_deg": 4.0, "e": 0.2, "lambda": 0.4, "K_A": 0.0, "K_B": 0.0, "f_A": 0.8, "f_B": 0.85,
     "V_A": 12.0, "V_B": 6.0, "dir_A_deg": 1.0, "dir_B_deg": -92.0, "omega_A": 0.1,
     "omega_B": -0.1,
-}  # fmt: skip
+}
 TINY = ["--samples", "64", "--starts", "1", "--max-evaluations", "20", "--workers", "1"]
 
 
@@ -112,7 +112,7 @@ def test_zero_variation_is_the_scenario_itself(twin):
                          r"\+0.800 m from R, half track 0.725 m"),
     ("B", "yaw_inertia", -100.0, r"yaw_inertia = -100 %: the pre-impact yaw inertia becomes 0 "
                                  r"kg m2; it must stay positive"),
-])  # fmt: skip
+])
 def test_impossible_variations_are_refused(twin, vehicle, param, value, match):
     with pytest.raises(ValueError, match=match):
         vary_mass_property(twin, vehicle, param, value)
@@ -185,7 +185,7 @@ def test_cost_study_validates_every_value_before_simulating(twin):
         cost_study(twin, CASE, param="cg_x", vehicle="A", values=[10.0, 5000.0])
     with pytest.raises(ValueError, match="reference parameters missing: V_A"):
         cost_study(twin, {k: v for k, v in CASE.items() if k != "V_A"}, param="cg_x",
-                   vehicle="A", values=[10.0])  # fmt: skip
+                   vehicle="A", values=[10.0])
 
 
 # ---- Tables 6, 8: re-identification study -----------------------------------------------------
@@ -232,7 +232,7 @@ def read_csv(path: Path) -> list[dict]:
 def test_command_writes_tables_and_pictures(tmp_path, result_file, twin, capsys):
     out = tmp_path / "yaw"
     code = main(["sensitivity", TWIN, "--param", "yaw_inertia", "--vehicle", "A",
-                 "--values", "-50,10", "--from", str(result_file), "--out", str(out)])  # fmt: skip
+                 "--values", "-50,10", "--from", str(result_file), "--out", str(out)])
     assert code == 0
     rows = read_csv(out / "sensitivity.csv")
     assert [r["label"] for r in rows] == ["reference", "-50 %", "+10 %"]
@@ -252,7 +252,7 @@ def test_command_writes_tables_and_pictures(tmp_path, result_file, twin, capsys)
 def test_command_reidentifies_after_identifying_the_reference(tmp_path):
     out = tmp_path / "cg"
     code = main(["sensitivity", TWIN, "--param", "cg_x", "--vehicle", "B", "--values", "-100",
-                 "--reidentify", *TINY, "--out", str(out), "--quiet"])  # fmt: skip
+                 "--reidentify", *TINY, "--out", str(out), "--quiet"])
     assert code == 0
     reference = json.loads((out / "reference" / "result.json").read_text())
     rows = read_csv(out / "sensitivity.csv")
@@ -275,10 +275,10 @@ def test_command_reidentifies_after_identifying_the_reference(tmp_path):
     (["--param", "cg_x", "--vehicle", "A", "--values", "-50,1200"],
      r"vehicle A: cg_x = \+1200 mm moves the pre-impact CG outside the wheelbase"),
     (["--param", "yaw_inertia", "--vehicle", "B", "--values", "-120"], "must stay positive"),
-])  # fmt: skip
+])
 def test_command_refuses_bad_options_with_exit_2(tmp_path, result_file, capsys, options, match):
     code = main(["sensitivity", TWIN, *options, "--from", str(result_file),
-                 "--out", str(tmp_path / "x")])  # fmt: skip
+                 "--out", str(tmp_path / "x")])
     assert code == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ")
@@ -290,11 +290,11 @@ def test_command_refuses_a_result_without_parameters(tmp_path, capsys):
     bad = tmp_path / "incomplete.json"
     bad.write_text(json.dumps({"parameters": {k: v for k, v in CASE.items() if k != "omega_B"}}))
     code = main(["sensitivity", TWIN, "--param", "cg_x", "--vehicle", "A", "--values", "50",
-                 "--from", str(bad), "--out", str(tmp_path / "x")])  # fmt: skip
+                 "--from", str(bad), "--out", str(tmp_path / "x")])
     assert code == 2
     assert "parameters.omega_B = None: expected a finite number" in capsys.readouterr().err
     code = main(["sensitivity", TWIN, "--param", "cg_x", "--vehicle", "A", "--values", "50",
-                 "--from", str(tmp_path / "missing.json")])  # fmt: skip
+                 "--from", str(tmp_path / "missing.json")])
     assert code == 2
     assert "cannot read the result file" in capsys.readouterr().err
 
@@ -303,5 +303,5 @@ def test_command_default_output_folder(tmp_path, result_file, monkeypatch):
     twin = str(Path(TWIN).resolve())
     monkeypatch.chdir(tmp_path)
     assert main(["sensitivity", twin, "--param", "cg_x", "--vehicle", "A", "--values", "20",
-                 "--from", str(result_file), "--quiet"]) == 0  # fmt: skip
+                 "--from", str(result_file), "--quiet"]) == 0
     assert (tmp_path / "out" / "sensitivity" / "twin-cg_x-A" / "sensitivity.csv").exists()

@@ -35,7 +35,7 @@ def random_inputs(seed: int) -> list[tuple[float, ...]]:
         elif kind == 1:  # slip angle a hair from +-alpha_max, either side
             speed = rng.uniform(0.01, 30.0)
             slip = rng.choice([-1.0, 1.0]) * alpha_max * (1.0 + rng.choice([-1, 1]) * 10.0
-                                                          ** rng.uniform(-15.0, -3.0))  # fmt: skip
+                                                          ** rng.uniform(-15.0, -3.0))
             slip += rng.choice([0.0, math.pi])  # also rolling backwards
         elif kind == 2:  # contact speed a hair from v_eps
             speed = v_eps * (1.0 + rng.choice([-1, 1]) * 10.0 ** rng.uniform(-16.0, -3.0))
@@ -48,7 +48,7 @@ def random_inputs(seed: int) -> list[tuple[float, ...]]:
         blocked = rng.choice([0.0, 1.0, 0.0, 1.0, 0.5])
         cases.append((c * wx - s * wy, s * wx + c * wy, c, s, rng.uniform(1000.0, 6000.0),
                       rng.uniform(0.3, 1.1), rng.uniform(0.0, 0.03), alpha_max, blocked,
-                      v_eps))  # fmt: skip
+                      v_eps))
     return cases
 
 

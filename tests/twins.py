@@ -25,13 +25,13 @@ TWIN_CASES = {
 
 
 def replay_twin(folder: Path, case: tuple, name: str = "twin_case.yaml", *,
-                omega_b: float = 0.0) -> tuple[Scenario, CaseRecord]:  # fmt: skip
+                omega_b: float = 0.0) -> tuple[Scenario, CaseRecord]:
     """The twin scenario written to ``folder / name`` and the replay that made it."""
     speed_a, speed_b, angle, restitution, ratio, f_a, f_b = case
     scenario = load_scenario(TWIN)
     parameters = scenario.middle()  # directions: the middle of the bounds, the yaw at impact
     parameters.update(V_A=speed_a, V_B=speed_b, a_deg=angle, e=restitution, f_A=f_a, f_B=f_b,
-                      omega_A=0.0, omega_B=omega_b, **{"lambda": ratio})  # fmt: skip
+                      omega_A=0.0, omega_B=omega_b, **{"lambda": ratio})
     record = simulate_case(scenario, parameters, engine="pymunk")
     assert record.consistent
     doc = yaml.safe_load(TWIN.read_text())

@@ -50,7 +50,7 @@ def pack_lines(record: dict[str, Any], manifest: dict[str, Any]) -> list[str]:
     twins = record[TWINS]
     header = {"pack": {"format": PACK_FORMAT, "twins": len(twins), "keys": list(record),
                        "manifest": manifest},
-              **{k: v for k, v in record.items() if k != TWINS}}  # fmt: skip
+              **{k: v for k, v in record.items() if k != TWINS}}
     return [json.dumps(x, separators=(",", ":"), allow_nan=False) for x in (header, *twins)]
 
 
@@ -76,9 +76,9 @@ def read_pack(path: str | Path) -> tuple[dict[str, Any], dict[str, Any]]:
         raise UsageError(f"{path}: not a calibration pack (no {PACK_FORMAT} header)")
     twins = lines[1:]
     if len(twins) != pack["twins"] or not all(isinstance(t, dict) and "index" in t
-                                              for t in twins):  # fmt: skip
+                                              for t in twins):
         raise UsageError(f"{path}: the header announces {pack['twins']} twins, the file holds "
-                         f"{len(twins)} twin records")  # fmt: skip
+                         f"{len(twins)} twin records")
     record = {key: twins if key == TWINS else header[key] for key in pack["keys"]}
     return record, pack["manifest"]
 
@@ -97,7 +97,7 @@ def pack_folder(folder: str | Path, path: str | Path) -> dict[str, Any]:
         raise UsageError(f"{folder}: its {len(files)} twin files are not the "
                          f"{len(record[TWINS])} twins of {RECORD} (a run stopped before it "
                          "wrote it, or one given fewer --twins than the folder holds?): finish "
-                         "it with crashrecon calibrate --resume, then pack")  # fmt: skip
+                         "it with crashrecon calibrate --resume, then pack")
     write_pack(path, record, manifest)
     return record
 

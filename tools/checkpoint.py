@@ -20,7 +20,7 @@ FOLDER = "checkpoint"
 
 
 def claim_folder(folder: Path, manifest: dict[str, Any], *, resume: bool, restart: bool,
-                 saved: str, pieces: str, inputs: str) -> None:  # fmt: skip
+                 saved: str, pieces: str, inputs: str) -> None:
     """Make ``folder`` the store of this run's finished pieces, or refuse with a UsageError.
 
     ``--resume`` needs a manifest equal to ``manifest`` (other inputs are refused, never
@@ -35,11 +35,11 @@ def claim_folder(folder: Path, manifest: dict[str, Any], *, resume: bool, restar
             raise UsageError(f"{folder.parent}: --resume found no {saved} to resume from")
         if path.read_text() != text:
             raise UsageError(f"{path}: the {saved} here came from other inputs ({inputs}); "
-                             "run without --resume or choose another --out")  # fmt: skip
+                             "run without --resume or choose another --out")
         return
     if any(folder.glob(pieces)) and not restart:
         raise UsageError(f"{folder}: holds the {saved} of an interrupted run; add --resume "
-                         "to continue that run, or --restart to discard it")  # fmt: skip
+                         "to continue that run, or --restart to discard it")
     shutil.rmtree(folder, ignore_errors=True)
     write_atomic(path, text.encode())
 
@@ -50,7 +50,7 @@ class FileCheckpoint:
     ) -> None:
         self.folder = out / FOLDER
         claim_folder(self.folder, manifest, resume=resume, restart=restart, saved="checkpoint",
-                     pieces="*", inputs="scenario, bounds, seed, samples or options")  # fmt: skip
+                     pieces="*", inputs="scenario, bounds, seed, samples or options")
 
     def load(self, key: str) -> dict[str, Any] | None:
         path = self.folder / f"{key}.npz"

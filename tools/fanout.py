@@ -68,9 +68,9 @@ def check_scheduler_address(address: str) -> None:
     protocol, sep, rest = address.partition("://")
     host, colon, port = rest.rpartition(":")
     if not sep or protocol not in ("tcp", "tls", "inproc", "ucx", "ws", "wss") or not colon \
-            or not host or not port.isdigit():  # fmt: skip
+            or not host or not port.isdigit():
         raise UsageError(f"--scheduler {address!r}: expected an address like "
-                         "tcp://HOST:PORT (what `dask scheduler` prints)")  # fmt: skip
+                         "tcp://HOST:PORT (what `dask scheduler` prints)")
 
 
 def probe_scheduler(address: str) -> int:
@@ -86,7 +86,7 @@ def connect(*, workers: int, scheduler: str | None) -> tuple[Any, Any, FanOutInf
         from distributed import Client, LocalCluster
     except ImportError:
         raise UsageError("--workers > 1 and --scheduler need dask.distributed: pip install "
-                         "'crashrecon[cluster]'") from None  # fmt: skip
+                         "'crashrecon[cluster]'") from None
     logging.getLogger("distributed").setLevel(logging.ERROR)
     if scheduler is not None:
         check_scheduler_address(scheduler)
@@ -95,11 +95,11 @@ def connect(*, workers: int, scheduler: str | None) -> tuple[Any, Any, FanOutInf
         except Exception as exc:  # OSError, TimeoutError, and whatever comm raises for a bad host
             raise UsageError(f"--scheduler {scheduler}: no dask scheduler answered within "
                              f"{CONNECT_TIMEOUT:g} s ({type(exc).__name__}: {exc}); start one "
-                             "with `dask scheduler` or check the address") from None  # fmt: skip
+                             "with `dask scheduler` or check the address") from None
         count = len(client.scheduler_info().get("workers", {}))
         return client, None, FanOutInfo("scheduler", count, scheduler)
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)  # fmt: skip
+                           dashboard_address=None, silence_logs=logging.ERROR)
     client = Client(cluster)
     return client, cluster, FanOutInfo("local-cluster", workers, None)
 
@@ -140,7 +140,7 @@ def fan_out(
         return results, FanOutInfo("in-process", 1, None)
     if not tasks:
         return results, FanOutInfo("scheduler" if scheduler else "local-cluster", workers,
-                                   scheduler)  # fmt: skip
+                                   scheduler)
 
     from distributed import wait
 

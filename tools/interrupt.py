@@ -72,7 +72,7 @@ class StopFlag:
 
 @contextmanager
 def stop_on_signals(message: str = "stopping; writing the best result so far"
-                    ) -> Iterator[StopFlag]:  # fmt: skip
+                    ) -> Iterator[StopFlag]:
     """A ``StopFlag`` installed for SIGINT and SIGTERM; the previous handlers come back on exit."""
     previous = {sig: signal.getsignal(sig) for sig in SIGNALS}
     flag = StopFlag(message).install()

@@ -64,13 +64,13 @@ def check_output_folder(path: Path) -> list[Path]:
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise UsageError(f"--out {path}: is a file, not a folder; give a folder (it is "
-                         "created if missing)")  # fmt: skip
+                         "created if missing)")
     missing = []
     for folder in (path, *path.parents):
         if folder.exists():
             if not folder.is_dir():
                 raise UsageError(f"--out {path}: {folder} is a file, so no folder can be made "
-                                 "under it")  # fmt: skip
+                                 "under it")
             break
         missing.append(folder)
     try:
@@ -119,7 +119,7 @@ def _open_locked(lock: Path, shown: Path) -> tuple[int, dict]:
             fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as exc:
             raise UsageError(f"--out {shown}: cannot create the lock file {lock.name}: "
-                             f"{_reason(exc)}") from None  # fmt: skip
+                             f"{_reason(exc)}") from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as exc:
@@ -127,7 +127,7 @@ def _open_locked(lock: Path, shown: Path) -> tuple[int, dict]:
             os.close(fd)
             if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
                 raise UsageError(f"{shown}: in use by {_describe(holder)}; wait for it to "
-                                 "finish, or choose another --out") from None  # fmt: skip
+                                 "finish, or choose another --out") from None
             raise UsageError(f"--out {shown}: cannot lock {lock.name}: {_reason(exc)}") from None
         try:
             same = os.fstat(fd).st_ino == os.stat(lock).st_ino
@@ -156,9 +156,9 @@ def claim_output_folder(path: str | Path, command: str) -> Iterator[Path]:
     if previous:
         print(f"warning: {path}: taking over a stale lock: {_describe(previous)}, which is no "
               "longer running (it was killed or crashed; its outputs may be partial)",
-              file=sys.stderr)  # fmt: skip
+              file=sys.stderr)
     record = {"pid": os.getpid(), "command": command, "host": socket.gethostname(),
-              "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}  # fmt: skip
+              "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
     try:
         os.ftruncate(fd, 0)
         os.pwrite(fd, (json.dumps(record) + "\n").encode(), 0)

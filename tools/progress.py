@@ -22,7 +22,7 @@ class ProgressBar:
         if self.bar is None or self.bar.desc != stage:
             self.close()
             self.bar = tqdm(total=total, initial=done, desc=stage, unit="case", leave=True,
-                            mininterval=0.1, dynamic_ncols=True)  # fmt: skip
+                            mininterval=0.1, dynamic_ncols=True)
         if self.bar.total != total:
             self.bar.total = total
         self.bar.update(done - self.bar.n)

@@ -112,11 +112,11 @@ def make_twin(scenario: Scenario, i: int, seed: int) -> Twin:
             redraws += 1
             continue
         exact = {s: Pose(float(rest.x[s][0]), float(rest.y[s][0]), float(rest.yaw[s][0]))
-                 for s in SIDES}  # fmt: skip
+                 for s in SIDES}
         break
     else:
         raise CalibrationError(f"{scenario.path}: {MAX_REDRAWS} draws of the prior gave no "
-                               "physically consistent crash that comes to rest")  # fmt: skip
+                               "physically consistent crash that comes to rest")
     noise = twin_rng(seed, i, 1)
     sd_p, sd_yaw = scenario.uncertainty.position_sd, scenario.uncertainty.yaw_sd
     measured = {}
@@ -126,7 +126,7 @@ def make_twin(scenario: Scenario, i: int, seed: int) -> Twin:
         measured[s] = Pose(exact[s].x + dx, exact[s].y + dy, exact[s].yaw + dyaw)
     twin_scenario = dataclasses.replace(scenario, measured_rest=measured)
     return Twin(index=i, truth=truth[0], scenario=twin_scenario, exact_rest=exact,
-                redraws=redraws)  # fmt: skip
+                redraws=redraws)
 
 
 def thinned(draws: np.ndarray, count: int = RANK_DRAWS) -> np.ndarray:
@@ -201,7 +201,7 @@ def run_twin(
         "covered": covered,
         "fit": {"misfit": fit["misfit"], "fraction_admissible": fit["fraction_admissible"],
                 "best_cost": fit["best_cost"],
-                "error_model_consistent": fit["error_model_check"]["consistent"]},  # fmt: skip
+                "error_model_consistent": fit["error_model_check"]["consistent"]},
         "convergence": _convergence_record(posterior),
         "posterior_partial": posterior.partial,
         "identification": {
@@ -210,7 +210,7 @@ def run_twin(
             "partial": point.partial,
         },
         "timings": {"posterior_s": posterior_s, "identify_s": identify_s,
-                    "total_s": time.perf_counter() - started},  # fmt: skip
+                    "total_s": time.perf_counter() - started},
     }
 
 
@@ -259,7 +259,7 @@ def rank_counts(ranks: Sequence[int], draws: int, bins: int = RANK_BINS) -> list
 
 
 def prior_coverage(priors: Mapping[str, Prior], twins: Sequence[dict[str, Any]]
-                   ) -> dict[str, dict[str, int]]:  # fmt: skip
+                   ) -> dict[str, dict[str, int]]:
     """How many truths each central interval *of the prior itself* would have covered.
 
     The reference for a weakly identified parameter, whose posterior is close to its prior:
@@ -273,7 +273,7 @@ def prior_coverage(priors: Mapping[str, Prior], twins: Sequence[dict[str, Any]]
         q = prior.cdf(np.array([t["truth"][name] for t in twins]))
         counts[name] = {str(round(level * 100)): int(np.sum((q >= (1 - level) / 2)
                                                             & (q <= (1 + level) / 2)))
-                        for level in INTERVALS}  # fmt: skip
+                        for level in INTERVALS}
     return counts
 
 
@@ -284,7 +284,7 @@ def width_90(twin: dict[str, Any], name: str) -> float:
 
 
 def normal_model_coverage(priors: Mapping[str, Prior], twins: Sequence[dict[str, Any]]
-                          ) -> dict[str, dict[str, dict[str, Any]]]:  # fmt: skip
+                          ) -> dict[str, dict[str, dict[str, Any]]]:
     """The coverage a calibrated posterior would have *on these twins' truths*: a normal model.
 
     For a parameter with a normal prior N(m, s): if the data alone say N(x, t^2) of it, with
@@ -319,7 +319,7 @@ def normal_model_coverage(priors: Mapping[str, Prior], twins: Sequence[dict[str,
 
 
 def width_scaled_error_spread(twins: Sequence[dict[str, Any]], name: str,
-                              resamples: int = 2000) -> tuple[float, list[float]]:  # fmt: skip
+                              resamples: int = 2000) -> tuple[float, list[float]]:
     """How large the errors are against the widths: sd of (truth - median) / (w90 / 3.29).
 
     w90 / 3.29 is the posterior's sd when it is normal; a calibrated posterior's errors then
@@ -331,7 +331,7 @@ def width_scaled_error_spread(twins: Sequence[dict[str, Any]], name: str,
 
     scale = 2.0 * norm.ppf(0.95)
     z = np.array([(t["truth"][name] - t["posterior"][name]["median"]) / (width_90(t, name) / scale)
-                  for t in twins])  # fmt: skip
+                  for t in twins])
     rng = np.random.default_rng(0)
     boot = np.std(z[rng.integers(0, z.size, (resamples, z.size))], axis=1)
     low, high = np.quantile(boot, [(1 - BAND_LEVEL) / 2, (1 + BAND_LEVEL) / 2])
@@ -352,7 +352,7 @@ def _error_stats(error: np.ndarray) -> dict[str, Any]:
     """Median, 90 % range (5th-95th percentiles) and median absolute value of signed errors."""
     low, middle, high = np.quantile(error, ERROR_QUANTILES)
     return {"median": float(middle), "range_90": [float(low), float(high)],
-            "median_abs": float(np.median(np.abs(error)))}  # fmt: skip
+            "median_abs": float(np.median(np.abs(error)))}
 
 
 def summarise_calibration(twins: Sequence[dict[str, Any]]) -> dict[str, Any]:
@@ -370,9 +370,9 @@ def summarise_calibration(twins: Sequence[dict[str, Any]]) -> dict[str, Any]:
             count = sum(bool(t["covered"][name][label]) for t in twins)
             band = coverage_band(n, level)
             verdict = (OVERCONFIDENT if count < band[0] else TOO_WIDE if count > band[1]
-                       else WITHIN_BAND)  # fmt: skip
+                       else WITHIN_BAND)
             coverage[label] = {"nominal": level, "covered": count, "fraction": count / n,
-                               "band": band, "verdict": verdict}  # fmt: skip
+                               "band": band, "verdict": verdict}
         ranks = [int(t["ranks"][name]) for t in twins]
         counts = rank_counts(ranks, draws)
         # chi-square test of uniform ranks; valid while the expected count per bin is >= 5

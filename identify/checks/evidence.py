@@ -16,7 +16,7 @@ import numpy as np
 
 
 def marginal_cdf(values: np.ndarray, log_density: np.ndarray, low: float,
-                 high: float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+                 high: float) -> tuple[np.ndarray, np.ndarray]:
     """A fine grid over [low, high] and the CDF of the marginal whose log density is piecewise
     linear through the points (flat beyond the outermost ones, to the parameter's bounds)."""
     order = np.argsort(values)
@@ -35,7 +35,7 @@ def truth_quantile(values: np.ndarray, log_density: np.ndarray, truth: float,
 
 
 def marginal_quantiles(twin: dict[str, Any], low: float, high: float,
-                       levels: Sequence[float] = (0.05, 0.5, 0.95)) -> list[float]:  # fmt: skip
+                       levels: Sequence[float] = (0.05, 0.5, 0.95)) -> list[float]:
     """The quantiles of a checked twin's evidence marginal (a twin of the study's record:
     its ``values``, ``log_prior`` and ``log_z`` at them)."""
     fine, cdf = marginal_cdf(np.array(twin["values"]),

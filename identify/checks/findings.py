@@ -126,7 +126,7 @@ def findings_for(
             found.append(Finding("inconsistent", "this case is not physically consistent (the "
                                  "bodies do not approach at O, the normal impulse pulls them "
                                  "together, or the impact creates energy or too little for the "
-                                 "crush); it is simulated anyway"))  # fmt: skip
+                                 "crush); it is simulated anyway"))
     if bounds is not None:
         found += _near_bounds(parameters, bounds, thresholds)
     found += _driving(scenario, parameters, thresholds)
@@ -135,7 +135,7 @@ def findings_for(
         found.append(Finding("impulse_ratio", f"lambda = {ratio:.3g} is above "
                              f"{thresholds.impulse_ratio:g}: the tangential impulse exceeds the "
                              "normal one, which only interlocking bodies explain; possible, "
-                             "worth a second look", float(ratio)))  # fmt: skip
+                             "worth a second look", float(ratio)))
     return found
 
 
@@ -154,13 +154,13 @@ def _not_at_rest(scenario: Scenario, case: CaseRecord) -> list[Finding]:
             # free rolling straight ahead, only rolling resistance slows it: f_r g
             hint = (f"check blocked_wheels: with none blocked, rolling straight, only its "
                     f"rolling resistance {vehicle.rolling_resistance:g} slows it, by about "
-                    f"{vehicle.rolling_resistance * G:.2f} m/s^2")  # fmt: skip
+                    f"{vehicle.rolling_resistance * G:.2f} m/s^2")
         found.append(Finding(
             "not_at_rest",
             f"vehicle {side} is still moving{then} at the time cap of {rest['time']:g} s, so its "
             f"computed rest position is not a rest position; raise settings.max_time, or {hint}",
             speed,
-        ))  # fmt: skip
+        ))
     return found
 
 
@@ -174,11 +174,11 @@ def _cost(scenario: Scenario, case: CaseRecord, thresholds: Thresholds) -> list[
         f"{math.degrees(scenario.admissible_yaw):g} deg); this answer does not reproduce the "
         "evidence",
         float(case.cost),
-    )]  # fmt: skip
+    )]
 
 
 def _near_bounds(parameters: Mapping[str, float], bounds: Mapping[str, tuple[float, float]],
-                 thresholds: Thresholds) -> list[Finding]:  # fmt: skip
+                 thresholds: Thresholds) -> list[Finding]:
     found = []
     for name, (low, high) in bounds.items():
         value = parameters.get(name)
@@ -193,13 +193,13 @@ def _near_bounds(parameters: Mapping[str, float], bounds: Mapping[str, tuple[flo
                     f"the {which} bound {bound:g} of its search range [{low:g}, {high:g}]: the "
                     f"search wanted to go further; widen parameters.{name} and re-run",
                     float(value),
-                ))  # fmt: skip
+                ))
                 break
     return found
 
 
 def _driving(scenario: Scenario, parameters: Mapping[str, float],
-             thresholds: Thresholds) -> list[Finding]:  # fmt: skip
+             thresholds: Thresholds) -> list[Finding]:
     """Pre-impact yaw rate and sideslip against what a normally driven car does."""
     found = []
     for side in SIDES:
@@ -208,14 +208,14 @@ def _driving(scenario: Scenario, parameters: Mapping[str, float],
         if omega is not None and abs(omega) > thresholds.yaw_rate:
             lateral = "" if speed is None else (
                 f"; at V_{side} = {speed:.1f} m/s, steady cornering at that rate needs "
-                f"{abs(speed * omega) / G:.2f} g of lateral acceleration")  # fmt: skip
+                f"{abs(speed * omega) / G:.2f} g of lateral acceleration")
             found.append(Finding(
                 "yaw_rate",
                 f"omega_{side} = {omega:.3g} rad/s ({math.degrees(omega):.0f} deg/s) before "
                 f"impact is above {thresholds.yaw_rate:g} rad/s: unusual for a vehicle driven "
                 f"normally{lateral}",
                 float(omega),
-            ))  # fmt: skip
+            ))
         direction = parameters.get(f"dir_{side}_deg")
         if direction is not None:
             heading = math.degrees(scenario.at_impact[side].yaw)
@@ -228,12 +228,12 @@ def _driving(scenario: Scenario, parameters: Mapping[str, float],
                     f"{math.degrees(thresholds.sideslip):g} deg, unusual for a vehicle driven "
                     "normally (it would be sliding sideways)",
                     slip,
-                ))  # fmt: skip
+                ))
     return found
 
 
 def outside_bounds(parameters: Mapping[str, float],
-                   bounds: Mapping[str, tuple[float, float]]) -> list[Finding]:  # fmt: skip
+                   bounds: Mapping[str, tuple[float, float]]) -> list[Finding]:
     """Given values outside the scenario's bounds (a replay may set any value)."""
     found = []
     for name, value in parameters.items():
@@ -242,5 +242,5 @@ def outside_bounds(parameters: Mapping[str, float],
         low, high = bounds[name]
         if not low <= value <= high:
             found.append(Finding("outside_bounds", f"{name} = {value:g} lies outside the "
-                                 f"scenario bounds [{low:g}, {high:g}]", float(value)))  # fmt: skip
+                                 f"scenario bounds [{low:g}, {high:g}]", float(value)))
     return found

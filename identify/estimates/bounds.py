@@ -58,7 +58,7 @@ def auto_bounds(
 
 
 def _speed_bounds(scenario: Scenario, estimate: MomentumEstimate | RunoutEstimate, side: str,
-                  bounds: dict, origin: dict) -> None:  # fmt: skip
+                  bounds: dict, origin: dict) -> None:
     name = f"V_{side}"
     lo, hi = scenario.bounds[name]
     if lo == hi:
@@ -83,7 +83,7 @@ def _speed_bounds(scenario: Scenario, estimate: MomentumEstimate | RunoutEstimat
 
 
 def _direction_bounds(scenario: Scenario, estimate: MomentumEstimate | RunoutEstimate, side: str,
-                      bounds: dict, origin: dict) -> None:  # fmt: skip
+                      bounds: dict, origin: dict) -> None:
     name = f"dir_{side}_deg"
     lo, hi = scenario.bounds[name]
     source = estimate.direction_sources[side]

@@ -279,7 +279,7 @@ def friction_work(vehicle: Vehicle, runout: RunOut, friction: float) -> tuple[fl
         wy = cgy + runout.yaw_change * rx
         fx, fy = wheel_force(wx, wy, setup.cos_steer[i], setup.sin_steer[i], setup.load[i],
                              setup.mu, setup.rolling, setup.alpha_max, setup.blocked[i],
-                             _V_EPS)  # fmt: skip
+                             _V_EPS)
         work += float(np.mean(-(fx * wx + fy * wy)))
         path_load += setup.load[i] / G * float(np.mean(np.hypot(wx, wy)))
     mu_eff = work / (G * path_load) if path_load > 0.0 else 0.0
@@ -287,7 +287,7 @@ def friction_work(vehicle: Vehicle, runout: RunOut, friction: float) -> tuple[fl
 
 
 def post_impact_velocity(scenario: Scenario, side: str, friction: float,
-                         runout: RunOut | None = None) -> PostImpactVelocity:  # fmt: skip
+                         runout: RunOut | None = None) -> PostImpactVelocity:
     """Speed and yaw rate just after the impact from the run-out's friction work.
 
     ``1/2 m v0^2 + 1/2 J omega0^2 = W`` (work-energy theorem) with
@@ -314,7 +314,7 @@ def post_impact_velocity(scenario: Scenario, side: str, friction: float,
 
 
 def intact_velocity(vehicle: Vehicle, yaw: float, velocity: tuple[float, float],
-                    omega: float) -> tuple[float, float]:  # fmt: skip
+                    omega: float) -> tuple[float, float]:
     """[m/s] of the intact CG from the run-out CG's velocity and the yaw rate at impact.
 
     ``v_pre = v_post - omega z x s``, ``s = G_post - G_pre`` in the ground frame
@@ -422,15 +422,15 @@ def estimate_momentum(
         s: {level: post_impact_velocity(scenario, s, getattr(friction[s], level), runouts[s])
             for level in ("low", "nominal", "high")}
         for s in SIDES
-    }  # fmt: skip
+    }
     masses = {s: scenario.vehicles[s].pre.mass for s in SIDES}  # the impulse acts on the intact car
 
     def speeds(level_a: str, level_b: str) -> tuple[dict[str, float], float]:
         va, vb = post["A"][level_a].velocity, post["B"][level_b].velocity
         momentum = (masses["A"] * va[0] + masses["B"] * vb[0],
-                    masses["A"] * va[1] + masses["B"] * vb[1])  # fmt: skip
+                    masses["A"] * va[1] + masses["B"] * vb[1])
         return solve_momentum(masses, directions, momentum, max_condition=max_condition,
-                              source=scenario.path)  # fmt: skip
+                              source=scenario.path)
 
     nominal, cond = speeds("nominal", "nominal")
     corners = [speeds(a, b)[0] for a in ("low", "high") for b in ("low", "high")]
@@ -438,7 +438,7 @@ def estimate_momentum(
         s: Range(min(c[s] for c in [*corners, nominal]), nominal[s],
                  max(c[s] for c in [*corners, nominal]))
         for s in SIDES
-    }  # fmt: skip
+    }
 
     post_nominal = {side: post[side]["nominal"] for side in SIDES}
     before, after = _impact_energies(scenario, nominal, post_nominal)
@@ -448,10 +448,10 @@ def estimate_momentum(
         gx, gy = cg_world(pose.x, pose.y, pose.yaw, vehicle.pre)
         lever = (gx - scenario.impact_point[0], gy - scenario.impact_point[1])
         v1 = (nominal[side] * math.cos(directions[side]),
-              nominal[side] * math.sin(directions[side]))  # fmt: skip
+              nominal[side] * math.sin(directions[side]))
         implied[side] = implied_yaw_rate(vehicle.pre.mass, vehicle.pre.yaw_inertia, lever, v1,
                                          post_nominal[side].velocity,
-                                         post_nominal[side].yaw_rate)  # fmt: skip
+                                         post_nominal[side].yaw_rate)
     crush: tuple[float, float] | None = None
     if scenario.has_crush_data():  # paper eq. (1) at both ends of the K bounds
         k_a, k_b = scenario.bounds["K_A"], scenario.bounds["K_B"]
@@ -471,10 +471,10 @@ def estimate_momentum(
         speed=speed,
         post_speed={
             s: Range(*(post[s][k].speed for k in ("low", "nominal", "high"))) for s in SIDES
-        },  # fmt: skip
+        },
         post_yaw_rate={
             s: Range(*(post[s][k].yaw_rate for k in ("low", "nominal", "high"))) for s in SIDES
-        },  # fmt: skip
+        },
         post_velocity={s: post[s]["nominal"].velocity for s in SIDES},
         runout=runouts,
         mu_eff={s: post[s]["nominal"].mu_eff for s in SIDES},

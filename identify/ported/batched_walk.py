@@ -103,7 +103,7 @@ class _Walk:
                                           "scale": self.argument.scale},
                              evaluation_history=self.history,
                              proposal_stats={"n_accept": self.n_accept,
-                                             "n_reject": self.n_reject})  # fmt: skip
+                                             "n_reject": self.n_reject})
 
 
 def walk_together(arguments: Sequence, prefetch: Callable[[np.ndarray], None]) -> list:

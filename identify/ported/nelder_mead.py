@@ -133,7 +133,7 @@ def nelder_mead(
     while calls < maxfev:
         try:
             if (np.max(np.ravel(np.abs(sim[1:] - sim[0]))) <= xatol
-                    and np.max(np.abs(fsim[0] - fsim[1:])) <= fatol):  # fmt: skip
+                    and np.max(np.abs(fsim[0] - fsim[1:])) <= fatol):
                 break
             xbar = np.add.reduce(sim[:-1], 0) / n
             xr = np.clip((1 + rho) * xbar - rho * sim[-1], lower, upper)
@@ -173,4 +173,4 @@ def nelder_mead(
         sim = np.take(sim, ind, 0)
         fsim = np.take(fsim, ind, 0)
     return SearchEnd(nit=iterations, message=MAXFEV_MESSAGE if calls >= maxfev
-                     else SUCCESS_MESSAGE)  # fmt: skip
+                     else SUCCESS_MESSAGE)

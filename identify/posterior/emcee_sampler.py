@@ -93,7 +93,7 @@ class InitialWalkers:
     def to_saved(self) -> dict[str, np.ndarray]:
         return {"u": self.u, "sobol_evaluations": np.array(self.sobol_evaluations),
                 "temperature": np.array(self.temperature),
-                "admissible_in_pass": np.array(self.admissible_in_pass)}  # fmt: skip
+                "admissible_in_pass": np.array(self.admissible_in_pass)}
 
     @classmethod
     def from_saved(cls, saved: Mapping[str, np.ndarray] | None) -> InitialWalkers | None:
@@ -102,12 +102,12 @@ class InitialWalkers:
         return cls(u=np.asarray(saved["u"], float),
                    sobol_evaluations=int(saved["sobol_evaluations"]),
                    temperature=float(saved["temperature"]),
-                   admissible_in_pass=int(saved["admissible_in_pass"]))  # fmt: skip
+                   admissible_in_pass=int(saved["admissible_in_pass"]))
 
 
 def initial_walkers(likelihood: RestLikelihood, prior: JointPrior, transform: BoxTransform,
                     options: EmceeOptions,
-                    seed_rows: np.ndarray | None = None) -> InitialWalkers:  # fmt: skip
+                    seed_rows: np.ndarray | None = None) -> InitialWalkers:
     """Walkers spread over the region the evidence allows, drawn from a Sobol' pass.
 
     The pass follows the prior (inverse-CDF of scrambled Sobol' points), so the
@@ -120,11 +120,11 @@ def initial_walkers(likelihood: RestLikelihood, prior: JointPrior, transform: Bo
     rng = np.random.default_rng([options.seed, 1])
     sobol = qmc.Sobol(space.dimension, scramble=True, rng=np.random.default_rng([options.seed, 0]))
     quantiles = np.clip(sobol.random_base2(int(math.log2(options.sobol_points))),
-                        QUANTILE_EDGE, 1.0 - QUANTILE_EDGE)  # fmt: skip
+                        QUANTILE_EDGE, 1.0 - QUANTILE_EDGE)
     rows = prior.rows_from_quantiles(quantiles)
     if seed_rows is not None and len(seed_rows):
         inside = np.all((seed_rows > space.low) & (seed_rows < space.high) | (space.low
-                        == space.high), axis=1)  # fmt: skip
+                        == space.high), axis=1)
         rows = np.vstack([rows, seed_rows[inside]])
     fit = likelihood.evaluate(rows)
     log_l = fit.log_likelihood
@@ -141,7 +141,7 @@ def initial_walkers(likelihood: RestLikelihood, prior: JointPrior, transform: Bo
     chosen.sort()  # the order of the walkers follows the pass, not the draw
     return InitialWalkers(u=transform.unbounded(rows[chosen]), sobol_evaluations=rows.shape[0],
                           temperature=temperature,
-                          admissible_in_pass=int(np.sum(fit.cost <= ADMISSIBLE_COST)))  # fmt: skip
+                          admissible_in_pass=int(np.sum(fit.cost <= ADMISSIBLE_COST)))
 
 
 def _temperature(log_l: np.ndarray, wanted: float) -> float:
@@ -188,18 +188,18 @@ class Chain:
                 "accepted": self.accepted, "moved": self.moved, "state_coords": state.coords,
                 "state_log_prob": state.log_prob, "state_blobs": state.blobs,
                 "rng_name": np.array(name), "rng_keys": keys, "rng_pos": np.array(pos),
-                "rng_has_gauss": np.array(has_gauss), "rng_gauss": np.array(gauss)}  # fmt: skip
+                "rng_has_gauss": np.array(has_gauss), "rng_gauss": np.array(gauss)}
 
     @classmethod
     def from_saved(cls, saved: Mapping[str, np.ndarray]) -> tuple[Chain, emcee.State]:
         random_state = (str(saved["rng_name"]), saved["rng_keys"], int(saved["rng_pos"]),
-                        int(saved["rng_has_gauss"]), float(saved["rng_gauss"]))  # fmt: skip
+                        int(saved["rng_has_gauss"]), float(saved["rng_gauss"]))
         state = emcee.State(saved["state_coords"], log_prob=saved["state_log_prob"],
-                            blobs=saved["state_blobs"], random_state=random_state)  # fmt: skip
+                            blobs=saved["state_blobs"], random_state=random_state)
         chain = cls(u=saved["u"], log_prob=saved["log_prob"], blobs=saved["blobs"],
                     accepted=saved["accepted"],
                     moved=np.asarray(saved.get("moved", np.zeros((0, 2))),
-                                     dtype=np.int64).reshape(-1, 2))  # fmt: skip
+                                     dtype=np.int64).reshape(-1, 2))
         return chain, state
 
 
@@ -211,7 +211,7 @@ def stranded_walkers(log_prob: np.ndarray, dimension: int) -> np.ndarray:
 
 
 def move_stranded_walkers(chain: Chain, state: emcee.State, seed: int,
-                          log_posterior: Callable[[np.ndarray], list]) -> emcee.State:  # fmt: skip
+                          log_posterior: Callable[[np.ndarray], list]) -> emcee.State:
     """``state`` with each stranded walker moved next to a walker of the bulk, drawn at random.
 
     Next to, not onto: two walkers at one point would make the snooker move's direction
@@ -251,7 +251,7 @@ def check_convergence(chain: Chain, transform: BoxTransform) -> Convergence:
     burn_in = chain.warm_up
     kept = chain.u[burn_in:]
     rows = transform.rows(kept.reshape(-1, kept.shape[2])).reshape(kept.shape[0], kept.shape[1],
-                                                                   -1)  # fmt: skip
+                                                                   -1)
     ess, r_hat, mcse = {}, {}, {}
     for i in transform.space.free:
         name = PARAMETER_NAMES[i]
@@ -263,10 +263,10 @@ def check_convergence(chain: Chain, transform: BoxTransform) -> Convergence:
 
 
 def _new_sampler(log_posterior: LogPosterior, options: EmceeOptions,
-                 dimension: int) -> emcee.EnsembleSampler:  # fmt: skip
+                 dimension: int) -> emcee.EnsembleSampler:
     moves = [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)]
     return emcee.EnsembleSampler(options.walkers, dimension, log_posterior, moves=moves,
-                                 vectorize=True)  # fmt: skip
+                                 vectorize=True)
 
 
 def sample_emcee(
@@ -294,7 +294,7 @@ def sample_emcee(
 
 
 def _sample(scenario: Scenario, options: EmceeOptions, *, bounds, seed_rows, should_stop,
-            progress, checkpoint) -> Posterior:  # fmt: skip
+            progress, checkpoint) -> Posterior:
     started = time.perf_counter()
     checkpoint = checkpoint or NoCheckpoint()
     space, prior, uncertainty = sampling_space(
@@ -318,7 +318,7 @@ def _sample(scenario: Scenario, options: EmceeOptions, *, bounds, seed_rows, sho
         chain = Chain(u=np.zeros((0, options.walkers, dimension)),
                       log_prob=np.zeros((0, options.walkers)),
                       blobs=np.zeros((0, options.walkers, BLOB_WIDTH)),
-                      accepted=np.zeros(options.walkers))  # fmt: skip
+                      accepted=np.zeros(options.walkers))
         # emcee's own generator (numpy's legacy RandomState), seeded: the seed alone decides
         sampler.random_state = np.random.RandomState(options.seed).get_state()
         state = emcee.State(start.u, random_state=sampler.random_state)
@@ -348,7 +348,7 @@ def _sample(scenario: Scenario, options: EmceeOptions, *, bounds, seed_rows, sho
                           uncertainty=uncertainty, chain=chain, convergence=convergence,
                           start=start,
                           evaluations=start.sobol_evaluations + log_posterior.evaluations,
-                          wall_s=0.0, partial=partial)  # fmt: skip
+                          wall_s=0.0, partial=partial)
     keep_draws(posterior, transform)
     posterior.sampler_record = emcee_diagnostics(posterior)
     posterior.wall_s = time.perf_counter() - started
@@ -413,16 +413,16 @@ def emcee_diagnostics(posterior: Posterior) -> dict[str, Any]:
         finally:
             autocorr_log.setLevel(level)
         autocorr = {PARAMETER_NAMES[i]: float(t) for i, t in zip(posterior.space.free, tau,
-                                                                  strict=True)}  # fmt: skip
+                                                                  strict=True)}
     acceptance = chain.accepted / max(steps, 1)
     return {
         "sampler": f"emcee {emcee.__version__} EnsembleSampler, moves 0.8 DEMove + 0.2 "
-                   "DESnookerMove, vectorised",  # fmt: skip
+                   "DESnookerMove, vectorised",
         "walkers": posterior.options.walkers,
         "steps": steps,
         "burn_in": chain.warm_up,
         "walkers_moved": [{"step": int(step), "walker": int(walker)}
-                          for step, walker in chain.moved],  # fmt: skip
+                          for step, walker in chain.moved],
         "thin": posterior.thin,
         "kept_draws": int(posterior.draws.shape[0]),
         "evaluations": posterior.evaluations,

@@ -63,7 +63,7 @@ class RestLikelihood:
         e = batch.errors.as_matrix()
         s_p, s_yaw = self.uncertainty.position_sd, math.degrees(self.uncertainty.yaw_sd)
         value = -0.5 * ((e[:, 0] ** 2 + e[:, 1] ** 2 + e[:, 3] ** 2 + e[:, 4] ** 2) / s_p**2
-                        + (e[:, 2] ** 2 + e[:, 5] ** 2) / s_yaw**2)  # fmt: skip
+                        + (e[:, 2] ** 2 + e[:, 5] ** 2) / s_yaw**2)
         stopped = batch.rest.at_rest["A"] & batch.rest.at_rest["B"]
         log_l[kept] = np.where(stopped, value, -np.inf)
         errors[kept] = e

@@ -182,7 +182,7 @@ def run_seed(seed: int, j: int) -> int:
 def nested_run(scenario: Scenario, bounds: Mapping[str, tuple[float, float]], seed: int,
                live_points: int, should_stop: Callable[[], bool] = lambda: False,
                walks: int | None = None,
-               proposal: Mapping[str, Any] | None = None) -> NestedRun | None:  # fmt: skip
+               proposal: Mapping[str, Any] | None = None) -> NestedRun | None:
     """One static nested-sampling run; None when ``should_stop`` cut it short.
 
     ``walks``: steps of each random walk (dynesty's default, d + 20, when None).
@@ -204,7 +204,7 @@ def nested_run(scenario: Scenario, bounds: Mapping[str, tuple[float, float]], se
     sampler = dynesty.NestedSampler(pool.log_likelihood, _identity, space.dimension,
                                     nlive=live_points, bound="multi", pool=pool,
                                     queue_size=pool.size, blob=True,
-                                    rstate=np.random.default_rng(seed), **moves)  # fmt: skip
+                                    rstate=np.random.default_rng(seed), **moves)
     for _ in sampler.sample(dlogz=DLOGZ, save_bounds=False):
         if should_stop():
             return None
@@ -216,7 +216,7 @@ def nested_run(scenario: Scenario, bounds: Mapping[str, tuple[float, float]], se
 def _run_in_worker(task: tuple) -> NestedRun | None:
     scenario, bounds, seed, live_points, walks = task
     return nested_run(scenario, bounds, seed, live_points, should_stop=stop_requested,
-                      walks=walks)  # fmt: skip
+                      walks=walks)
 
 
 @dataclass(frozen=True)
@@ -250,7 +250,7 @@ def sample_nested(
     space, prior, uncertainty = sampling_space(
         scenario, bounds, options.live_points,
         "{count} live points for {d} free parameters: the ellipsoid bounds need at least {need} "
-        "per run")  # fmt: skip
+        "per run")
 
     runs: list[NestedRun] = []
     while (saved := checkpoint.load(f"nested-run-{len(runs):03d}")) is not None:
@@ -282,7 +282,7 @@ def sample_nested(
     posterior = Posterior(options=options, space=space, prior=prior,
                           uncertainty=uncertainty, chain=None, convergence=convergence,
                           start=None, evaluations=sum(r.evaluations for r in runs), wall_s=0.0,
-                          partial=partial)  # fmt: skip
+                          partial=partial)
     if runs:
         assert merged is not None  # every way out of the loop above checked the final runs
         record = _keep_draws(posterior, runs, merged, options)
@@ -294,7 +294,7 @@ def sample_nested(
 
 
 def _run_block(scenario, bounds, options: NestedOptions, todo: list[int], should_stop,
-               checkpoint: Checkpoint) -> list[NestedRun | None]:  # fmt: skip
+               checkpoint: Checkpoint) -> list[NestedRun | None]:
     def keep(i: int, run: NestedRun | None) -> None:
         if run is not None:
             checkpoint.save(f"nested-run-{todo[i]:03d}", run.to_saved())
@@ -306,7 +306,7 @@ def _run_block(scenario, bounds, options: NestedOptions, todo: list[int], should
         try:
             for i, j in enumerate(todo):
                 run = nested_run(scenario, bounds, run_seed(options.seed, j), options.live_points,
-                                 should_stop=should_stop, walks=options.walks)  # fmt: skip
+                                 should_stop=should_stop, walks=options.walks)
                 done.append(run)
                 keep(i, run)
                 if run is None:
@@ -315,14 +315,14 @@ def _run_block(scenario, bounds, options: NestedOptions, todo: list[int], should
             set_kernel_threads(previous)
         return done
     tasks = [(scenario, bounds, run_seed(options.seed, j), options.live_points, options.walks)
-             for j in todo]  # fmt: skip
+             for j in todo]
     return run_ordered(_run_in_worker, tasks, workers=options.workers, should_stop=should_stop,
-                       on_result=keep)  # fmt: skip
+                       on_result=keep)
 
 
 def _done(convergence: Convergence | None, options: NestedOptions) -> bool:
     return (convergence is not None and convergence.converged
-            and convergence.ess_min >= options.target_ess)  # fmt: skip
+            and convergence.ess_min >= options.target_ess)
 
 
 def merge_runs(runs: list[NestedRun]):
@@ -388,7 +388,7 @@ def _keep_draws(posterior: Posterior, runs: list[NestedRun], merged,
     posterior.draw_blobs = blobs.reshape(-1, BLOB_WIDTH)
     return NestedRecord(runs=runs, log_evidence=float(np.asarray(merged["logz"])[-1]),
                         log_evidence_error=float(np.asarray(merged["logzerr"])[-1]),
-                        ess_kish=float(1.0 / np.sum(weights**2)))  # fmt: skip
+                        ess_kish=float(1.0 / np.sum(weights**2)))
 
 
 def nested_diagnostics(posterior: Posterior, record: NestedRecord | None) -> dict[str, Any]:
@@ -400,7 +400,7 @@ def nested_diagnostics(posterior: Posterior, record: NestedRecord | None) -> dic
     return {
         "sampler": f"dynesty {dynesty.__version__} NestedSampler (static; random walks of "
                    f"{options.walks} steps in multi-ellipsoid bounds, {QUEUE} at a time), "
-                   "independent runs merged",  # fmt: skip
+                   "independent runs merged",
         "runs": len(runs),
         "live_points_per_run": options.live_points,
         "walks": options.walks,
@@ -420,5 +420,5 @@ def nested_diagnostics(posterior: Posterior, record: NestedRecord | None) -> dic
                 f"{R_HAT_MAX} across the runs (equal-weight resamples of each) and ESS >= "
                 f"{ESS_MIN} (the smaller of Kish's effective size of the merged weights and the "
                 "resamples' bulk ESS); runs are added in blocks to the target ESS or "
-                "max_runs",  # fmt: skip
+                "max_runs",
     }

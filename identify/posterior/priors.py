@@ -72,7 +72,7 @@ class TruncatedNormal:
 
     def to_dict(self) -> dict:
         return {"kind": "normal", "mean": self.mean, "sd": self.sd, "low": self.low,
-                "high": self.high, "truncated_to_bounds": True}  # fmt: skip
+                "high": self.high, "truncated_to_bounds": True}
 
 
 Prior = Uniform | TruncatedNormal
@@ -128,7 +128,7 @@ class JointPrior:
 
     @cached_property
     def _normals(self) -> tuple[list[int], list[int], np.ndarray, np.ndarray, np.ndarray,
-                                np.ndarray]:  # fmt: skip
+                                np.ndarray]:
         """Columns of the quantiles and of the rows, and scipy's a, b, loc, scale, of the
         truncated-normal priors."""
         chosen: list[tuple[int, int, TruncatedNormal]] = []

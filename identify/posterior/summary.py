@@ -37,7 +37,7 @@ def summarise(posterior: Posterior, exceed: Mapping[str, float] | None = None) -
     for i, name in enumerate(PARAMETER_NAMES):
         if i not in posterior.space.free:
             parameters[name] = {"value": float(posterior.space.low[i]),
-                                "unit": PARAMETER_UNITS[name]}  # fmt: skip
+                                "unit": PARAMETER_UNITS[name]}
             continue
         x = draws[:, i]
         entry: dict[str, Any] = {"unit": PARAMETER_UNITS[name], "median": float(np.median(x)),
@@ -92,7 +92,7 @@ def exceedance(posterior: Posterior, exceed: Mapping[str, float]) -> dict[str, f
     """P(name > value) for each question, from the kept draws."""
     column = {name: i for i, name in enumerate(PARAMETER_NAMES)}
     return {f"{name}>{value:g}": float(np.mean(posterior.draws[:, column[name]] > value))
-            for name, value in exceed.items()}  # fmt: skip
+            for name, value in exceed.items()}
 
 
 def fit_check(posterior: Posterior) -> dict[str, Any]:
@@ -108,13 +108,13 @@ def fit_check(posterior: Posterior) -> dict[str, Any]:
                    f"cost {best:.3g} > 1), but the best draw's errors are what the error model "
                    f"expects (chi-square {noise['chi2_best']:.3g} on 6, p = "
                    f"{noise['p_value']:.2g}): the allowance is exceeded by noise of the size "
-                   "the uncertainty states, not shown to be a model failure")  # fmt: skip
+                   "the uncertainty states, not shown to be a model failure")
     elif misfit:
         message = (f"no posterior draw puts both vehicles within the admissible errors (best "
                    f"cost {best:.3g} > 1), and the error model cannot explain the gap either "
                    f"(chi-square {noise['chi2_best']:.3g} on 6, p = {noise['p_value']:.2g}): "
                    "the data, the reading of the data or the model is wrong; the intervals "
-                   "describe a model that does not fit")  # fmt: skip
+                   "describe a model that does not fit")
     elif admissible < 0.5:
         message = (f"{100 * admissible:.0f} % of the draws reproduce both rest poses within the "
                    "admissible errors: the model fits, but only in part of the posterior")
@@ -122,10 +122,10 @@ def fit_check(posterior: Posterior) -> dict[str, Any]:
         message = (f"{100 * admissible:.0f} % of the draws reproduce both rest poses within the "
                    "admissible errors: the model fits the evidence")
     quantiles = {column: [float(v) for v in np.quantile(blobs[:, k], [0.05, 0.5, 0.95])]
-                 for k, column in enumerate(ERROR_COLUMNS)} if costs.size else {}  # fmt: skip
+                 for k, column in enumerate(ERROR_COLUMNS)} if costs.size else {}
     return {"best_cost": best, "median_cost": float(np.median(costs)) if costs.size else None,
             "fraction_admissible": admissible, "misfit": misfit, "message": message,
-            "error_model_check": noise, "rest_error_quantiles_5_50_95": quantiles}  # fmt: skip
+            "error_model_check": noise, "rest_error_quantiles_5_50_95": quantiles}
 
 
 def error_model_check(log_likelihood: np.ndarray) -> dict[str, Any]:
@@ -145,7 +145,7 @@ def error_model_check(log_likelihood: np.ndarray) -> dict[str, Any]:
     chi2_best = float(-2.0 * finite.max())
     p_value = float(chi2.sf(chi2_best, 6))
     return {"chi2_best": chi2_best, "dof": 6, "p_value": p_value,
-            "consistent": p_value >= MISFIT_P}  # fmt: skip
+            "consistent": p_value >= MISFIT_P}
 
 
 def find_clusters(posterior: Posterior) -> dict[str, Any]:
@@ -164,7 +164,7 @@ def find_clusters(posterior: Posterior) -> dict[str, Any]:
     sd = x.std(axis=0)
     z = (x - x.mean(axis=0)) / np.where(sd > 0, sd, 1.0)
     centres, labels = kmeans2(z, 2, seed=np.random.default_rng([posterior.options.seed, 2]),
-                              minit="++")  # fmt: skip
+                              minit="++")
     axis = centres[1] - centres[0]
     if not np.any(axis):
         return {"separate": False, "separation": 0.0, "message": "the draws form one group"}
@@ -176,20 +176,20 @@ def find_clusters(posterior: Posterior) -> dict[str, Any]:
     groups = [{"share": float(np.mean(member == k)),
                "median_V_A": float(np.median(posterior.draws[member == k, column["V_A"]])),
                "median_V_B": float(np.median(posterior.draws[member == k, column["V_B"]]))}
-              for k in (0, 1) if np.any(member == k)]  # fmt: skip
+              for k in (0, 1) if np.any(member == k)]
     if separate:
         message = ("the draws fall into two separate clusters: " + "; ".join(
             f"{100 * g['share']:.0f} % around V_A {g['median_V_A']:.1f}, V_B "
             f"{g['median_V_B']:.1f} m/s" for g in groups) + ": the rest poses can be explained "
-            "two ways")  # fmt: skip
+            "two ways")
     else:
         message = "the draws form one group (no separate clusters)"
     return {"separate": separate, "separation": float(separation), "groups": groups,
-            "message": message}  # fmt: skip
+            "message": message}
 
 
 def _two_normal_mixture(x: np.ndarray, start: np.ndarray,
-                        iterations: int = 200) -> tuple[float, list, list, np.ndarray]:  # fmt: skip
+                        iterations: int = 200) -> tuple[float, list, list, np.ndarray]:
     """EM for a two-component normal mixture of 1-D ``x``, started from the split ``start``.
 
     Returns the weight of component 1, both means and sds, and each point's component.
@@ -199,7 +199,7 @@ def _two_normal_mixture(x: np.ndarray, start: np.ndarray,
         w = np.clip(np.mean(r), 1e-6, 1 - 1e-6)
         m = [np.sum((1 - r) * x) / np.sum(1 - r), np.sum(r * x) / np.sum(r)]
         s = [math.sqrt(max(np.sum((1 - r) * (x - m[0]) ** 2) / np.sum(1 - r), 1e-12)),
-             math.sqrt(max(np.sum(r * (x - m[1]) ** 2) / np.sum(r), 1e-12))]  # fmt: skip
+             math.sqrt(max(np.sum(r * (x - m[1]) ** 2) / np.sum(r), 1e-12))]
         log0 = np.log(1 - w) - np.log(s[0]) - 0.5 * ((x - m[0]) / s[0]) ** 2
         log1 = np.log(w) - np.log(s[1]) - 0.5 * ((x - m[1]) / s[1]) ** 2
         r = np.exp(log1 - np.logaddexp(log0, log1))

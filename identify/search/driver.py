@@ -95,7 +95,7 @@ def _sampling_task(task: tuple) -> dict[str, np.ndarray]:
         errors[batch.consistent] = batch.errors.as_matrix()
     count_evaluation(int(batch.consistent.sum()))
     return {"consistent": batch.consistent, "costs": penalised_costs(scenario, batch),
-            "errors": errors}  # fmt: skip
+            "errors": errors}
 
 
 def run_sampling(
@@ -109,7 +109,7 @@ def run_sampling(
     """Filter every sample (eqs. 2-4) and run out the consistent ones, in chunks."""
     n = rows.shape[0]
     stage = SamplingStage(rows=rows, consistent=np.zeros(n, bool), costs=np.full(n, np.inf),
-                          errors=np.full((n, 6), np.nan), finished=np.zeros(n, bool))  # fmt: skip
+                          errors=np.full((n, 6), np.nan), finished=np.zeros(n, bool))
     chunks = [slice(i, min(i + SAMPLING_CHUNK, n)) for i in range(0, n, SAMPLING_CHUNK)]
 
     def store(i: int, out: dict[str, np.ndarray]) -> None:
@@ -150,7 +150,7 @@ def run_sampling(
 def sorting_objectives(scenario: Scenario, errors: np.ndarray) -> np.ndarray:
     """|e| per component, normalised by the admissible errors (the Pareto objectives)."""
     scale = np.array([scenario.admissible_position, scenario.admissible_position,
-                      math.degrees(scenario.admissible_yaw)] * 2)  # fmt: skip
+                      math.degrees(scenario.admissible_yaw)] * 2)
     return np.abs(errors) / scale
 
 
@@ -170,7 +170,7 @@ def choose_starts(
 def _refine_task(task: tuple) -> RefineResult:
     scenario, space, row, cost, max_evaluations, engine = task
     return refine(scenario, space, row, cost, max_evaluations=max_evaluations, engine=engine,
-                  should_stop=stop_requested, on_evaluation=count_evaluation)  # fmt: skip
+                  should_stop=stop_requested, on_evaluation=count_evaluation)
 
 
 def run_refinement(
@@ -214,7 +214,7 @@ def run_refinement(
             index = start_indices[k]
             result = refine(scenario, space, stage.rows[index], float(stage.costs[index]),
                             max_evaluations=options.max_evaluations, engine=options.engine,
-                            should_stop=should_stop, on_evaluation=tick)  # fmt: skip
+                            should_stop=should_stop, on_evaluation=tick)
             results[k] = result
             done += result.nfev
             if not result.stopped:
@@ -230,7 +230,7 @@ def run_refinement(
     run_ordered(
         _refine_task,
         [(scenario, space, stage.rows[start_indices[k]], float(stage.costs[start_indices[k]]),
-          options.max_evaluations, options.engine) for k in todo],  # fmt: skip
+          options.max_evaluations, options.engine) for k in todo],
         workers=options.workers,
         should_stop=should_stop,
         on_result=arrived,
@@ -240,7 +240,7 @@ def run_refinement(
 
 
 def _refine_in_lockstep(scenario, space, stage, start_indices, todo, results, options, checkpoint,
-                        should_stop, report) -> list[RefineResult | None]:  # fmt: skip
+                        should_stop, report) -> list[RefineResult | None]:
     """Every unfinished start at once, one batch call per round, the kernel on the workers'
     threads: the same answer as one start after another, whatever ``options.workers``."""
     evaluations, lock = [0], threading.Lock()
@@ -260,11 +260,11 @@ def _refine_in_lockstep(scenario, space, stage, start_indices, todo, results, op
     set_kernel_threads(options.workers)
     try:
         starts = [(stage.rows[start_indices[k]], float(stage.costs[start_indices[k]]))
-                  for k in todo]  # fmt: skip
+                  for k in todo]
         with _reporting(report, evaluations):
             refine_lockstep(scenario, space, starts, max_evaluations=options.max_evaluations,
                             should_stop=should_stop, on_evaluation=counted,
-                            on_finished=finished)  # fmt: skip
+                            on_finished=finished)
     finally:
         set_kernel_threads(previous)
     return results
@@ -310,11 +310,11 @@ def _result_from_saved(saved: dict[str, Any]) -> RefineResult:
     count = int(saved["evidence_count"])
     evidence = EvidenceSet(count=count,
                            low=saved["evidence_low"] if count else None,
-                           high=saved["evidence_high"] if count else None)  # fmt: skip
+                           high=saved["evidence_high"] if count else None)
     return RefineResult(start_row=saved["start_row"], start_cost=float(saved["start_cost"]),
                         row=saved["row"], cost=float(saved["cost"]), nfev=int(saved["nfev"]),
                         nit=int(saved["nit"]), message=str(saved["message"]),
-                        evidence=evidence)  # fmt: skip
+                        evidence=evidence)
 
 
 # ---- the procedure ----------------------------------------------------------------------------
@@ -354,7 +354,7 @@ def identify(
     if not partial and start_indices.size:
         clock = time.perf_counter()
         refinements = run_refinement(scenario, space, stage, start_indices, options, checkpoint,
-                                     should_stop, progress)  # fmt: skip
+                                     should_stop, progress)
         phases["refinement"] = time.perf_counter() - clock
         partial = any(r is None or r.stopped for r in refinements)
 

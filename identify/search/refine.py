@@ -84,7 +84,7 @@ def refine(
     """Minimise eq. (6) from ``start_row`` with Nelder-Mead; keep the best point seen."""
     return refine_lockstep(scenario, space, [(start_row, start_cost)],
                            max_evaluations=max_evaluations, engine=engine,
-                           should_stop=should_stop, on_evaluation=on_evaluation)[0]  # fmt: skip
+                           should_stop=should_stop, on_evaluation=on_evaluation)[0]
 
 
 def refine_lockstep(
@@ -142,15 +142,15 @@ class _Search:
     """
 
     def __init__(self, space: ParameterSpace, start_row: np.ndarray, start_cost: float,
-                 max_evaluations: int) -> None:  # fmt: skip
+                 max_evaluations: int) -> None:
         self.result = RefineResult(start_row=start_row, start_cost=start_cost,
                                    row=start_row.copy(), cost=start_cost, nfev=0, nit=0,
-                                   message="")  # fmt: skip
+                                   message="")
         x0 = space.to_unit(start_row[None, :])[0]
         # adaptive: scales the moves with the dimension (Gao & Han 2012)
         self._steps = nelder_mead(initial_simplex(x0), np.zeros(x0.size), np.ones(x0.size),
                                   maxfev=max_evaluations, xatol=1e-4, fatol=1e-4,
-                                  adaptive=True)  # fmt: skip
+                                  adaptive=True)
         self.unit: np.ndarray | None = None
         self._ask(None)
 

@@ -28,7 +28,7 @@ def check_sample_count(samples: int) -> int:
         )
     if samples.bit_length() - 1 > MAX_SAMPLES_LOG2:
         raise ValueError(f"the number of samples must be at most 2**{MAX_SAMPLES_LOG2}, "
-                         f"got {samples}")  # fmt: skip
+                         f"got {samples}")
     return samples.bit_length() - 1
 
 

@@ -109,11 +109,11 @@ class Reference:
 
     def to_dict(self) -> dict:
         return {"parameters": self.parameters, "cost": self.cost,
-                "consistent": self.case.consistent, **_rest_summary(self.case)}  # fmt: skip
+                "consistent": self.case.consistent, **_rest_summary(self.case)}
 
 
 def reference_case(scenario: Scenario, parameters: Mapping[str, float], *,
-                   engine: str = "pymunk") -> Reference:  # fmt: skip
+                   engine: str = "pymunk") -> Reference:
     """Simulate the reference solution in the unvaried scenario."""
     parameters = _check_parameters(parameters)
     case = simulate_case(scenario, parameters, engine=engine)
@@ -136,7 +136,7 @@ class CostRow:
 
     def to_dict(self) -> dict:
         return {"value": self.value, "label": self.label, "consistent": self.consistent,
-                "cost": self.cost, "ratio": self.ratio, **_rest_summary(self.case)}  # fmt: skip
+                "cost": self.cost, "ratio": self.ratio, **_rest_summary(self.case)}
 
 
 @dataclass(frozen=True)
@@ -157,11 +157,11 @@ class CostStudy:
     def to_dict(self) -> dict:
         return {"study": "cost", "param": self.param, "unit": self.unit, "vehicle": self.vehicle,
                 "phase": self.phase, "engine": self.engine, "reference": self.reference.to_dict(),
-                "rows": [row.to_dict() for row in self.rows]}  # fmt: skip
+                "rows": [row.to_dict() for row in self.rows]}
 
 
 def varied_cost(scenario: Scenario, reference: Reference, *, param: str, vehicle: str,
-                value: float, phase: str = "both", engine: str = "pymunk") -> CostRow:  # fmt: skip
+                value: float, phase: str = "both", engine: str = "pymunk") -> CostRow:
     """One row of Tables 4, 5, 7: the reference conditions run in the varied scenario."""
     if value == 0.0:
         case = reference.case  # the same scenario and conditions: the same case
@@ -170,7 +170,7 @@ def varied_cost(scenario: Scenario, reference: Reference, *, param: str, vehicle
         case = simulate_case(varied, reference.parameters, engine=engine)
     return CostRow(value=value, label=format_variation(param, value), consistent=case.consistent,
                    cost=case.cost, ratio=cost_ratio(case.cost, reference.cost),
-                   case=case)  # fmt: skip
+                   case=case)
 
 
 def cost_study(
@@ -193,9 +193,9 @@ def cost_study(
         vary_mass_property(scenario, vehicle, param, value, phase=phase)  # validate only
     reference = reference_case(scenario, parameters, engine=engine)
     rows = tuple(varied_cost(scenario, reference, param=param, vehicle=vehicle, value=value,
-                             phase=phase, engine=engine) for value in rows_values)  # fmt: skip
+                             phase=phase, engine=engine) for value in rows_values)
     return CostStudy(param=param, vehicle=vehicle, phase=phase, engine=engine,
-                     reference=reference, rows=rows)  # fmt: skip
+                     reference=reference, rows=rows)
 
 
 # ---- Tables 6, 8: identification again in a varied scenario ----------------------------------
@@ -223,7 +223,7 @@ class ReidentifyRow:
                 "cost": self.cost, "ratio": self.ratio, "fixed_cost": self.fixed_cost,
                 "fixed_ratio": self.fixed_ratio, "change_pct": self.change_pct,
                 "consistent": self.consistent, "partial": self.partial, "wall_s": self.wall_s,
-                **_rest_summary(self.case)}  # fmt: skip
+                **_rest_summary(self.case)}
 
 
 @dataclass(frozen=True)
@@ -250,7 +250,7 @@ class ReidentifyStudy:
                             "engine": o.engine, "max_evaluations": o.max_evaluations},
                 "bounds": {k: list(v) for k, v in self.bounds.items()},
                 "reference": self.reference.to_dict(),
-                "rows": [row.to_dict() for row in self.rows], "notes": self.notes}  # fmt: skip
+                "rows": [row.to_dict() for row in self.rows], "notes": self.notes}
 
 
 def _reference_row(reference: Reference) -> ReidentifyRow:
@@ -258,7 +258,7 @@ def _reference_row(reference: Reference) -> ReidentifyRow:
                          cost=reference.cost, ratio=1.0, fixed_cost=reference.cost,
                          fixed_ratio=1.0, change_pct={name: 0.0 for name in REPORTED},
                          consistent=reference.case.consistent, partial=False, wall_s=0.0,
-                         case=reference.case)  # fmt: skip
+                         case=reference.case)
 
 
 def reidentify_study(
@@ -289,7 +289,7 @@ def reidentify_study(
     options = IdentifyOptions() if options is None else options
     rows_values = study_values(values)
     varied = {v: vary_mass_property(scenario, vehicle, param, v, phase=phase)
-              for v in rows_values if v != 0.0}  # validate all first  # fmt: skip
+              for v in rows_values if v != 0.0}  # validate all first
     bounds = dict(scenario.bounds if bounds is None else bounds)
     rows = [_reference_row(reference)]
     notes: list[str] = []
@@ -300,7 +300,7 @@ def reidentify_study(
         on_variation(index, len(rows_values) - 1, value)
         started = time.perf_counter()
         found = identify(varied[value], bounds, options, should_stop=should_stop,
-                         progress=progress)  # fmt: skip
+                         progress=progress)
         wall = time.perf_counter() - started
         if not math.isfinite(found.best_cost):
             notes.append(f"{format_variation(param, value)}: no physically consistent sample")
@@ -308,7 +308,7 @@ def reidentify_study(
         parameters = row_to_named(found.best_row)
         case = simulate_case(varied[value], parameters, engine=engine)
         fixed = varied_cost(scenario, reference, param=param, vehicle=vehicle, value=value,
-                            phase=phase, engine=engine)  # fmt: skip
+                            phase=phase, engine=engine)
         rows.append(ReidentifyRow(
             value=value, label=format_variation(param, value), parameters=parameters,
             cost=case.cost, ratio=cost_ratio(case.cost, reference.cost), fixed_cost=fixed.cost,
@@ -316,7 +316,7 @@ def reidentify_study(
             change_pct={n: percent_change(parameters[n], reference.parameters[n])
                         for n in REPORTED},
             consistent=case.consistent, partial=found.partial, wall_s=wall, case=case,
-        ))  # fmt: skip
+        ))
     return ReidentifyStudy(param=param, vehicle=vehicle, phase=phase, engine=engine,
                            options=options, bounds=bounds, reference=reference,
-                           rows=tuple(rows), notes=notes)  # fmt: skip
+                           rows=tuple(rows), notes=notes)

@@ -25,14 +25,14 @@ MAX_FPS = 60  # [1/s]
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("path", help="output folder or JSON record (result.json, replay.json, "
-                        "posterior.json, sensitivity.json)")  # fmt: skip
+                        "posterior.json, sensitivity.json)")
     parser.add_argument("--out", default=None, metavar="FILE.gif|FILE.mp4",
-                        help="the movie (default crash.gif beside the record)")  # fmt: skip
+                        help="the movie (default crash.gif beside the record)")
     parser.add_argument("--fps", type=float, default=20.0,
-                        help="frames per second (default 20)")  # fmt: skip
+                        help="frames per second (default 20)")
     parser.add_argument("--speed", type=float, default=1.0,
                         help="crash seconds per movie second (default 1: real time; 0.25: "
-                        "four times slower)")  # fmt: skip
+                        "four times slower)")
 
 
 def check_options(args: argparse.Namespace) -> None:
@@ -60,5 +60,5 @@ def run(args: argparse.Namespace) -> int:
     frames = write_movie(motion, out, fps=args.fps)
     print(f"{scenario.name}: {label} (cost {motion.cost:.3g}), t = -{LEAD_TIME:g} s to "
           f"{motion.times[-1]:.2f} s in {frames} frames; wrote {out} in "
-          f"{time.perf_counter() - started:.1f} s")  # fmt: skip
+          f"{time.perf_counter() - started:.1f} s")
     return 0

@@ -28,7 +28,7 @@ def summary(scenario: Scenario) -> str:
     warnings = len(scenario.warnings)
     return (f"{scenario.path}: ok ({scenario.name!r}: {free} free and {fixed} fixed parameters"
             f"{', crush data' if scenario.has_crush_data() else ''}; {warnings} warning"
-            f"{'' if warnings == 1 else 's'}; sha256 {scenario.sha256[:12]})")  # fmt: skip
+            f"{'' if warnings == 1 else 's'}; sha256 {scenario.sha256[:12]})")
 
 
 def check_file(path: str) -> tuple[list[str], bool]:
@@ -40,7 +40,7 @@ def check_file(path: str) -> tuple[list[str], bool]:
         lines += [f"warning: {w}" for w in exc.warnings]
         errors, warnings = len(exc.problems), len(exc.warnings)
         lines.append(f"{path}: {errors} error{'' if errors == 1 else 's'}, {warnings} "
-                     f"warning{'' if warnings == 1 else 's'}")  # fmt: skip
+                     f"warning{'' if warnings == 1 else 's'}")
         return lines, False
     return [f"warning: {w}" for w in scenario.warnings] + [summary(scenario)], True
 

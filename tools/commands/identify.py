@@ -31,28 +31,28 @@ HELP = ("Identify pre-impact speeds, directions, yaw rates and impact parameters
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", help="scenario YAML file")
     parser.add_argument("--samples", type=int, default=4096,
-                        help="Sobol' samples, a power of two (default 4096)")  # fmt: skip
+                        help="Sobol' samples, a power of two (default 4096)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the scrambled Sobol' points")
     parser.add_argument("--starts", type=int, default=10,
-                        help="Nelder-Mead starts from the Pareto set (default 10)")  # fmt: skip
+                        help="Nelder-Mead starts from the Pareto set (default 10)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                         help="worker processes (default: all cores); the result does not depend "
-                        "on it")  # fmt: skip
+                        "on it")
     parser.add_argument("--engine", choices=("batch", "pymunk"), default="batch",
                         help="run-out engine of the search; the winner is always re-simulated "
-                        "with pymunk")  # fmt: skip
+                        "with pymunk")
     parser.add_argument("--bounds", choices=("scenario", "auto"), default=None,
                         help="'auto': speed, direction and yaw-rate bounds from the momentum "
                         "estimate (crashrecon momentum); default: the scenario's "
-                        "identification.bounds, else 'scenario'")  # fmt: skip
+                        "identification.bounds, else 'scenario'")
     parser.add_argument("--max-evaluations", type=int, default=800,
-                        help="Nelder-Mead evaluations per start (default 800)")  # fmt: skip
+                        help="Nelder-Mead evaluations per start (default 800)")
     parser.add_argument("--out", default=None, metavar="DIR",
-                        help="output folder (default out/<scenario name>)")  # fmt: skip
+                        help="output folder (default out/<scenario name>)")
     parser.add_argument("--resume", action="store_true",
-                        help="continue an interrupted run from the checkpoint in DIR")  # fmt: skip
+                        help="continue an interrupted run from the checkpoint in DIR")
     parser.add_argument("--restart", action="store_true",
-                        help="discard the checkpoint of an interrupted run in DIR")  # fmt: skip
+                        help="discard the checkpoint of an interrupted run in DIR")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("out") / Path(args.scenario).stem
     options = IdentifyOptions(samples=args.samples, seed=args.seed, starts=args.starts,
                               workers=args.workers, engine=args.engine,
-                              max_evaluations=args.max_evaluations)  # fmt: skip
+                              max_evaluations=args.max_evaluations)
     manifest = {
         "scenario_sha256": scenario.sha256,
         "bounds": {k: list(v) for k, v in bounds.items()},
@@ -107,35 +107,35 @@ def run(args: argparse.Namespace) -> int:
     with claim_output_folder(out, NAME), stop_on_signals() as stop:
         checkpoint = FileCheckpoint(out, manifest, resume=args.resume, restart=args.restart)
         return identify_into(out, args, scenario, bounds, bounds_source, options, checkpoint,
-                             stop)  # fmt: skip
+                             stop)
 
 
 def identify_into(out: Path, args: argparse.Namespace, scenario: Scenario, bounds: dict,
                   bounds_source: dict, options: IdentifyOptions, checkpoint: FileCheckpoint,
-                  stop: StopFlag) -> int:  # fmt: skip
+                  stop: StopFlag) -> int:
     """The work of ``run`` once the folder is held: search, confirm, write; the exit code."""
     bar = ProgressBar(enabled=False if args.quiet else None)
     try:
         found = identify(scenario, bounds, options, should_stop=stop, progress=bar,
-                         checkpoint=checkpoint)  # fmt: skip
+                         checkpoint=checkpoint)
     finally:
         bar.close()
     if not math.isfinite(found.best_cost):
         record: dict = {"partial": True, "parameters": None, "message": "stopped before any case "
                   "was evaluated"} if stop() else {"partial": False, "parameters": None,
-                  "message": "no physically consistent sample: widen the bounds"}  # fmt: skip
+                  "message": "no physically consistent sample: widen the bounds"}
         record["warnings"] = warnings_record(scenario_findings(scenario))
         record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
-                                 seed=args.seed, kind="result"))  # fmt: skip
+                                 seed=args.seed, kind="result"))
         write_json(out / "result.json", record)
         print(f"{record['message']}; wrote {out}/result.json", file=sys.stderr)
         return 130 if stop() else 1
     record, panels, findings = confirm_and_record(scenario, found, bounds, bounds_source)
     record["interrupted_by"] = stop.signal_name or None
     record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
-                             seed=args.seed, kind="result"))  # fmt: skip
+                             seed=args.seed, kind="result"))
     fig = plot.case_figure(scenario, panels, suptitle=f"{scenario.name}: reconstruction"
-                           + (" (partial)" if found.partial else ""))  # fmt: skip
+                           + (" (partial)" if found.partial else ""))
     save_figure(fig, out / "reconstruction.png", dpi=110)
     plot.close(fig)
     write_json(out / "result.json", record)
@@ -147,7 +147,7 @@ def identify_into(out: Path, args: argparse.Namespace, scenario: Scenario, bound
     print(f"{scenario.name}: cost {record['cost']:.4g}, V_A {p['V_A']:.2f} m/s, V_B {p['V_B']:.2f} "
           f"m/s; {ev['count']} admissible cases (cost <= 1)"
           + (" [partial]" if found.partial else "") + f"; wrote {out}/result.json and "
-          f"{out}/reconstruction.png")  # fmt: skip
+          f"{out}/reconstruction.png")
     print_findings(findings)
     return 130 if stop() else 0
 
@@ -158,7 +158,7 @@ def _range(ev: dict, name: str) -> str:
 
 
 def confirm_and_record(scenario: Scenario, found: Identification, bounds: dict,
-                       bounds_source: dict) -> tuple[dict, list, list[Finding]]:  # fmt: skip
+                       bounds_source: dict) -> tuple[dict, list, list[Finding]]:
     """Re-simulate the winners with pymunk (the reference) and build result.json; the
     findings about the answer (identify.checks.findings) are in it under ``warnings`` too."""
     best = row_to_named(found.best_row)
@@ -221,7 +221,7 @@ def confirm_and_record(scenario: Scenario, found: Identification, bounds: dict,
         (confirmed.traces, confirmed.rest,
          f"best after refinement (step 5): cost {confirmed.cost:.3g}\n"
          f"V_A {best['V_A']:.2f} m/s, V_B {best['V_B']:.2f} m/s"),
-    ]  # fmt: skip
+    ]
     return record, panels, findings
 
 

@@ -17,7 +17,7 @@ from crashrecon.tools.output import UsageError, provenance
 
 NAME = "massprops"
 HELP = ("Estimate the yaw inertia of a vehicle as a box (paper eq. (7)) and how crush "
-        "changes it and moves the CG (paper Section 5.1).")  # fmt: skip
+        "changes it and moves the CG (paper Section 5.1).")
 
 UNITS = {
     "mass": "kg",
@@ -38,20 +38,20 @@ UNITS = {
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mass", type=float, required=True, metavar="KG", help="vehicle mass")
     parser.add_argument("--length", type=float, required=True, metavar="M",
-                        help="intact overall length")  # fmt: skip
+                        help="intact overall length")
     parser.add_argument("--width", type=float, required=True, metavar="M",
-                        help="intact overall width")  # fmt: skip
+                        help="intact overall width")
     parser.add_argument("--yaw-inertia", type=float, metavar="KG_M2",
                         help="measured intact yaw inertia (default: the box estimate); the "
-                        "crashed value scales it by the box-estimate ratio")  # fmt: skip
+                        "crashed value scales it by the box-estimate ratio")
     parser.add_argument("--crush", type=float, metavar="M", help="mean crush depth")
     parser.add_argument("--crushed-end", choices=CRUSHED_ENDS, default="front",
-                        help="the crushed end of the vehicle (default: front)")  # fmt: skip
+                        help="the crushed end of the vehicle (default: front)")
     parser.add_argument("--deformed-mass", type=float, metavar="KG",
-                        help="mass of the part that deforms")  # fmt: skip
+                        help="mass of the part that deforms")
     parser.add_argument("--deformed-shift", type=float, metavar="M",
                         help="how far the deforming part's own CG moves (default: "
-                        f"{DEFAULT_SHIFT_PER_CRUSH:g} x --crush)")  # fmt: skip
+                        f"{DEFAULT_SHIFT_PER_CRUSH:g} x --crush)")
     parser.add_argument("--json", action="store_true", help="print a JSON object (SI units)")
 
 
@@ -59,7 +59,7 @@ def estimate(args: argparse.Namespace) -> dict:
     """The record ``--json`` prints: inputs echoed, estimates, units (all SI)."""
     box = box_yaw_inertia(args.mass, args.length, args.width)  # paper eq. (7)
     if args.yaw_inertia is not None and not (math.isfinite(args.yaw_inertia)
-                                             and args.yaw_inertia > 0.0):  # fmt: skip
+                                             and args.yaw_inertia > 0.0):
         raise UsageError(f"--yaw-inertia {args.yaw_inertia!r}: must be a positive finite number")
     intact_inertia = box if args.yaw_inertia is None else args.yaw_inertia
     if args.deformed_mass is None and args.deformed_shift is not None:
@@ -122,13 +122,13 @@ def table(record: dict) -> str:
         lines.append(row(f"crush ({record['crushed_end']})", f"{record['crush']:.3f} m"))
         lines.append(row("yaw inertia, crashed",
                          f"{record['yaw_inertia_crashed']:.1f} kg m2 "
-                         f"({100.0 * record['yaw_inertia_change']:+.1f} %)"))  # fmt: skip
+                         f"({100.0 * record['yaw_inertia_change']:+.1f} %)"))
     if record["cg_shift"] is not None:
         dx, dy = record["cg_offset_change"]
         lines.append(row("deformed part", f"{record['deformed_mass']:.1f} kg, its CG moves "
-                         f"{record['deformed_shift']:.3f} m"))  # fmt: skip
+                         f"{record['deformed_shift']:.3f} m"))
         lines.append(row("CG shift", f"{record['cg_shift']:.4f} m "
-                         f"(body frame dx {dx:+.4f} m, dy {dy:+.4f} m)"))  # fmt: skip
+                         f"(body frame dx {dx:+.4f} m, dy {dy:+.4f} m)"))
     return "\n".join(lines)
 
 

@@ -48,16 +48,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--method", choices=METHODS, default="runout",
                         help="runout: post-impact velocities whose simulated run-out reaches "
                         "the rest poses (default; the straight method beside it); straight: "
-                        "straight-line run-out and work-energy alone")  # fmt: skip
+                        "straight-line run-out and work-energy alone")
     parser.add_argument("--dir-A", dest="dir_a", type=float, metavar="DEG",
                         help="approach direction of A (default: fixed in the scenario, else "
-                        "the yaw at impact)")  # fmt: skip
+                        "the yaw at impact)")
     parser.add_argument("--dir-B", dest="dir_b", type=float, metavar="DEG",
-                        help="approach direction of B (same default)")  # fmt: skip
+                        help="approach direction of B (same default)")
     parser.add_argument("--max-condition", type=float, default=MAX_CONDITION, metavar="C",
                         help="refuse when the 2x2 momentum system's condition number exceeds "
                         f"C (default {MAX_CONDITION:g}: about 11 deg between the "
-                        "directions)")  # fmt: skip
+                        "directions)")
 
 
 def _given_directions(args: argparse.Namespace) -> dict[str, float] | None:
@@ -76,10 +76,10 @@ def table(estimate: MomentumEstimate) -> str:
     e = estimate
     lines = [f"momentum estimate: {e.name} ({e.scenario})"]
     dirs = ", ".join(f"{s} {math.degrees(e.directions[s]):.1f} deg ({e.direction_sources[s]})"
-                     for s in SIDES)  # fmt: skip
+                     for s in SIDES)
     lines.append(f"approach directions: {dirs}")
     lines.append(f"angle between them {math.degrees(e.angle_between):.1f} deg, "
-                 f"condition number {e.condition_number:.3g}")  # fmt: skip
+                 f"condition number {e.condition_number:.3g}")
     lines.append("")
     lines.append(f"{'':<24}{'low':>10}{'nominal':>10}{'high':>10}")
 
@@ -115,7 +115,7 @@ def table(estimate: MomentumEstimate) -> str:
     verdict = "plausible" if e.energy_consistent else "NOT plausible"
     lines.append(f"impact energy (nominal): before {e.energy_before / 1e3:.1f} kJ, after "
                  f"{e.energy_after / 1e3:.1f} kJ, lost {e.energy_lost / 1e3:.1f} kJ{crush}: "
-                 f"{verdict}")  # fmt: skip
+                 f"{verdict}")
     return "\n".join(lines)
 
 
@@ -124,10 +124,10 @@ def runout_table(estimate: RunoutEstimate) -> str:
     e, st = estimate, estimate.straight
     lines = [f"momentum estimate: {e.name} ({e.scenario}), method runout (straight beside it)"]
     dirs = ", ".join(f"{s} {math.degrees(e.directions[s]):.1f} deg ({e.direction_sources[s]})"
-                     for s in SIDES)  # fmt: skip
+                     for s in SIDES)
     lines.append(f"approach directions: {dirs}")
     lines.append(f"angle between them {math.degrees(st.angle_between):.1f} deg, "
-                 f"condition number {e.condition_number:.3g}")  # fmt: skip
+                 f"condition number {e.condition_number:.3g}")
     lines.append("")
     head = f"{'low':>8}{'nominal':>9}{'high':>8}"
     lines.append(f"{'':<30}{'runout':^25}   {'straight':^25}")
@@ -152,33 +152,33 @@ def runout_table(estimate: RunoutEstimate) -> str:
         row(f"post yaw rate {s} [rad/s]", e.post_yaw_rate[s], st.post_yaw_rate[s])
     for s in SIDES:
         lines.append(f"{'pre yaw rate ' + s + ' [rad/s] (1)':<30}{e.implied_yaw_rate[s]:>17.2f}"
-                     f"{'':>12}{st.implied_yaw_rate[s]:>17.2f}")  # fmt: skip
+                     f"{'':>12}{st.implied_yaw_rate[s]:>17.2f}")
     lines.append("(1) implied by angular momentum about O, nominal")
     lines.append("")
     for s in SIDES:
         result = e.inverse[s]["nominal"]
         chosen = e.chosen[s]["nominal"]
         lines.append(f"inverse run-out {result.message}; used: turns "
-                     f"{math.degrees(chosen.turn):+.0f} deg")  # fmt: skip
+                     f"{math.degrees(chosen.turn):+.0f} deg")
     px, py = e.impulse_on_b
     mid = e.impact["nominal"]
     lines.append(f"impulse on B: ({px:.0f}, {py:.0f}) N s, |P| {math.hypot(px, py):.0f} N s; "
                  f"on the surface at a = {math.degrees(mid.angle):.0f} deg: P_n "
                  f"{mid.impulse_normal:.0f}, P_t {mid.impulse_tangential:.0f} N s, "
                  f"restitution {_num(mid.restitution)}, "
-                 f"impulse ratio {_num(mid.impulse_ratio)}")  # fmt: skip
+                 f"impulse ratio {_num(mid.impulse_ratio)}")
     lo, hi = e.impact["low"], e.impact["high"]
     lines.append(f"  over a = {math.degrees(lo.angle):.0f}..{math.degrees(hi.angle):.0f} deg: "
                  f"restitution {_num(lo.restitution)}..{_num(hi.restitution)}, impulse ratio "
                  f"{_num(lo.impulse_ratio)}..{_num(hi.impulse_ratio)} (n/a: the impulse would "
-                 "pull the vehicles together on that surface)")  # fmt: skip
+                 "pull the vehicles together on that surface)")
     crush = ""
     if e.crush_energy is not None:
         crush = f", crush needs {e.crush_energy[0] / 1e3:.1f}-{e.crush_energy[1] / 1e3:.1f} kJ"
     verdict = "plausible" if e.energy_consistent else "NOT plausible"
     lines.append(f"impact energy (nominal, with the implied yaw rates): before "
                  f"{e.energy_before / 1e3:.1f} kJ, after {e.energy_after / 1e3:.1f} kJ, lost "
-                 f"{e.energy_lost / 1e3:.1f} kJ{crush}: {verdict}")  # fmt: skip
+                 f"{e.energy_lost / 1e3:.1f} kJ{crush}: {verdict}")
     lines.append("")
     if e.flags:
         lines.append("flags (where the evidence and a straight approach disagree):")
@@ -209,12 +209,12 @@ def run(args: argparse.Namespace) -> int:
     given = _given_directions(args)
     try:
         estimate = estimate_momentum(scenario, directions_deg=given,
-                                     max_condition=args.max_condition)  # fmt: skip
+                                     max_condition=args.max_condition)
         runout = None
         if args.method == "runout":
             runout = estimate_runout(scenario, directions_deg=given,
                                      max_condition=args.max_condition,
-                                     straight=estimate)  # fmt: skip
+                                     straight=estimate)
     except MomentumError as exc:
         raise UsageError(str(exc)) from None
     for note in estimate.warnings:
@@ -223,7 +223,7 @@ def run(args: argparse.Namespace) -> int:
         record = estimate.to_dict() if runout is None else runout.to_dict()
         record = {**record,
                   **provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256),
-                  "scenario_document": scenario.document}  # fmt: skip
+                  "scenario_document": scenario.document}
         # the same {code, message, value} list as every other JSON output
         record["warnings"] = warnings_record(
             [*scenario_findings(scenario), *(Finding("momentum", n) for n in estimate.warnings)])

@@ -34,12 +34,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", dest="assignments", action="append", default=[],
                         metavar="NAME=VALUE",
                         help=f"set a parameter ({', '.join(PARAMETER_NAMES)}); unset ones take "
-                        "the middle of their scenario bounds")  # fmt: skip
+                        "the middle of their scenario bounds")
     parser.add_argument("--from", dest="from_result", metavar="RESULT.json",
                         help="take the parameters of a result file (--set overrides them)")
     parser.add_argument("--out", default="out/replay", metavar="DIR", help="output folder")
     parser.add_argument("--engine", choices=("pymunk", "batch"), default="pymunk",
-                        help="run-out engine (pymunk is the reference)")  # fmt: skip
+                        help="run-out engine (pymunk is the reference)")
 
 
 def parameters_from_result(path: str, scenario_sha256: str | None = None) -> dict[str, float]:
@@ -110,6 +110,6 @@ def run(args: argparse.Namespace) -> int:
         rest = case.rest
         print(f"cost {case.cost:.4g}; rest A ({rest['A']['x']:.2f}, {rest['A']['y']:.2f}) m, "
               f"B ({rest['B']['x']:.2f}, {rest['B']['y']:.2f}) m; wrote {out}/replay.json "
-              f"and {out}/replay.png")  # fmt: skip
+              f"and {out}/replay.png")
         print_findings(found)
         return 0

@@ -19,9 +19,9 @@ HELP = ("One self-contained HTML page (the answer, the case, the method, the fig
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("paths", nargs="+", metavar="PATH",
                         help="output folders or JSON records (result.json, posterior.json, "
-                        "replay.json, sensitivity.json)")  # fmt: skip
+                        "replay.json, sensitivity.json)")
     parser.add_argument("--out", default=None, metavar="FILE.html",
-                        help="the page (default report.html in the first folder)")  # fmt: skip
+                        help="the page (default report.html in the first folder)")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -21,7 +21,7 @@ SAMPLER_HELP = ("nested (default): independent dynesty runs, merged and checked 
                 "other, with the evidence log Z (posterior.nested); emcee: an ensemble MCMC "
                 "chain (posterior.emcee_sampler); importance: adaptive importance sampling, "
                 "independent repeats merged, with Pareto k-hat, ESS, R-hat and log Z, handed "
-                "to the nested sampler when not converged (posterior.importance)")  # fmt: skip
+                "to the nested sampler when not converged (posterior.importance)")
 
 
 def add_sampler_argument(parser) -> None:
@@ -29,7 +29,7 @@ def add_sampler_argument(parser) -> None:
 
 
 def settle_sampler_options(args: argparse.Namespace,
-                           own: Mapping[str, Mapping[str, tuple[str, Any]]]) -> None:  # fmt: skip
+                           own: Mapping[str, Mapping[str, tuple[str, Any]]]) -> None:
     """Refuse the other sampler's options; give the chosen sampler's their defaults.
 
     ``own[sampler]`` maps each option's flag to (its dest on ``args``, its default).
@@ -41,7 +41,7 @@ def settle_sampler_options(args: argparse.Namespace,
         if given:
             raise UsageError(f"{', '.join(given)}: an option of --sampler {sampler}, not of "
                              f"--sampler {args.sampler}; add --sampler {sampler} or drop "
-                             f"{'it' if len(given) == 1 else 'them'}")  # fmt: skip
+                             f"{'it' if len(given) == 1 else 'them'}")
         for dest, default in options.values():
             setattr(args, dest, default)
     for dest, default in own[args.sampler].values():

@@ -63,12 +63,12 @@ from crashrecon.tools.terminal import print_findings
 
 NAME = "sensitivity"
 HELP = ("Change the CG location or yaw inertia of one vehicle and show how the reconstruction "
-        "changes (paper Section 5, Tables 4-8).")  # fmt: skip
+        "changes (paper Section 5, Tables 4-8).")
 
 DEFAULTS = IdentifyOptions()
 PARAM_TEXT = {"cg_x": "CG longitudinal (positive forward)",
               "cg_y": "CG lateral (positive to the left)",
-              "yaw_inertia": "yaw moment of inertia"}  # fmt: skip
+              "yaw_inertia": "yaw moment of inertia"}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -85,36 +85,36 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "(e.g. -50,-30,-10,10,30,50); the reference (0) is always added")
     parser.add_argument("--from", dest="from_result", metavar="RESULT.json",
                         help="reference solution: a result.json of crashrecon identify (default: "
-                        "identify it first, into DIR/reference)")  # fmt: skip
+                        "identify it first, into DIR/reference)")
     parser.add_argument("--reidentify", action="store_true",
                         help="identify again for every variation (Tables 6, 8) instead of "
-                        "re-running the reference conditions (Tables 4, 5, 7)")  # fmt: skip
+                        "re-running the reference conditions (Tables 4, 5, 7)")
     parser.add_argument("--phase", default="both", metavar="|".join(PHASES),
                         help="which mass properties change: both (default; impulse and run-out), "
-                        "pre (impulse only) or post (run-out only)")  # fmt: skip
+                        "pre (impulse only) or post (run-out only)")
     parser.add_argument("--engine", default="pymunk", choices=("pymunk", "batch"),
                         help="run-out engine of the study's cases (default pymunk, the "
-                        "reference; identification searches always use batch)")  # fmt: skip
+                        "reference; identification searches always use batch)")
     parser.add_argument("--samples", type=int, default=None,
                         help=f"identification: Sobol' samples (default: those of --from, else "
-                        f"{DEFAULTS.samples})")  # fmt: skip
+                        f"{DEFAULTS.samples})")
     parser.add_argument("--seed", type=int, default=None,
                         help="identification: seed (default: that of --from, else "
-                        f"{DEFAULTS.seed})")  # fmt: skip
+                        f"{DEFAULTS.seed})")
     parser.add_argument("--starts", type=int, default=None,
                         help=f"identification: Nelder-Mead starts (default: those of --from, else "
-                        f"{DEFAULTS.starts})")  # fmt: skip
+                        f"{DEFAULTS.starts})")
     parser.add_argument("--max-evaluations", type=int, default=None,
                         help="identification: evaluations per start (default: those of --from, "
-                        f"else {DEFAULTS.max_evaluations})")  # fmt: skip
+                        f"else {DEFAULTS.max_evaluations})")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                         help="identification: worker processes (default: all cores)")
     parser.add_argument("--bounds", choices=("scenario", "auto"), default=None,
                         help="identification bounds (default: those recorded in --from, else "
-                        "the scenario's); 'auto' as in crashrecon identify")  # fmt: skip
+                        "the scenario's); 'auto' as in crashrecon identify")
     parser.add_argument("--out", default=None, metavar="DIR",
                         help="output folder (default out/sensitivity/<scenario>-<param>-<vehicle>"
-                        "[-reidentify])")  # fmt: skip
+                        "[-reidentify])")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
 
 
@@ -172,10 +172,10 @@ def read_reference(path: str, scenario: Scenario) -> dict:
     data = read_json(path)
     if data.get("scenario_sha256") not in (None, scenario.sha256):
         print(f"warning: {path} was made from another version of {scenario.path} "
-              "(scenario_sha256 differs)", file=sys.stderr)  # fmt: skip
+              "(scenario_sha256 differs)", file=sys.stderr)
     if data.get("partial"):
         print(f"warning: {path} is a partial result (an interrupted identification)",
-              file=sys.stderr)  # fmt: skip
+              file=sys.stderr)
     options = data.get("options") if isinstance(data.get("options"), dict) else {}
     bounds = None
     recorded = data.get("bounds")
@@ -183,7 +183,7 @@ def read_reference(path: str, scenario: Scenario) -> dict:
         isinstance(recorded.get(n), list) and len(recorded[n]) == 2
         and all(isinstance(x, int | float) and not isinstance(x, bool) for x in recorded[n])
         for n in PARAMETER_NAMES
-    ):  # fmt: skip
+    ):
         bounds = {n: (float(recorded[n][0]), float(recorded[n][1])) for n in PARAMETER_NAMES}
     return {"parameters": parameters, "options": options, "bounds": bounds}
 
@@ -211,7 +211,7 @@ def identify_options(args: argparse.Namespace, recorded: dict) -> IdentifyOption
 
 def identify_reference(scenario: Scenario, args: argparse.Namespace, bounds: dict,
                        bounds_source: dict, options: IdentifyOptions, out: Path,
-                       stop, bar) -> dict[str, float]:  # fmt: skip
+                       stop, bar) -> dict[str, float]:
     """Identify the unvaried case first and write it like crashrecon identify does."""
     from crashrecon.tools.commands.identify import confirm_and_record
 
@@ -221,11 +221,11 @@ def identify_reference(scenario: Scenario, args: argparse.Namespace, bounds: dic
     bar.close()
     if not math.isfinite(found.best_cost):
         raise UsageError("the reference identification found no physically consistent sample: "
-                         "widen the bounds, or give a reference with --from")  # fmt: skip
+                         "widen the bounds, or give a reference with --from")
     # its findings are printed with the study's, which are about the same reference
     record, panels, _ = confirm_and_record(scenario, found, bounds, bounds_source)
     record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
-                             seed=options.seed, kind="result"))  # fmt: skip
+                             seed=options.seed, kind="result"))
     fig = plot.case_figure(scenario, panels, suptitle=f"{scenario.name}: reference reconstruction")
     save_figure(fig, out / "reference" / "reconstruction.png", dpi=110)
     plot.close(fig)
@@ -256,7 +256,7 @@ def csv_rows(study: CostStudy | ReidentifyStudy) -> list[dict]:
         flat = {"param": study.param, "vehicle": study.vehicle, "phase": study.phase,
                 "value": row.value, "unit": study.unit, "label": row.label,
                 "consistent": row.consistent, "cost": row.cost, "ratio": row.ratio,
-                "cost_increase": row.cost - study.reference.cost}  # fmt: skip
+                "cost_increase": row.cost - study.reference.cost}
         if isinstance(row, ReidentifyRow):
             flat.update({"fixed_cost": row.fixed_cost, "fixed_ratio": row.fixed_ratio})
             for name in REPORTED:
@@ -266,7 +266,7 @@ def csv_rows(study: CostStudy | ReidentifyStudy) -> list[dict]:
         for side in SIDES:
             rest = row.case.rest[side]
             flat.update({f"rest_{side}_x_m": rest["x"], f"rest_{side}_y_m": rest["y"],
-                         f"rest_{side}_yaw_deg": rest["yaw_deg"]})  # fmt: skip
+                         f"rest_{side}_yaw_deg": rest["yaw_deg"]})
         flat.update(_errors(row.case))
         rows.append(flat)
     return rows
@@ -287,18 +287,18 @@ def markdown_table(study: CostStudy | ReidentifyStudy) -> list[str]:
     if isinstance(study, CostStudy):
         lines = ["| variation | cost (eq. 6) | cost / reference | cost - reference | "
                  "consistent | e_A [m] | e_thA [deg] | e_B [m] | e_thB [deg] |",
-                 "|---|---:|---:|---:|---|---:|---:|---:|---:|"]  # fmt: skip
+                 "|---|---:|---:|---:|---|---:|---:|---:|---:|"]
         for row in study.rows:
             e = _errors(row.case)
             lines.append(f"| {row.label} | {_num(row.cost)} | {_num(row.ratio)} | "
                          f"{row.cost - study.reference.cost:+.3g} | "
                          f"{'yes' if row.consistent else 'no'} | {e['err_A_m']:.2f} | "
                          f"{e['err_A_yaw_deg']:+.1f} | {e['err_B_m']:.2f} | "
-                         f"{e['err_B_yaw_deg']:+.1f} |")  # fmt: skip
+                         f"{e['err_B_yaw_deg']:+.1f} |")
         return lines
     lines = ["| variation | V_A [m/s] | % | omega_A [rad/s] | % | V_B [m/s] | % | "
              "omega_B [rad/s] | % | cost | cost / ref. | ref. conditions: cost / ref. |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]  # fmt: skip
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for again in study.rows:
         cells = [again.label + (" (partial)" if again.partial else "")]
         for name in REPORTED:
@@ -336,7 +336,7 @@ def markdown_text(study: CostStudy | ReidentifyStudy, scenario: Scenario, source
         lines += ["", f"Identification options: {o.samples} samples, seed {o.seed}, {o.starts} "
                   f"starts, {o.max_evaluations} evaluations per start; the same bounds for "
                   "every variation. %: 100 (value - reference) / |reference|. *ref. "
-                  "conditions*: the reference solution run in the varied scenario."]  # fmt: skip
+                  "conditions*: the reference solution run in the varied scenario."]
         lines += [f"- {note}" for note in study.notes]
     return "\n".join(lines) + "\n"
 
@@ -351,7 +351,7 @@ def write_pictures(study: CostStudy | ReidentifyStudy, scenario: Scenario, out: 
     rows: list[CostRow | ReidentifyRow] = sorted(study.rows, key=lambda row: row.value)
     cases = [(row.label, row.case.traces, row.case.rest) for row in rows]
     fig = plot.variation_figure(scenario, cases, title=f"{scenario.name}: {PARAM_TEXT[study.param]}"
-                                f" of vehicle {study.vehicle} ({what})")  # fmt: skip
+                                f" of vehicle {study.vehicle} ({what})")
     save_figure(fig, out / "rest_positions.png", dpi=110)
     plot.close(fig)
     values = [row.value for row in study.rows]
@@ -360,7 +360,7 @@ def write_pictures(study: CostStudy | ReidentifyStudy, scenario: Scenario, out: 
         series.append(("reference conditions", values, [row.fixed_ratio for row in study.rows]))
     fig = plot.sensitivity_cost_figure(series, xlabel=f"{study.param} variation [{unit}]",
                                        title=f"{scenario.name}: vehicle {study.vehicle}, "
-                                       f"reference cost {study.reference.cost:.3g}")  # fmt: skip
+                                       f"reference cost {study.reference.cost:.3g}")
     save_figure(fig, out / "cost.png", dpi=110)
     plot.close(fig)
 
@@ -394,11 +394,11 @@ def run(args: argparse.Namespace) -> int:
             parameters, source = recorded["parameters"], f"`{args.from_result}`"
         else:
             parameters = identify_reference(scenario, args, bounds, bounds_source, options, out,
-                                            stop, bar)  # fmt: skip
+                                            stop, bar)
             source = f"identified first, `{out / 'reference' / 'result.json'}`"
             if stop():
                 print(f"stopped during the reference identification; wrote its partial result to "
-                      f"{out}/reference/result.json", file=sys.stderr)  # fmt: skip
+                      f"{out}/reference/result.json", file=sys.stderr)
                 return 130
 
         study: CostStudy | ReidentifyStudy
@@ -407,7 +407,7 @@ def run(args: argparse.Namespace) -> int:
                 bar.close()
                 if not args.quiet:
                     print(f"re-identifying at {format_variation(args.param, value)} "
-                          f"({index}/{count})", file=sys.stderr)  # fmt: skip
+                          f"({index}/{count})", file=sys.stderr)
 
             reference = reference_case(scenario, parameters, engine=args.engine)
             try:
@@ -415,12 +415,12 @@ def run(args: argparse.Namespace) -> int:
                                          vehicle=args.vehicle, values=values, bounds=bounds,
                                          options=options, phase=args.phase, engine=args.engine,
                                          should_stop=stop, on_variation=announce,
-                                         progress=bar)  # fmt: skip
+                                         progress=bar)
             finally:
                 bar.close()
         else:
             study = cost_study(scenario, parameters, param=args.param, vehicle=args.vehicle,
-                               values=values, phase=args.phase, engine=args.engine)  # fmt: skip
+                               values=values, phase=args.phase, engine=args.engine)
 
         record = study.to_dict()
         record["scenario_name"] = scenario.name
@@ -428,11 +428,11 @@ def run(args: argparse.Namespace) -> int:
         record["interrupted_by"] = stop.signal_name or None
         # the findings about the reference solution (identify.checks.findings), e.g. near a bound
         findings = findings_for(scenario, study.reference.parameters, bounds,
-                                study.reference.case)  # fmt: skip
+                                study.reference.case)
         record["warnings"] = warnings_record([*scenario_findings(scenario), *findings])
         record.update(provenance(scenario_path=args.scenario, scenario_sha256=scenario.sha256,
                                  seed=options.seed if args.reidentify or not args.from_result
-                                 else None, kind="sensitivity"))  # fmt: skip
+                                 else None, kind="sensitivity"))
         write_json(out / "sensitivity.json", record)
         write_atomic(out / "sensitivity.csv", csv_text(study).encode())
         write_atomic(out / "sensitivity.md", markdown_text(study, scenario, source).encode())
@@ -441,7 +441,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{scenario.name}: {args.param} of {args.vehicle}, reference cost "
               f"{study.reference.cost:.4g}; cost / reference: {ratios}; wrote "
               f"{out}/sensitivity.csv, sensitivity.md, sensitivity.json, rest_positions.png, "
-              "cost.png")  # fmt: skip
+              "cost.png")
         print_findings(findings)
         return 130 if stop() else 0
 

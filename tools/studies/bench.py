@@ -77,7 +77,7 @@ def time_engines(path: str, count: int) -> dict[str, Any]:
         engine_pymunk.run_out([s], [BodyState(post.x[i], post.y[i], post.yaw[i], post.vx[i],
                                               post.vy[i], post.omega[i])], settings)[0]
         for i, s in enumerate(setups)
-    ]  # fmt: skip
+    ]
     pymunk_ms = 1e3 * (time.perf_counter() - started) / len(setups)
     stacked = BatchSetups.stack(setups)
     starts = BatchStarts(post.x, post.y, post.yaw, post.vx, post.vy, post.omega)
@@ -128,7 +128,7 @@ def time_forward_model(path: str, rows: int = 64, repeats: int = 20) -> dict[str
     single = (time.perf_counter() - one) / repeats
     return {f"simulate_cases_{rows}_rows_ms": 1e3 * wall,
             f"simulate_cases_{rows}_rows_consistent": int(batch.consistent.sum()),
-            "simulate_cases_1_row_ms": 1e3 * single}  # fmt: skip
+            "simulate_cases_1_row_ms": 1e3 * single}
 
 
 def dt_budget_figures(cases: int) -> dict[str, Any]:
@@ -143,7 +143,7 @@ def dt_budget_figures(cases: int) -> dict[str, Any]:
         table = shifts(scenario, rows, [dt], scenario.settings.integrator)
         position, yaw = max(position, table[dt][0]), max(yaw, table[dt][2])
     return {"dt_budget_cases_per_scenario": cases, "dt_largest_shift_mm": 1e3 * position,
-            "dt_largest_yaw_shift_deg": yaw}  # fmt: skip
+            "dt_largest_yaw_shift_deg": yaw}
 
 
 def posterior_figures(path: str) -> dict[str, Any]:
@@ -163,7 +163,7 @@ def posterior_figures(path: str) -> dict[str, Any]:
             "posterior_ess_V_B": summary["parameters"]["V_B"]["ess"],
             "posterior_r_hat_max": d["r_hat_max"],
             "posterior_converged": str(d["converged"]),
-            **answer_figures("posterior", summary)}  # fmt: skip
+            **answer_figures("posterior", summary)}
 
 
 def answer_figures(prefix: str, summary: dict[str, Any]) -> dict[str, Any]:
@@ -172,7 +172,7 @@ def answer_figures(prefix: str, summary: dict[str, Any]) -> dict[str, Any]:
     return {f"{prefix}_V_A_median": v_a["median"], f"{prefix}_V_A_interval_90":
             f"{v_a['interval_90'][0]:.3f} {v_a['interval_90'][1]:.3f}",
             f"{prefix}_log_evidence": d.get("log_evidence"),
-            f"{prefix}_log_evidence_error": d.get("log_evidence_error")}  # fmt: skip
+            f"{prefix}_log_evidence_error": d.get("log_evidence_error")}
 
 
 def importance_posterior_figures(path: str) -> dict[str, Any]:
@@ -188,7 +188,7 @@ def importance_posterior_figures(path: str) -> dict[str, Any]:
 
     started = time.perf_counter()
     posterior = sample_posterior(load_scenario(path),
-                                 ImportanceOptions(workers=os.cpu_count() or 1))  # fmt: skip
+                                 ImportanceOptions(workers=os.cpu_count() or 1))
     wall = time.perf_counter() - started
     summary = summarise(posterior)
     d = summary["diagnostics"]
@@ -202,7 +202,7 @@ def importance_posterior_figures(path: str) -> dict[str, Any]:
             "posterior_importance_rounds": own["rounds"],
             "posterior_importance_converged": str(d["converged"]),
             "posterior_importance_handover": str("handover" in d),
-            **answer_figures("posterior_importance", summary)}  # fmt: skip
+            **answer_figures("posterior_importance", summary)}
 
 
 def emcee_posterior_figures(path: str) -> dict[str, Any]:
@@ -213,14 +213,14 @@ def emcee_posterior_figures(path: str) -> dict[str, Any]:
 
     started = time.perf_counter()
     posterior = sample_posterior(load_scenario(path),
-                                 EmceeOptions(workers=os.cpu_count() or 1))  # fmt: skip
+                                 EmceeOptions(workers=os.cpu_count() or 1))
     wall = time.perf_counter() - started
     summary = summarise(posterior)
     d = summary["diagnostics"]
     return {"posterior_emcee_wall_s": wall, "posterior_emcee_evaluations": posterior.evaluations,
             "posterior_emcee_steps": d["steps"], "posterior_emcee_ess_min": d["ess_min"],
             "posterior_emcee_r_hat_max": d["r_hat_max"],
-            "posterior_emcee_converged": str(d["converged"])}  # fmt: skip
+            "posterior_emcee_converged": str(d["converged"])}
 
 
 def main() -> None:
@@ -230,7 +230,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="skip the pymunk identification")
     args = parser.parse_args()
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"python {platform.python_version()}")  # fmt: skip
+          f"python {platform.python_version()}")
     print(f"scenario: {args.scenario}")
     for name, value in time_engines(args.scenario, args.runouts).items():
         print(f"{name}: {value:.6g}" if isinstance(value, float) else f"{name}: {value}")

@@ -17,10 +17,10 @@ from crashrecon.sim.scenario import load_scenario
 
 
 def bench_identification(path: str, *, samples: int = 4096, starts: int = 10, workers: int = 0,
-                         engine: str = "batch", seed: int = 0) -> dict[str, float]:  # fmt: skip
+                         engine: str = "batch", seed: int = 0) -> dict[str, float]:
     scenario = load_scenario(path)
     options = IdentifyOptions(samples=samples, seed=seed, starts=starts,
-                              workers=workers or os.cpu_count() or 1, engine=engine)  # fmt: skip
+                              workers=workers or os.cpu_count() or 1, engine=engine)
     started = time.perf_counter()
     found = identify(scenario, options=options)
     wall = time.perf_counter() - started
@@ -48,7 +48,7 @@ def main() -> None:
     parser.add_argument("--engine", default="batch", choices=("batch", "pymunk"))
     args = parser.parse_args()
     figures = bench_identification(args.scenario, samples=args.samples, workers=args.workers,
-                                   engine=args.engine)  # fmt: skip
+                                   engine=args.engine)
     print(f"scenario: {args.scenario}")
     print(f"engine: {args.engine}")
     for name, value in figures.items():

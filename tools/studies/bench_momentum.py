@@ -67,7 +67,7 @@ def bench_momentum(path: str = "scenarios/jari1.yaml", *, repeat: int = 3) -> di
     straight_wall, straight_cpu = command_wall(path, repeat, "straight")
     return {"momentum_runout_wall_s": wall, "momentum_runout_cpu_s": cpu,
             "momentum_straight_wall_s": straight_wall, "momentum_straight_cpu_s": straight_cpu,
-            "momentum_runout_solve_s": solve, "momentum_runout_runouts": runouts}  # fmt: skip
+            "momentum_runout_solve_s": solve, "momentum_runout_runouts": runouts}
 
 
 def main() -> None:
