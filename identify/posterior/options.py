@@ -61,7 +61,9 @@ class ImportanceOptions:
     start_points: int = 2048  # per repeat: the Sobol' pass over the prior (a power of two)
     round_size: int = 1000  # proposals per repeat and round (a quarter while annealing)
     max_rounds: int = 40
-    max_evaluations: int = 30000  # budget of simulated crashes (all repeats) before a handover
+    # budget of simulated crashes (all repeats) before a handover: T-bone twin 0 reached ESS
+    # 822 in 30,000 and its handover cost the nested sampler 196,000 more
+    max_evaluations: int = 50000
     components: int = 3  # of the Student-t mixture
     seed: int = 0
     workers: int = 1  # threads of the batch kernel (the draws do not depend on it)
