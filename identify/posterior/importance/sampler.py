@@ -79,7 +79,8 @@ from scipy.special import logsumexp, ndtri
 from scipy.stats import qmc
 
 # What the sampler does beyond its options (stored results of another revision are refused).
-IMPORTANCE_REVISION = 3  # 2: quarter-size rounds while annealing, a crash budget, df 5, FIT_ESS 30; 3: 50,000
+# 2: quarter-size rounds while annealing, a crash budget, df 5, FIT_ESS 30; 3: budget 50,000
+IMPORTANCE_REVISION = 3
 KHAT_MAX = 0.7  # Vehtari et al. 2024: above it the estimate is not to be trusted
 # [-] Kish size of the annealed weights a mixture is fitted to: 30, not 100, takes larger
 # annealing steps (JARI 1 twin 0: converged after 26,600 crashes, against not at 27,100)
