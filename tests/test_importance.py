@@ -182,6 +182,7 @@ def test_a_posterior_that_cannot_converge_says_why_and_hands_over(monkeypatch):
     record = handed.sampler_record
     assert record["sampler"] == "dynesty (stub)" and record["handover"]["from"] == "importance"
     assert record["handover"]["reason"] and not record["handover"]["importance"]["converged"]
+    assert record["khat"] is None and record["handover"]["importance"]["khat"] is not None
     first = record["handover"]["importance"]["evaluations"]
     assert record["evaluations"] == handed.evaluations == first + 1000
 

@@ -252,6 +252,7 @@ def hand_over(scenario: Scenario, options: ImportanceOptions, importance: Poster
     record["evaluations_nested"] = posterior.evaluations - importance.evaluations
     record["handover"] = {"reason": own.get("reason") or "not converged", "from": "importance",
                           "importance": own}  # fmt: skip
+    record["khat"] = None  # the draws are the nested sampler's: the importance stage's is above
     posterior.sampler_record = record
     posterior.wall_s = time.perf_counter() - started
     return posterior
