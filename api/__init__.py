@@ -19,6 +19,11 @@ key and value); a bad option or an impossible request raises ``UsageError``.
 
 from __future__ import annotations
 
+# First, before anything imports numpy: the pins that make a seed give the same answer
+# on any x86-64 CPU (BLAS kernel, numpy SIMD level, numba target; docs/reproducibility.md).
+from crashrecon import reproducible  # isort: skip  # noqa: F401
+
+# isort: split
 import json
 from collections.abc import Mapping
 from pathlib import Path

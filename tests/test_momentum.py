@@ -634,7 +634,7 @@ def test_command_json_has_the_same_fields(capsys, method):
     # the provenance block every JSON output carries (tools.output.provenance)
     assert record.pop("command_line") == ["crashrecon", "momentum", str(TWIN), "--json",
                                           "--method", method]
-    for key in ("version", "versions", "seed"):
+    for key in ("version", "versions", "seed", "reproducibility"):
         record.pop(key)
     # warnings in the {code, message, value} form of every JSON output (identify.checks.findings)
     warnings = record.pop("warnings")

@@ -126,7 +126,16 @@ def provenance(
         "scenario": scenario_path,
         "scenario_sha256": scenario_sha256,
         "seed": seed,
+        # the CPU, BLAS kernel, SIMD level and numba target of this run, and the pins that
+        # make them not matter (crashrecon.reproducible; docs/reproducibility.md)
+        "reproducibility": reproducibility_record(),
     }
+
+
+def reproducibility_record() -> dict:
+    from crashrecon import reproducible
+
+    return reproducible.record()
 
 
 def _clean(value: Any) -> Any:
