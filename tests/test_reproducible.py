@@ -183,3 +183,43 @@ def test_pins_too_late_are_reported():
     assert "OPENBLAS_CORETYPE" in not_applied
     assert "NPY_DISABLE_CPU_FEATURES" in not_applied
 
+
+# ---- crashrecon verify (issue 28, item 3) ----------------------------------------------------
+
+
+def verify(*argv: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "crashrecon.tools.cli", "verify", *argv],
+                          cwd=ROOT, env=env, capture_output=True, text=True,
+                          timeout=300)  # fmt: skip
+
+
+def test_verify_says_identical_for_a_posterior_also_under_another_blas_kernel(runs):
+    """The record of the default run, re-run in a shell with OpenBLAS's kernel set."""
+    record = runs["posterior"]["default"] / "posterior.json"
+    done = verify(str(record), "--workers", "2", env=unpinned(OPENBLAS_CORETYPE="Sandybridge"))
+    if reproducible._state["opted_out"]:
+        return  # unpinned, another kernel may give other draws
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert done.stdout.strip() == "identical"
+
+
+def test_verify_names_the_first_difference_and_refuses_bad_input(tmp_path):
+    out = tmp_path / "replay"
+    done = subprocess.run([sys.executable, "-m", "crashrecon.tools.cli", "replay", str(TWIN),
+                           "--set", "V_A=11.5", "--out", str(out)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    good = verify(str(out / "replay.json"))
+    assert (good.returncode, good.stdout.strip()) == (0, "identical"), good.stderr
+    record = json.loads((out / "replay.json").read_text(encoding="utf-8"))
+    record["rest"]["A"]["x"] += 1e-9
+    (tmp_path / "tampered.json").write_text(json.dumps(record), encoding="utf-8")
+    bad = verify(str(tmp_path / "tampered.json"))
+    assert bad.returncode == 1
+    assert bad.stdout.startswith("differs: rest.A.x: "), bad.stdout
+    (tmp_path / "broken.json").write_text("{", encoding="utf-8")
+    (tmp_path / "other.json").write_text(json.dumps({"kind": "sensitivity"}), encoding="utf-8")
+    for name in ("broken.json", "other.json", "missing.json"):
+        refused = verify(str(tmp_path / name))
+        assert refused.returncode == 2, (name, refused.stdout, refused.stderr)
+        assert "Traceback" not in refused.stderr
