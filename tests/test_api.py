@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import crashrecon
@@ -29,18 +29,15 @@ def without_clock(value):
 
 
 def test_the_documented_example_prints_what_the_document_says():
+    """Run as the document says: a new Python with glibc's libm pinned (docs/api.md)."""
     text = API_DOC.read_text()
     code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
     printed = re.search(r"```text\n(.*?)```", text, re.S).group(1)
-    out = io.StringIO()
-    cwd = os.getcwd()
-    os.chdir(ROOT)
-    try:
-        with contextlib.redirect_stdout(out):
-            exec(compile(code, str(API_DOC), "exec"), {"__name__": "docs_api"})
-    finally:
-        os.chdir(cwd)
-    assert out.getvalue() == printed
+    env = {**os.environ, "GLIBC_TUNABLES": "glibc.cpu.hwcaps=-AVX2,-FMA,-FMA4"}
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env,
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout == printed
 
 
 def run_recorded_command(record: dict, out: Path) -> dict:
