@@ -56,7 +56,7 @@ from crashrecon.tools.render.quantities import (
 STYLE = resources.files("crashrecon.tools.render").joinpath("report.css").read_text("utf-8")
 PLAYER_FPS = 25.0  # [1/s] frames of crash time per second in the page's player
 ADMISSIBLE_COST = 1.0  # [-] eq. (6): both vehicles within the admissible errors
-R_HAT_MAX = 1.01  # [-] POSTERIOR.md: converged when R-hat <= 1.01 ...
+R_HAT_MAX = 1.01  # [-] docs/posterior.md: converged when R-hat <= 1.01 ...
 ESS_MIN = 400  # [-] ... and ESS >= 400 per parameter
 FIGURE_DPI = 100  # [1/in] of the figures the report draws itself (10 in wide: 1000 px)
 DASH = "&#8212;"
