@@ -61,7 +61,7 @@ def test_replay_record_is_what_its_command_writes(tmp_path, capsys):
 
 
 def test_posterior_record_is_what_its_command_writes(tmp_path, capsys):
-    record = crashrecon.posterior(TWIN, seed=3, live_points=24, max_runs=2, target_ess=20,
+    record = crashrecon.posterior(TWIN, seed=3, live_points=24, walks=25, max_runs=2, target_ess=20,
                                   draws=300, exceed={"V_A": 12.0})
     assert record["kind"] == "posterior" and record["seed"] == 3
     assert "V_A>12" in record["exceedance"]
