@@ -39,7 +39,7 @@ from crashrecon.identify.checks.calibration import (
     ranks_of,
     thinned,
 )
-from crashrecon.identify.checks.diagnostics import rhat_rank
+from crashrecon.identify.ported.diagnostics import rhat_rank
 from crashrecon.identify.posterior.nested import nested_run
 from crashrecon.identify.posterior.priors import JointPrior
 from crashrecon.identify.posterior.summary import INTERVALS

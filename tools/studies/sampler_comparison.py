@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from crashrecon.identify.checks.diagnostics import rhat_rank
+from crashrecon.identify.ported.diagnostics import rhat_rank
 from crashrecon.identify.posterior.nested import nested_run
 from crashrecon.identify.posterior.options import EmceeOptions
 from crashrecon.identify.posterior.priors import JointPrior
