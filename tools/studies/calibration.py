@@ -1,6 +1,6 @@
 """Calibration study of the posterior on two geometries: writes docs/calibration.md.
 
-    python -m tools.studies.calibration [--twins 100] [--budget default|emcee|reduced]
+    python -m tools.studies.calibration [--twins 100] [--budget default|emcee|reduced|importance]
         [--workers K | --scheduler ADDRESS] [--cases jari1,tbone] [--out DIR]
         [--data PREFIX] [--doc FILE] [--note TEXT] [--report-only]
     python -m tools.studies.calibration pack DIR data/NAME.jsonl.gz
@@ -34,6 +34,11 @@ Budgets, stated in the document beside every number:
   converged (R-hat well above 1.01), so the table measures that budget, not
   the posterior's calibration at its defaults; out/calibration_reduced,
   data/calibration_reduced_<case>.jsonl.gz, docs/calibration_reduced.md.
+* ``importance``: ``--sampler importance`` at its defaults (2 repeats, handed to the nested
+  sampler when not converged), identify at the reduced budget's 1024 samples and 200
+  evaluations per start; out/calibration_importance,
+  data/calibration_importance_<case>.jsonl.gz, docs/calibration_importance.md.  Both this
+  document and docs/calibration.md compare the two samplers on their common twins.
 
 ``--out``, ``--data`` and ``--doc`` override those places. The document's paragraph "How
 this run was made" is ``--note``; without it the paragraph of the document already there is
@@ -81,11 +86,17 @@ BUDGETS: dict[str, list[str]] = {
     "reduced": ["--sampler", "emcee", "--walkers", "32", "--max-steps", "400", "--sobol-points",
                 "1024", "--draws", "2000", "--identify-samples", "1024",
                 "--identify-evaluations", "200"],
+    # the importance sampler at its defaults; the point method at the reduced budget (the
+    # posterior is what is calibrated here; the point errors are the nested run's)
+    "importance": ["--sampler", "importance", "--identify-samples", "1024",
+                   "--identify-evaluations", "200"],
 }  # fmt: skip
 # each budget's name in its places: out/calibration_<name>, data/calibration_<name>_<case>...
-RUN_NAMES = {"default": "nested", "emcee": "emcee", "reduced": "reduced"}
+RUN_NAMES = {"default": "nested", "emcee": "emcee", "reduced": "reduced",
+             "importance": "importance"}  # fmt: skip
 DOCS = {"default": "docs/calibration.md", "emcee": "docs/calibration_emcee.md",
-        "reduced": "docs/calibration_reduced.md"}  # fmt: skip
+        "reduced": "docs/calibration_reduced.md",
+        "importance": "docs/calibration_importance.md"}  # fmt: skip
 NOTE = "How this run was made: "
 CASES = {"jari1": "scenarios/jari1.yaml", "tbone": "scenarios/tbone.yaml"}
 SHOWN = ("V_A", "V_B", "a_deg", "e", "lambda", "f_A", "f_B", "dir_A_deg", "dir_B_deg",
@@ -326,7 +337,13 @@ def case_section(case: str, record: dict, out: Path, doc: Path, args) -> list[st
     ident = record["options"]["identify"]
     state = (f"**partial: {record['twins_done']} of {record['twins_requested']} twins**"
              if record["partial"] else f"{record['twins_done']} twins")  # fmt: skip
-    if is_nested(record):
+    if is_importance(record):
+        sampler = (f"posterior by the importance sampler, {posterior['repeats']} repeats, "
+                   f"rounds of {posterior['round_size']} proposals per repeat, at most "
+                   f"{posterior['max_evaluations']} crashes before the handover to the nested "
+                   f"sampler (target ESS {posterior['target_ess']:g}), {posterior['draws']} "
+                   "kept draws")  # fmt: skip
+    elif is_nested(record):
         sampler = (f"posterior by the nested sampler, runs of {posterior['live_points']} live "
                    f"points with random walks of {posterior['walks']} steps, {posterior['runs']} "
                    f"at a time up to {posterior['max_runs']} (target ESS "
@@ -367,9 +384,79 @@ def case_section(case: str, record: dict, out: Path, doc: Path, args) -> list[st
         *error_rows(record),
         "",
         *evidence_section(case, record, args.data),
+        *sampler_comparison(case, record, args.data),
         *findings(case, doc),
     ]
     return lines
+
+
+COMPARED = {"nested": "data/calibration_nested", "importance": "data/calibration_importance"}
+
+
+def sampler_of(record: dict) -> str:
+    return "importance" if is_importance(record) else "nested" if is_nested(record) else "emcee"
+
+
+def sampler_comparison(case: str, record: dict, data: str) -> list[str]:
+    """The nested and the importance sampler on the twins both have: coverage and cost.
+
+    Shown in both documents when the other sampler's pack exists; the twins of one index
+    are the same crash for both (same seed), so the comparison is twin by twin.
+    """
+    own = sampler_of(record)
+    if own not in COMPARED:
+        return []
+    other = "importance" if own == "nested" else "nested"
+    pack = pack_path(COMPARED[other], case)
+    if not pack.exists():
+        return []
+    records = {own: record, other: read_pack(pack)[0]}
+    common = sorted(set.intersection(*({t["index"] for t in r["twins"]}
+                                       for r in records.values())))  # fmt: skip
+    if not common:
+        return []
+    from crashrecon.identify.checks.calibration import summarise_calibration
+
+    twins = {k: [t for t in r["twins"] if t["index"] in set(common)] for k, r in records.items()}
+    cal = {k: summarise_calibration(v) for k, v in twins.items()}
+    n = len(common)
+    order = ("nested", "importance")
+    rows = [f"### The two samplers on the same {n} twins (indices {common[0]}-{common[-1]}, "
+            f"{'all' if n == common[-1] - common[0] + 1 else 'those both finished'})", "",
+            "| parameter | nested 50 / 90 / 95 % | importance 50 / 90 / 95 % |", "|---|---|---|"]
+    for name in SHOWN:
+        if name not in cal["nested"]["parameters"]:
+            continue
+        cells = [" / ".join(coverage_cells(cal[k]["parameters"][name], n,
+                                           {OVERCONFIDENT: " (low)", TOO_WIDE: " (high)"}))
+                 for k in order]  # fmt: skip
+        rows.append(f"| {name} | {cells[0]} | {cells[1]} |")
+    any_p = next(iter(cal["nested"]["parameters"].values()))["coverage"]
+    bands = ", ".join(f"{label} %: {any_p[label]['band'][0]}-{any_p[label]['band'][1]}"
+                      for label in ("50", "90", "95"))  # fmt: skip
+    rows += ["", f"Binomial 95 % band for {n} twins: {bands}.", "",
+             "| sampler | converged | handed over to nested | crashes per twin (median, mean) "
+             "| posterior s per twin (mean, one worker) |", "|---|---|---|---|---|"]
+    for k in order:
+        evaluations = [t["convergence"]["evaluations"] for t in twins[k]]
+        seconds = [t["timings"]["posterior_s"] for t in twins[k]]
+        handed = (sum(t["convergence"].get("runs") is not None for t in twins[k])
+                  if k == "importance" else "-")  # fmt: skip
+        rows.append(f"| {k} | {cal[k]['converged']} of {n} | {handed} | "
+                    f"{np.median(evaluations):.0f}, {np.mean(evaluations):.0f} | "
+                    f"{np.mean(seconds):.1f} |")  # fmt: skip
+    differ = {k: [t["posterior"]["V_A"]["interval_90"] for t in twins[k]] for k in order}
+    width = [(b[1] - b[0]) / (a[1] - a[0]) - 1 for a, b in zip(differ["nested"],
+                                                                 differ["importance"],
+                                                                 strict=True)]  # fmt: skip
+    rows += ["", f"V_A's 90 % interval, importance against nested, twin by twin: width "
+             f"{100 * float(np.median(width)):+.1f} % (median; 90 % of twins within "
+             f"{100 * float(np.quantile(width, 0.05)):+.1f} to "
+             f"{100 * float(np.quantile(width, 0.95)):+.1f} %). A handed-over twin's posterior "
+             "is the nested sampler's (its seed differs from the nested run's own). The "
+             "machine was shared while both ran, so the seconds compare loosely; the crashes "
+             "do not depend on it.", ""]
+    return rows
 
 
 def findings(case: str, doc: Path) -> list[str]:
@@ -439,10 +526,15 @@ def is_nested(record: dict) -> bool:
     return record["options"]["posterior"].get("sampler") == "dynesty"
 
 
+def is_importance(record: dict) -> bool:
+    return record["options"]["posterior"].get("sampler") == "importance"
+
+
 def write_doc(records: dict[str, dict], out: Path, doc: Path, args) -> None:
     lines = [INTRO]
     nested = all(is_nested(r) for r in records.values())
-    lines += [NESTED if nested else EMCEE, ""]
+    importance = all(is_importance(r) for r in records.values())
+    lines += [IMPORTANCE if importance else NESTED if nested else EMCEE, ""]
     budget = "reduced" if any(r["options"]["posterior"].get("max_steps", 12000) < 12000
                               for r in records.values()) else "default"  # fmt: skip
     if budget == "reduced":
@@ -458,7 +550,7 @@ def write_doc(records: dict[str, dict], out: Path, doc: Path, args) -> None:
     for case, record in records.items():
         lines += case_section(case, record, out, doc, args)
     mean, inside = expected_truth_cost()
-    why = WHY_NESTED if nested else WHY_EMCEE
+    why = WHY_IMPORTANCE if importance else WHY_NESTED if nested else WHY_EMCEE
     lines += [WHY.format(samplers=why, mean=mean, inside=100 * inside), ""]
     write_atomic(doc, ("\n".join(lines).rstrip() + "\n").encode())
 
@@ -470,6 +562,16 @@ R-hat compares the runs and the ESS is the smaller of Kish's and the runs' bulk 
 (the same truths and noisy rest poses for the same seed and index), so the two samplers can be
 compared twin by twin. The first twins were computed with `--sampler nested` given explicitly,
 before it became the default: the same options, the same manifest, the same twins."""
+
+IMPORTANCE = """**Sampler: `--sampler importance`** (`identify/posterior/importance/`,
+`docs/posterior.md`, "Adaptive importance sampling"). Each twin's posterior is two
+independent adaptive importance-sampling repeats, merged; a twin whose repeats do not reach
+k-hat <= 0.7, ESS >= 1000 and R-hat <= 1.01 within the crash budget is handed over to the
+nested sampler, and its record then is the nested sampler's (`convergence.runs` set). The twins
+are those of `docs/calibration.md` (the same truths and noisy rest poses for the same seed and
+index), so the two samplers are compared twin by twin below each table. The point method ran
+at a reduced budget here (1024 samples, 200 evaluations per start): its errors are not those of
+`docs/calibration.md`."""
 
 EMCEE = """**Sampler: `--sampler emcee`** (`identify/posterior.py`, the default until the nested
 sampler's calibration, `docs/calibration.md`, measured it better converged at a fifth of the
@@ -507,6 +609,15 @@ WHY_NESTED = """\
 * **Separate modes.** An impact that can be explained two ways gives a posterior with two
   clusters; a run with few live points can miss the smaller one, which the other runs then
   show as disagreement."""
+
+WHY_IMPORTANCE = """\
+* **Tails the proposals miss.** An importance sampler fails silently where its proposal is
+  thin and the posterior is not; Pareto k-hat (<= 0.7) and R-hat between the repeats are the
+  checks, and a twin failing them is handed to the nested sampler. A posterior piled against a
+  bound is the known weak spot (the logistic map makes it an exponential tail).
+* **Separate modes.** A repeat whose proposals found one of two clusters gives intervals
+  around it alone; the other repeat, R-hat between them, and the prior's own pass (a component
+  of every weight's mixture) are the guard."""
 
 WHY_EMCEE = """\
 * **Unconverged chains.** The kept draws are the last three quarters of the chain. A largest
