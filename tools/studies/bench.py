@@ -146,16 +146,22 @@ def dt_budget_figures(cases: int) -> dict[str, Any]:
             "dt_largest_yaw_shift_deg": yaw}
 
 
-def posterior_figures(path: str) -> dict[str, Any]:
-    """``crashrecon posterior``'s default, the nested sampler, one process per core."""
-    from crashrecon.identify.posterior.nested import sample_nested
-    from crashrecon.identify.posterior.options import NestedOptions
+def timed_posterior(path: str, options):
+    """A posterior of ``path`` with ``options``' sampler: the run, its summary, its wall time."""
+    from crashrecon.identify.posterior.run import sample_posterior
     from crashrecon.identify.posterior.summary import summarise
 
     started = time.perf_counter()
-    posterior = sample_nested(load_scenario(path), NestedOptions(workers=os.cpu_count() or 1))
+    posterior = sample_posterior(load_scenario(path), options)
     wall = time.perf_counter() - started
-    summary = summarise(posterior)
+    return posterior, summarise(posterior), wall
+
+
+def posterior_figures(path: str) -> dict[str, Any]:
+    """``crashrecon posterior``'s default, the nested sampler, one process per core."""
+    from crashrecon.identify.posterior.options import NestedOptions
+
+    posterior, summary, wall = timed_posterior(path, NestedOptions(workers=os.cpu_count() or 1))
     d = summary["diagnostics"]
     return {"posterior_wall_s": wall, "posterior_evaluations": posterior.evaluations,
             "posterior_runs": d["runs"], "posterior_ess_min": d["ess_min"],
@@ -183,14 +189,8 @@ def importance_posterior_figures(path: str) -> dict[str, Any]:
     (then the other figures are the handover's, the importance stage's k-hat apart).
     """
     from crashrecon.identify.posterior.options import ImportanceOptions
-    from crashrecon.identify.posterior.run import sample_posterior
-    from crashrecon.identify.posterior.summary import summarise
 
-    started = time.perf_counter()
-    posterior = sample_posterior(load_scenario(path),
-                                 ImportanceOptions(workers=os.cpu_count() or 1))
-    wall = time.perf_counter() - started
-    summary = summarise(posterior)
+    posterior, summary, wall = timed_posterior(path, ImportanceOptions(workers=os.cpu_count() or 1))
     d = summary["diagnostics"]
     own = d["handover"]["importance"] if "handover" in d else d
     return {"posterior_importance_wall_s": wall,
@@ -208,14 +208,8 @@ def importance_posterior_figures(path: str) -> dict[str, Any]:
 def emcee_posterior_figures(path: str) -> dict[str, Any]:
     """``crashrecon posterior --sampler emcee`` at its defaults, all kernel threads."""
     from crashrecon.identify.posterior.options import EmceeOptions
-    from crashrecon.identify.posterior.run import sample_posterior
-    from crashrecon.identify.posterior.summary import summarise
 
-    started = time.perf_counter()
-    posterior = sample_posterior(load_scenario(path),
-                                 EmceeOptions(workers=os.cpu_count() or 1))
-    wall = time.perf_counter() - started
-    summary = summarise(posterior)
+    posterior, summary, wall = timed_posterior(path, EmceeOptions(workers=os.cpu_count() or 1))
     d = summary["diagnostics"]
     return {"posterior_emcee_wall_s": wall, "posterior_emcee_evaluations": posterior.evaluations,
             "posterior_emcee_steps": d["steps"], "posterior_emcee_ess_min": d["ess_min"],
