@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from crashrecon.identify.ported.diagnostics import ess_bulk, mcse_median, rhat_rank
+from crashrecon.identify.ported.diagnostics import (
+    ess_bulk,
+    mcse_mean,
+    mcse_median,
+    mcse_quantile,
+    rhat_rank,
+)
 
 az = pytest.importorskip("arviz")  # in the test extra
 
@@ -28,6 +34,12 @@ def test_equal_to_arviz(phi: float, shift: float) -> None:
     assert ess_bulk(chains) == pytest.approx(float(az.ess(chains)), rel=1e-12)
     assert mcse_median(chains) == pytest.approx(float(az.mcse(chains, method="median")),
                                                 rel=1e-12)
+    for prob in (0.025, 0.25, 0.95):
+        assert mcse_quantile(chains, prob) == pytest.approx(
+            float(az.mcse(chains, method="quantile", prob=prob)), rel=1e-12)
+    indicator = (chains > 0.5).astype(float)
+    assert mcse_mean(indicator) == pytest.approx(np.ravel(az.mcse(indicator, method="mean"))[0],
+                                                 rel=1e-12)
 
 
 def test_ar1_ess_matches_its_closed_form() -> None:

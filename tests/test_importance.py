@@ -117,13 +117,12 @@ def test_the_gaussian_box_posterior_and_evidence_match_the_closed_form(box_poste
         mean_error = exact.std() / math.sqrt(posterior.convergence.ess[name])
         assert abs(float(w @ x) - exact.mean()) < 4 * mean_error, name
         summary = summarise(posterior)["parameters"][name]
-        errors = d["mc_error"][name]
+        # the errors of the kept draws' figures (the merged estimate's and the resample's)
+        errors = summary["mc_se"]
         assert abs(summary["median"] - exact.median()) < 4 * errors["median"] + 0.01 * SD[name]
         for end, level, error in zip(summary["interval_90"], (0.05, 0.95), errors["interval_90"],
                                      strict=True):
-            # the kept draws are a resample: their quantiles add a resampling error of about
-            # the same size as the estimate's own
-            assert abs(end - exact.ppf(level)) < 4 * math.sqrt(2) * error + 0.01 * SD[name], name
+            assert abs(end - exact.ppf(level)) < 4 * error + 0.01 * SD[name], name
     assert abs(d["log_evidence"] - closed_log_z()) < 4 * d["log_evidence_error"] + 0.01
 
 
@@ -217,7 +216,8 @@ def test_posterior_command_with_the_importance_sampler(tmp_path, capsys):
     assert record["options"]["sampler"] == "importance" and "handover" not in d
     assert d["converged"] and d["khat"] <= 0.7 and d["ess_min"] >= 400
     assert math.isfinite(d["log_evidence"]) and d["log_evidence_error"] > 0
-    assert set(d["mc_error_exceedance"]) == {"V_A>10"}
+    errors = record["exceedance_mc_se"]
+    assert set(errors) == {"V_A>10"} and errors["V_A>10"] > 0
     assert "converged:" in printed
 
 

@@ -241,13 +241,20 @@ def test_terminal_intervals_have_equal_decimals(jari1):
         for line in rows:
             name, median, low, dash, high = line.split()[:5]
             assert dash == "-", line
-            places = {len(v.partition(".")[2]) for v in (median, low, high)}
-            assert places == {parameter(name).decimals}, line
+            ends = {len(v.partition(".")[2]) for v in (low, high)}
+            assert len(ends) == 1, line  # both ends alike
+            # never finer than the unit's decimals (coarser where the Monte Carlo error says)
+            assert max(ends | {len(median.partition(".")[2])}) <= parameter(name).decimals, line
         assert "see the warning below" in text  # the misfit's message is printed once, below
     record = record_of(jari1["nested"])
-    record["parameters"]["V_A"].update(median=10.5, interval_90=[8.794, 12.9])
+    record["parameters"]["V_A"].update(median=10.5, interval_90=[8.794, 12.9],
+                                       mc_se={"median": 0.012, "interval_90": [0.04, 0.06]})
     text = terminal_summary(scenario, record, Path("out"))
-    assert re.search(r"^V_A\s+10\.50\s+8\.79 - 12\.90\s+m/s", text, re.M), text
+    assert re.search(r"^V_A\s+10\.50\s+8\.79 - 12\.90\s+m/s.*0\.012$", text, re.M), text
+    # a Monte Carlo error of 0.3 m/s allows one decimal; the coarser end decides both ends
+    record["parameters"]["V_A"].update(mc_se={"median": 0.3, "interval_90": [0.3, 0.04]})
+    text = terminal_summary(scenario, record, Path("out"))
+    assert re.search(r"^V_A\s+10\.5\s+8\.8 - 12\.9\s+m/s.*0\.3$", text, re.M), text
 
 
 def test_quantities_never_print_an_exponent():

@@ -1,5 +1,6 @@
 # Ported from ArviZ 0.23.4 (https://github.com/arviz-devs/arviz), by the ArviZ developers:
-# arviz/stats/diagnostics.py (_rhat_rank, _ess_bulk, _mcse_median and the helpers they call)
+# arviz/stats/diagnostics.py (_rhat_rank, _ess_bulk, _mcse_median, _mcse_quantile, _mcse_mean
+# and the helpers they call)
 # and arviz/stats/stats_utils.py (autocov).  Changed by the crashrecon authors: one parameter's
 # (chains, draws) numpy array in and a float out, no xarray, no relative ESS; the arithmetic is
 # arviz's.  identify/ported/README.md says what was ported and how it is tested against ArviZ.
@@ -124,19 +125,34 @@ def ess_bulk(ary: np.ndarray) -> float:
 
 
 def mcse_median(ary: np.ndarray) -> float:
-    """Monte Carlo standard error of the median (from the ESS of the indicator x <= median)."""
+    """Monte Carlo standard error of the median (arviz's ``_mcse_median``)."""
+    return mcse_quantile(ary, 0.5)
+
+
+def mcse_quantile(ary: np.ndarray, prob: float) -> float:
+    """Monte Carlo standard error of the ``prob`` quantile (from the ESS of x <= quantile)."""
     ary = np.asarray(ary, float)
     if ary.shape[1] < 4 or np.isnan(ary).any():
         return float("nan")
     if np.max(ary) - np.min(ary) < np.finfo(float).resolution:
         return 0.0
-    median = np.quantile(ary, 0.5)
-    ess = _ess(_split_chains((ary <= median).astype(float)))
+    quantile = np.quantile(ary, prob)
+    ess = _ess(_split_chains((ary <= quantile).astype(float)))
     with np.errstate(invalid="ignore"):
-        ppf = stats.beta.ppf([0.1586553, 0.8413447], ess * 0.5 + 1, ess * 0.5 + 1)
+        ppf = stats.beta.ppf([0.1586553, 0.8413447], ess * prob + 1, ess * (1 - prob) + 1)
     ordered = np.sort(ary.ravel())
     size = ordered.size
     where = ppf * size - 1
     low = ordered[int(np.floor(np.nanmax((where[0], 0))))]
     high = ordered[int(np.ceil(np.nanmin((where[1], size - 1))))]
     return float((high - low) / 2)
+
+
+def mcse_mean(ary: np.ndarray) -> float:
+    """Monte Carlo standard error of the mean: sd / sqrt(ESS of the split chains)."""
+    ary = np.asarray(ary, float)
+    if ary.shape[1] < 4 or np.isnan(ary).any():
+        return float("nan")
+    if np.max(ary) - np.min(ary) < np.finfo(float).resolution:
+        return 0.0
+    return float(np.std(ary, ddof=1) / np.sqrt(_ess(_split_chains(ary))))

@@ -39,6 +39,7 @@ from crashrecon.identify.posterior.likelihood import (
     RestLikelihood,
     sampling_space,
 )
+from crashrecon.identify.posterior.mc_error import ChainErrors
 from crashrecon.identify.posterior.options import EmceeOptions
 from crashrecon.identify.posterior.priors import JointPrior
 from crashrecon.identify.posterior.result import ESS_MIN, R_HAT_MAX, Convergence, Posterior
@@ -262,6 +263,14 @@ def check_convergence(chain: Chain, transform: BoxTransform) -> Convergence:
     return Convergence(burn_in, ess, r_hat, mcse)
 
 
+def chain_errors(chain: Chain, transform: BoxTransform) -> ChainErrors:
+    """The chain after its warm-up as parameters, walkers as chains (mc_error.ChainErrors)."""
+    kept = chain.u[chain.warm_up:]
+    rows = transform.rows(kept.reshape(-1, kept.shape[2])).reshape(kept.shape[0], kept.shape[1],
+                                                                   -1)
+    return ChainErrors(rows.transpose(1, 0, 2))
+
+
 def _new_sampler(log_posterior: LogPosterior, options: EmceeOptions,
                  dimension: int) -> emcee.EnsembleSampler:
     moves = [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)]
@@ -348,7 +357,8 @@ def _sample(scenario: Scenario, options: EmceeOptions, *, bounds, seed_rows, sho
                           uncertainty=uncertainty, chain=chain, convergence=convergence,
                           start=start,
                           evaluations=start.sobol_evaluations + log_posterior.evaluations,
-                          wall_s=0.0, partial=partial)
+                          wall_s=0.0, partial=partial,
+                          mc_errors=chain_errors(chain, transform) if convergence else None)
     keep_draws(posterior, transform)
     posterior.sampler_record = emcee_diagnostics(posterior)
     posterior.wall_s = time.perf_counter() - started

@@ -35,7 +35,7 @@ resamples: Kish's number alone cannot see runs that disagree, the bulk ESS
 
 from __future__ import annotations
 
-import math
+import json
 import threading
 import time
 from collections import Counter
@@ -49,6 +49,7 @@ from crashrecon.identify.ported.batched_walk import walk_together
 from crashrecon.identify.ported.diagnostics import ess_bulk, rhat_rank
 from crashrecon.identify.posterior.likelihood import BLOB_WIDTH, RestLikelihood, sampling_space
 from crashrecon.identify.posterior.lockstep import run_lockstep
+from crashrecon.identify.posterior.mc_error import Replicates
 from crashrecon.identify.posterior.options import NestedOptions
 from crashrecon.identify.posterior.priors import JointPrior
 from crashrecon.identify.posterior.result import ESS_MIN, R_HAT_MAX, Convergence, Posterior
@@ -157,14 +158,23 @@ class NestedRun:
     wall_s: float
 
     def to_saved(self) -> dict[str, np.ndarray]:
-        saved = {f"r_{k}": np.asarray(v) for k, v in self.results.items()}
+        """Plain arrays (a checkpoint loads them without pickle); dynesty's per-iteration
+        ``proposal_stats`` dicts, which its merge carries along, as JSON strings."""
+        saved = {f"r_{k}": np.asarray(v) for k, v in self.results.items()
+                 if k != "proposal_stats"}
+        stats = self.results.get("proposal_stats")
+        if stats is not None:
+            saved["r_proposal_stats"] = np.array([json.dumps(s, sort_keys=True, default=_plain)
+                                                  for s in stats])
         return {**saved, "evaluations": np.array(self.evaluations), "wall_s": np.array(self.wall_s)}
 
     @classmethod
     def from_saved(cls, saved: Mapping[str, np.ndarray]) -> NestedRun:
         results: dict[str, Any] = {}
         for key, value in saved.items():
-            if key.startswith("r_"):
+            if key == "r_proposal_stats":
+                results["proposal_stats"] = [json.loads(str(s)) for s in value]
+            elif key.startswith("r_"):
                 results[key[2:]] = value.item() if value.ndim == 0 else value
         return cls(results, int(saved["evaluations"]), float(saved["wall_s"]))
 
@@ -172,6 +182,10 @@ class NestedRun:
         from dynesty.results import Results
 
         return Results(dict(self.results))
+
+
+def _plain(value: Any) -> Any:
+    return value.item()  # a numpy scalar in dynesty's proposal_stats
 
 
 def run_seed(seed: int, j: int) -> int:
@@ -260,9 +274,9 @@ def sample_nested(
     def block_end(count: int) -> int:
         return min((count // options.runs + 1) * options.runs, options.max_runs)
 
-    partial, convergence, merged = False, None, None
+    partial, convergence, merged, replicates = False, None, None, None
     if runs and (len(runs) % options.runs == 0 or len(runs) >= options.max_runs):
-        convergence, merged = _check(runs, prior, options.seed)
+        convergence, merged, replicates = _check(runs, prior, options.seed, options.draws)
     while len(runs) < options.max_runs and not _done(convergence, options):
         todo = range(len(runs), block_end(len(runs)))
         progress("nested runs", len(runs), options.max_runs)
@@ -274,15 +288,15 @@ def sample_nested(
         if len(runs) < todo.stop:  # stopped: keep what finished (checkpointed) and end here
             partial = True
             break
-        convergence, merged = _check(runs, prior, options.seed)
+        convergence, merged, replicates = _check(runs, prior, options.seed, options.draws)
     progress("nested runs", len(runs), options.max_runs)
     if partial and runs:  # the diagnostics of every finished run, between two checks
-        convergence, merged = _check(runs, prior, options.seed)
+        convergence, merged, replicates = _check(runs, prior, options.seed, options.draws)
 
     posterior = Posterior(options=options, space=space, prior=prior,
                           uncertainty=uncertainty, chain=None, convergence=convergence,
                           start=None, evaluations=sum(r.evaluations for r in runs), wall_s=0.0,
-                          partial=partial)
+                          partial=partial, mc_errors=replicates)
     if runs:
         assert merged is not None  # every way out of the loop above checked the final runs
         record = _keep_draws(posterior, runs, merged, options)
@@ -340,11 +354,13 @@ def importance_weights(results) -> np.ndarray:
     return w / w.sum()
 
 
-def _check(runs: list[NestedRun], prior: JointPrior, seed: int) -> tuple[Convergence, Any]:
+def _check(runs: list[NestedRun], prior: JointPrior, seed: int,
+           draws: int) -> tuple[Convergence, Any, Replicates]:  # fmt: skip
     """R-hat across the runs and ESS (the smaller of Kish's and the resamples' bulk ESS).
 
-    Also returns the merged run it built, which the draws are then kept from, so that the
-    runs are merged once rather than twice.
+    Also returns the merged run it built, which the draws are then kept from (so that the
+    runs are merged once rather than twice), and the runs as the replicates the Monte
+    Carlo errors are measured from (``mc_error.Replicates``; ``draws`` kept).
     """
     from dynesty.utils import resample_equal
 
@@ -352,26 +368,31 @@ def _check(runs: list[NestedRun], prior: JointPrior, seed: int) -> tuple[Converg
     merged = merge_runs(runs)
     weights = importance_weights(merged)
     kish = float(1.0 / np.sum(weights**2))
-    per_run = []
+    per_run, run_rows, run_weights = [], [], []
     for j, run in enumerate(runs):
         res = run.results
-        rows = prior.rows_from_quantiles(resample_equal(np.asarray(res["samples_u"]),
-                                                        importance_weights(res),
-                                                        rstate=np.random.default_rng([seed, 8, j])))
-        per_run.append(rows)
+        rows = prior.rows_from_quantiles(np.asarray(res["samples_u"]))
+        w = importance_weights(res)
+        run_rows.append(rows)
+        run_weights.append(w)
+        per_run.append(rows[resample_equal(np.arange(w.size), w,
+                                           rstate=np.random.default_rng([seed, 8, j]))])
     size = min(len(rows) for rows in per_run)
     stacked = np.stack([rows[:size] for rows in per_run])  # (runs, draws, 13); resamples shuffled
     rows = prior.rows_from_quantiles(np.asarray(merged["samples_u"]))
-    ess, r_hat, mcse = {}, {}, {}
+    ess, r_hat = {}, {}
     for i in space.free:
         name = PARAMETER_NAMES[i]
         column = stacked[:, :, i]
         r_hat[name] = rhat_rank(column) if len(runs) > 1 else float("nan")
         ess[name] = min(kish, ess_bulk(column)) if len(runs) > 1 else kish
-        mean = float(np.sum(weights * rows[:, i]))
-        sd = math.sqrt(float(np.sum(weights * (rows[:, i] - mean) ** 2)))
-        mcse[name] = math.sqrt(math.pi / 2.0) * sd / math.sqrt(ess[name])  # a median's MC error
-    return Convergence(burn_in=0, ess=ess, r_hat=r_hat, mc_se_median=mcse), merged
+    replicates = Replicates(rows=tuple(run_rows), weights=tuple(run_weights), merged_rows=rows,
+                            merged_weights=weights,
+                            ess={i: ess[PARAMETER_NAMES[i]] for i in space.free},
+                            kept=min(draws, weights.size), population=weights.size)  # fmt: skip
+    mcse = {PARAMETER_NAMES[i]: float(replicates.quantile_errors(i, [0.5])[0])
+            for i in space.free}
+    return Convergence(burn_in=0, ess=ess, r_hat=r_hat, mc_se_median=mcse), merged, replicates
 
 
 def _keep_draws(posterior: Posterior, runs: list[NestedRun], merged,

@@ -18,6 +18,7 @@ from crashrecon.sim.scenario_priors import Uncertainty
 
 if TYPE_CHECKING:
     from crashrecon.identify.posterior.emcee_sampler import Chain, InitialWalkers
+    from crashrecon.identify.posterior.mc_error import ChainErrors, Replicates
 
 R_HAT_MAX = 1.01  # [-] convergence rule of docs/posterior.md (Vehtari et al. 2021)
 ESS_MIN = 400  # [-] per free parameter, before calling a posterior converged
@@ -63,3 +64,5 @@ class Posterior:
     thin: int = 1
     # the sampler's own diagnostics (posterior.json's "diagnostics"), made by the sampler
     sampler_record: dict[str, Any] | None = None
+    # what the Monte Carlo error of each reported figure is measured from (mc_error.py)
+    mc_errors: Replicates | ChainErrors | None = None

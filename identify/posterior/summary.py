@@ -48,10 +48,12 @@ def summarise(posterior: Posterior, exceed: Mapping[str, float] | None = None) -
         entry["ess"] = conv.ess[name] if conv else None
         entry["r_hat"] = conv.r_hat[name] if conv else None
         entry["mc_se_median"] = conv.mc_se_median[name] if conv else None
+        entry["mc_se"] = figure_errors(posterior, i)
         parameters[name] = entry
     return {
         "parameters": parameters,
         "exceedance": exceedance(posterior, exceed or {}),
+        "exceedance_mc_se": exceedance_errors(posterior, exceed or {}),
         "fit": fit_check(posterior),
         "clusters": find_clusters(posterior),
         "diagnostics": posterior.sampler_record,
@@ -92,6 +94,27 @@ def exceedance(posterior: Posterior, exceed: Mapping[str, float]) -> dict[str, f
     """P(name > value) for each question, from the kept draws."""
     column = {name: i for i, name in enumerate(PARAMETER_NAMES)}
     return {f"{name}>{value:g}": float(np.mean(posterior.draws[:, column[name]] > value))
+            for name, value in exceed.items()}
+
+
+def figure_errors(posterior: Posterior, column: int) -> dict[str, Any] | None:
+    """The Monte Carlo error of the median and of each interval end (mc_error.py)."""
+    if posterior.mc_errors is None:
+        return None
+    levels = [0.5, *[p for level in INTERVALS for p in ((1 - level) / 2, (1 + level) / 2)]]
+    errors = [float(e) for e in posterior.mc_errors.quantile_errors(column, levels)]
+    out: dict[str, Any] = {"median": errors[0]}
+    for k, level in enumerate(INTERVALS):
+        out[f"interval_{round(level * 100)}"] = errors[1 + 2 * k: 3 + 2 * k]
+    return out
+
+
+def exceedance_errors(posterior: Posterior, exceed: Mapping[str, float]) -> dict[str, float]:
+    """The Monte Carlo error of each P(name > value) (mc_error.py); empty without a measure."""
+    if posterior.mc_errors is None:
+        return {}
+    column = {name: i for i, name in enumerate(PARAMETER_NAMES)}
+    return {f"{name}>{value:g}": posterior.mc_errors.exceedance_error(column[name], value)
             for name, value in exceed.items()}
 
 

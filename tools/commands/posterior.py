@@ -281,10 +281,6 @@ def posterior_record(scenario: Scenario, posterior, bounds: dict, bounds_source:
     from crashrecon.identify.posterior.summary import impact_summary, summarise
 
     summary = summarise(posterior, questions)
-    if questions and summary["diagnostics"] is not None and "mc_error" in summary["diagnostics"]:
-        from crashrecon.identify.posterior.importance import exceedance_errors
-
-        summary["diagnostics"]["mc_error_exceedance"] = exceedance_errors(posterior, questions)
     representative, findings = representative_case(scenario, posterior, bounds, summary)
     record = {
         "scenario_name": scenario.name,
@@ -374,13 +370,14 @@ def write_outputs(out: Path, scenario: Scenario, posterior, record: dict) -> Non
 
 def terminal_summary(scenario: Scenario, record: dict, out: Path) -> str:
     """What the command prints: the parameters (the median and both ends of the 90 % interval
-    with the same decimals, by unit: tools.render.quantities), the probabilities, delta-V, the
-    fit, the clusters and the convergence."""
-    from crashrecon.tools.render.quantities import impact_quantity, parameter
+    with the same decimals, by unit, no finer than their Monte Carlo errors allow:
+    tools.render.quantities) and the median's Monte Carlo error, the probabilities, delta-V,
+    the fit, the clusters and the convergence."""
+    from crashrecon.tools.render.quantities import error_places, fixed, impact_quantity, parameter
 
     lines = [f"{scenario.name}: posterior" + (" [partial]" if record["partial"] else "")]
     lines.append(f"{'parameter':<11}{'median':>10}{'90 % interval':>22}  {'unit':<6}"
-                 f"{'ESS':>7}{'R-hat':>8}")  # fmt: skip
+                 f"{'ESS':>7}{'R-hat':>8}{'MC se':>8}")  # fmt: skip
     for name in PARAMETER_NAMES:
         p = record["parameters"][name]
         q = parameter(name)
@@ -391,10 +388,18 @@ def terminal_summary(scenario: Scenario, record: dict, out: Path) -> str:
         low, high = p["interval_90"]
         ess = f"{p['ess']:.0f}" if p["ess"] is not None else "-"
         r_hat = f"{p['r_hat']:.3f}" if p["r_hat"] is not None else "-"
-        lines.append(f"{name:<11}{q.text(p['median']):>10}{q.interval(low, high, sep=' - '):>22}"
-                     f"  {unit:<6}{ess:>7}{r_hat:>8}")  # fmt: skip
+        errors = p.get("mc_se") or {}
+        median = q.text(p["median"], places=q.places_allowed(p["median"],
+                                                             errors=[errors.get("median")]))
+        span = q.interval(low, high, sep=" - ", places=q.places_allowed(
+            low, high, errors=errors.get("interval_90") or ()))
+        lines.append(f"{name:<11}{median:>10}{span:>22}  {unit:<6}{ess:>7}{r_hat:>8}"
+                     f"{q.error_text(errors.get('median')):>8}")  # fmt: skip
     for question, probability in record["exceedance"].items():
-        lines.append(f"P({question}) = {probability:.3f}")
+        error = (record.get("exceedance_mc_se") or {}).get(question)
+        places = min(error_places(error), 4) if error else 3
+        lines.append(f"P({question}) = {probability:.{places}f}"
+                     + (f" (Monte Carlo error {fixed(error, max(places, 0))})" if error else ""))
     impact = record.get("impact") or {}
     parts = []
     for side in ("A", "B"):

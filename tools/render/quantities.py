@@ -5,7 +5,8 @@ Each record key a person reads (a parameter, an impact quantity, a run-out setti
 once to a ``Quantity``: its plain name, the symbol as the scenario and ``--exceed`` spell
 it, the unit it is shown in and its decimals.  The numbers are formatted here, so the
 report and the terminal agree: fixed decimals per quantity (the median and both ends of
-an interval alike), thousands separators, and never exponent notation.
+an interval alike), but never finer than the figure's Monte Carlo error allows
+(``places_allowed``), thousands separators, and never exponent notation.
 """
 
 from __future__ import annotations
@@ -62,6 +63,18 @@ class Quantity:
         places = self.places(low, high) if places is None else places
         return f"{self.text(low, places=places)}{sep}{self.text(high, places=places)}"
 
+    def places_allowed(self, *values: object, errors: Iterable[object] = ()) -> int:
+        """The decimals of ``values``, but no finer than their Monte Carlo ``errors`` allow."""
+        places = self.places(*values)
+        known = [abs(float(e)) * self.scale for e in errors if is_number(e) and float(e) > 0]
+        return min(places, error_places(max(known))) if known else places
+
+    def error_text(self, error: object) -> str:
+        """A Monte Carlo error to its own precision (one significant digit, two from 1)."""
+        if not (is_number(error) and float(error) > 0):
+            return MISSING
+        return fixed(float(error) * self.scale, max(error_places(float(error) * self.scale), 0))
+
 
 def is_number(value: object) -> bool:
     return (isinstance(value, int | float) and not isinstance(value, bool)
@@ -83,6 +96,14 @@ def decimals_for(*values: float) -> int:
     if largest >= 1 or largest == 0:
         return 2
     return min(2 - math.floor(math.log10(largest)), 9)
+
+
+def error_places(error: float) -> int:
+    """The decimals a Monte Carlo error allows: down to its first significant digit, or
+    its second when the first is a 1 (0.056 -> 2, 0.012 -> 3, 0.4 -> 1, 3.2 -> 0)."""
+    first = math.floor(math.log10(error))
+    leading = int(error / 10.0**first + 1e-9)
+    return max(0, -first + (1 if leading == 1 else 0))
 
 
 def fixed(value: float, places: int) -> str:

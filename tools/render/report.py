@@ -46,6 +46,7 @@ from crashrecon.tools.render.quantities import (
     UNCERTAINTY,
     UNIT_DECIMALS,
     decimals_for,
+    error_places,
     fixed,
     impact_quantity,
     is_number,
@@ -348,7 +349,8 @@ def see_warnings(record: Record, warnings: list[PageWarning]) -> str:
 EXCEEDANCE = re.compile(r"^\s*(\w+)\s*(>=|<=|>|<)\s*([-+0-9.eE]+)\s*$")
 
 
-def exceedance_text(key: str, probability: object) -> str:
+def exceedance_text(key: str, probability: object, error: object = None) -> str:
+    """``P(V_A > 13.89 m/s) = 0.82``, to the precision its Monte Carlo ``error`` allows."""
     match = EXCEEDANCE.match(key)
     if match:
         name, op, raw = match.groups()
@@ -359,6 +361,10 @@ def exceedance_text(key: str, probability: object) -> str:
             shown += f" <small>({threshold * KMH:.1f} km/h)</small>"
     else:
         shown = escape(key)
+    if is_number(probability) and is_number(error) and error > 0:
+        places = min(error_places(error), 4)
+        return (f"P({shown}) = <b>{probability:.{places}f}</b> <small>(Monte Carlo error "
+                f"{fixed(error, places)})</small>")
     if is_number(probability):
         return f"P({shown}) = <b>{probability:.2f}</b>"
     return f"P({shown}) = {number(probability)}"
@@ -400,13 +406,25 @@ def posterior_answer(record: Record, *, ident: str) -> str:
                               f"{unit_words(q.unit)}")  # fmt: skip
             continue
         low, high = interval(entry)
-        rows.append((escape(q.name), q.symbol_html, with_kmh(entry.get("median"), q.unit),
-                     f"{number(low, q.unit)} &#8211; {number(high, q.unit)}", escape(q.unit),
-                     number(entry.get("ess"), "count"), number(entry.get("r_hat"))))  # fmt: skip
-    html = [table(("unknown", "", "median", "90 % interval", "unit", "ESS", "R-hat"), rows,
-                  cls="answer", ident=ident),
+        errors = mapping(entry.get("mc_se"))
+        median = entry.get("median")
+        shown = minus(q.text(median, places=q.places_allowed(median,
+                                                             errors=[errors.get("median")])))
+        if q.unit == "m/s" and is_number(median):
+            shown += f" <small>({median * KMH:.1f} km/h)</small>"
+        ends = errors.get("interval_90")
+        span = minus(q.interval(low, high, sep=" &#8211; ", places=q.places_allowed(
+            low, high, errors=ends if isinstance(ends, list) else ())))
+        rows.append((escape(q.name), q.symbol_html, shown, span, escape(q.unit),
+                     number(entry.get("ess"), "count"), number(entry.get("r_hat")),
+                     minus(q.error_text(errors.get("median")))))  # fmt: skip
+    html = [table(("unknown", "", "median", "90 % interval", "unit", "ESS", "R-hat", "MC error"),
+                  rows, cls="answer", ident=ident),
             '<p class="note">ESS: effective sample size of the draws; R-hat: agreement of '
-            "independent chains or runs (1 is perfect).</p>"]  # fmt: skip
+            "independent chains or runs (1 is perfect); MC error: the Monte Carlo standard "
+            "error of the median, the amount another seed would move it (measured from the "
+            "sampler's independent runs). Each figure is shown no finer than its Monte Carlo "
+            "error allows.</p>"]  # fmt: skip
     if fixed_ones:
         html.append(f"<p>Fixed, not inferred: {'; '.join(fixed_ones)}.</p>")
     measured = []
@@ -425,7 +443,9 @@ def posterior_answer(record: Record, *, ident: str) -> str:
                     f"{'; '.join(measured)}.</p>")
     exceedance = data.get("exceedance") or {}
     if exceedance:
-        items = "".join(f"<li>{exceedance_text(k, v)}</li>" for k, v in exceedance.items())
+        errors = mapping(data.get("exceedance_mc_se"))
+        items = "".join(f"<li>{exceedance_text(k, v, errors.get(k))}</li>"
+                        for k, v in exceedance.items())
         html.append(f"<h3>Probabilities asked for</h3><ul>{items}</ul>")
     impact = data.get("impact")
     if isinstance(impact, Mapping) and impact:

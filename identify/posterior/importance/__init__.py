@@ -7,10 +7,9 @@
 from crashrecon.identify.posterior.importance.sampler import (
     IMPORTANCE_REVISION,
     ImportancePosterior,
-    exceedance_errors,
     importance_sample,
     sample_importance,
 )
 
-__all__ = ["IMPORTANCE_REVISION", "ImportancePosterior", "exceedance_errors",
-           "importance_sample", "sample_importance"]
+__all__ = ["IMPORTANCE_REVISION", "ImportancePosterior", "importance_sample",
+           "sample_importance"]

@@ -52,7 +52,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -69,6 +69,7 @@ from crashrecon.identify.posterior.likelihood import (
     RestLikelihood,
     sampling_space,
 )
+from crashrecon.identify.posterior.mc_error import Replicates, weighted_quantiles
 from crashrecon.identify.posterior.options import ImportanceOptions, NestedOptions
 from crashrecon.identify.posterior.priors import JointPrior
 from crashrecon.identify.posterior.result import R_HAT_MAX, Convergence, Posterior
@@ -87,7 +88,6 @@ KHAT_MAX = 0.7  # Vehtari et al. 2024: above it the estimate is not to be truste
 FIT_ESS = 30.0
 RHAT_DRAWS = 1000  # equal-weight resample of each repeat for R-hat
 QUANTILE_EDGE = 1e-9  # Sobol' quantiles kept this far inside (0, 1): finite logits
-SUMMARY_LEVELS = (0.05, 0.5, 0.95)  # the quantiles whose Monte Carlo errors are reported
 # The full check (PSIS, every parameter's ESS, R-hat) costs up to a second of a large sample;
 # it runs only once the raw weights' Kish size, which bounds every ESS, reaches this share
 # of the target (smoothing raises it a little), and after the last round.
@@ -165,9 +165,9 @@ class ImportanceCheck:
     log_evidence_error: float
     log_evidence_repeats: list[float]
     log_evidence_by_rounds: float
-    mc_error: dict[str, dict[str, float]]  # per parameter: the quantiles' errors
     smoothed: list[np.ndarray]  # per repeat: normalised smoothed weights (sum 1)
     target_ess: float
+    replicates: Replicates  # the repeats, for the Monte Carlo errors (mc_error.py)
 
     @property
     def converged(self) -> bool:
@@ -405,30 +405,12 @@ def _fit_sample(repeat: Repeat) -> tuple[np.ndarray, np.ndarray, float]:
     return repeat.u[finite], weights(low), low
 
 
-def weighted_quantiles(x: np.ndarray, w: np.ndarray, levels: Sequence[float]) -> np.ndarray:
-    """Quantiles of the weighted sample (x, w): the inverse of its midpoint CDF, interpolated."""
-    order = np.argsort(x, kind="stable")
-    xs, ws = x[order], w[order]
-    cdf = np.cumsum(ws) - 0.5 * ws
-    cdf /= ws.sum()
-    return np.interp(levels, cdf, xs)
-
-
 def _rank_normal(x: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Normal scores of the weighted ranks: Phi^-1 of each point's midpoint weighted CDF."""
     order = np.argsort(x, kind="stable")
     cdf = np.empty_like(w)
     cdf[order] = np.cumsum(w[order]) - 0.5 * w[order]
     return ndtri(np.clip(cdf / w.sum(), 1e-12, 1 - 1e-12))
-
-
-def _quantile_errors(x: np.ndarray, w: np.ndarray, ess: float, step: float = 0.02) -> np.ndarray:
-    """The standard error of each SUMMARY_LEVELS quantile from the ESS alone:
-    sqrt(p (1 - p) / ESS) / density, the density from the quantiles step either side."""
-    levels = np.asarray(SUMMARY_LEVELS)
-    q = weighted_quantiles(x, w, np.concatenate([levels - step, levels + step]))
-    width = (q[levels.size:] - q[: levels.size]) / (2 * step)  # 1 / density
-    return np.sqrt(levels * (1 - levels) / max(ess, 1e-12)) * width
 
 
 def function_ess(h: np.ndarray, w: np.ndarray) -> float:
@@ -457,7 +439,7 @@ def _check(repeats: list[Repeat], transform: BoxTransform, options: ImportanceOp
     rows = transform.rows(np.vstack([r.u for r in repeats]))
     sizes = [r.u.shape[0] for r in repeats]
     bounds = np.cumsum([0, *sizes])
-    ess, r_hat, mcse, mc_error = {}, {}, {}, {}
+    ess, r_hat = {}, {}
     resampled = [_resample(s, RHAT_DRAWS, np.random.default_rng([options.seed, 32, j, rounds]))
                  for j, s in enumerate(smoothed)]  # fmt: skip
     for i in transform.space.free:
@@ -469,19 +451,16 @@ def _check(repeats: list[Repeat], transform: BoxTransform, options: ImportanceOp
         median = weighted_quantiles(xs, ws, [0.5])[0]
         folded = _rank_normal(np.abs(xs - median), ws)
         ess[name] = min(kish, function_ess(z, ws), function_ess(folded, ws))
-        per_repeat = np.array([weighted_quantiles(x[bounds[j]:bounds[j + 1]], smoothed[j],
-                                                  SUMMARY_LEVELS) for j in range(count)])
-        between = (per_repeat.std(axis=0, ddof=1) / math.sqrt(count) if count > 1
-                   else np.zeros(len(SUMMARY_LEVELS)))  # fmt: skip
-        error = np.maximum(between, _quantile_errors(xs, ws, ess[name]))
-        mc_error[name] = {"median": float(error[1]),
-                          "interval_90": [float(error[0]), float(error[2])]}  # fmt: skip
-        mcse[name] = float(error[1])
         if count > 1:
             stacked = np.stack([x[bounds[j]:bounds[j + 1]][resampled[j]] for j in range(count)])
             r_hat[name] = rhat_rank(stacked)
         else:
             r_hat[name] = float("nan")
+    replicates = Replicates.of_equal_shares(
+        [rows[bounds[j]:bounds[j + 1]] for j in range(count)], smoothed,
+        {i: ess[PARAMETER_NAMES[i]] for i in transform.space.free}, kept=options.draws)
+    mcse = {PARAMETER_NAMES[i]: float(replicates.quantile_errors(i, [0.5])[0])
+            for i in transform.space.free}
     evidence = [r.log_evidence() for r in repeats]
     log_zs = np.array([z for z, _ in evidence])
     log_z = float(logsumexp(log_zs) - math.log(count))
@@ -497,7 +476,7 @@ def _check(repeats: list[Repeat], transform: BoxTransform, options: ImportanceOp
                            khat_repeats=khats, khat_merged=k_merged, ess_kish=kish,
                            log_evidence=log_z, log_evidence_error=max(within, between, gap),
                            log_evidence_by_rounds=by_rounds,
-                           log_evidence_repeats=[float(z) for z in log_zs], mc_error=mc_error,
+                           log_evidence_repeats=[float(z) for z in log_zs], replicates=replicates,
                            smoothed=smoothed, target_ess=options.target_ess)  # fmt: skip
 
 
@@ -533,23 +512,7 @@ def _keep_draws(posterior: ImportancePosterior, repeats: list[Repeat], check: Im
     order = rng.permutation(options.draws)
     posterior.draws = np.vstack(rows)[order]
     posterior.draw_blobs = np.vstack(blobs).reshape(-1, BLOB_WIDTH)[order]
-
-
-def exceedance_errors(posterior: Posterior, questions: Mapping[str, float]) -> dict[str, float]:
-    """The Monte Carlo error of each P(name > value): sd over the repeats / sqrt(repeats).
-
-    Empty for a posterior of another sampler (or of one repeat).
-    """
-    if not isinstance(posterior, ImportancePosterior) or len(posterior.repeat_rows) < 2:
-        return {}
-    column = {name: i for i, name in enumerate(PARAMETER_NAMES)}
-    out = {}
-    count = len(posterior.repeat_rows)
-    for name, value in questions.items():
-        p = [float(w @ (rows[:, column[name]] > value))
-             for rows, w in zip(posterior.repeat_rows, posterior.repeat_weights, strict=True)]
-        out[f"{name}>{value:g}"] = float(np.std(p, ddof=1) / math.sqrt(count))
-    return out
+    posterior.mc_errors = check.replicates
 
 
 def importance_diagnostics(posterior: ImportancePosterior, repeats: list[Repeat],
@@ -583,7 +546,6 @@ def importance_diagnostics(posterior: ImportancePosterior, repeats: list[Repeat]
         "log_evidence_error": _finite(check.log_evidence_error),
         "log_evidence_repeats": [_finite(z) for z in check.log_evidence_repeats],
         "log_evidence_by_rounds": _finite(check.log_evidence_by_rounds),
-        "mc_error": check.mc_error,
         "target_ess": options.target_ess,
         "converged": converged,
         "reason": "" if converged else ("stopped" if posterior.partial else check.reason()),
