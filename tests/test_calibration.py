@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 import signal
 import socket
 import subprocess
@@ -420,3 +421,23 @@ def test_conditional_evidence_quantile_of_a_normal_marginal():
     for truth, expected in ((90.0, 0.5), (84.0, norm.cdf(-2.0)), (96.6, norm.cdf(2.2))):
         assert truth_quantile(values, log_density, truth, 70.0, 110.0) == pytest.approx(
             expected, abs=0.01)
+
+
+def test_verify_re_runs_a_calibration_twin_and_names_a_tampered_one(reference, tmp_path,
+                                                                       capsys):
+    twin = reference.parent / "twins" / "twin-00001.json"
+    assert main(["verify", str(twin)]) == 0
+    assert capsys.readouterr().out.strip() == "identical"
+    # a copy with its calibration, one rank changed: verify says where
+    copy = tmp_path / "copy"
+    (copy / "twins").mkdir(parents=True)
+    shutil.copy(reference, copy / "calibration.json")
+    record = json.loads(twin.read_text(encoding="utf-8"))
+    record["ranks"]["V_A"] += 1
+    (copy / "twins" / twin.name).write_text(json.dumps(record), encoding="utf-8")
+    assert main(["verify", str(copy / "twins" / twin.name)]) == 1
+    assert capsys.readouterr().out.startswith("differs: ranks.V_A: ")
+    # a twin whose calibration record is missing: exit 2, saying which file
+    (copy / "calibration.json").unlink()
+    assert main(["verify", str(copy / "twins" / twin.name)]) == 2
+    assert "calibration.json: cannot read" in capsys.readouterr().err

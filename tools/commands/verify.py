@@ -1,5 +1,9 @@
 """crashrecon verify: re-run a record from its own scenario document, options and seed.
 
+A calibration twin (DIR/twins/twin-NNNNN.json of ``crashrecon calibrate --out DIR``) is
+re-made and re-run in this process from DIR/calibration.json's scenario document, options
+and seed, and compared less its timings.
+
 The record (result.json, posterior.json, replay.json) carries the scenario as it was
 read (``scenario_document``) and the command that made it (``command_line``); the
 command is run again in a new process on a copy of that document, in a temporary
@@ -26,8 +30,9 @@ from typing import Any
 from crashrecon.tools.output import UsageError
 
 NAME = "verify"
-HELP = ("Re-run a record (result.json, posterior.json, replay.json) from its own scenario "
-        "document, options and seed; print 'identical' or the first difference.")
+HELP = ("Re-run a record (result.json, posterior.json, replay.json, a calibration twin) from "
+        "its own scenario document, options and seed; print 'identical' or the first "
+        "difference.")
 
 COMMAND_OF = {"result": "identify", "posterior": "posterior", "replay": "replay"}
 # what describes the run, not its answer
@@ -39,7 +44,8 @@ SE_FACTOR = 3.0  # medians "agree" within this many combined Monte Carlo standar
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("record", help="result.json, posterior.json or replay.json")
+    parser.add_argument("record", help="result.json, posterior.json, replay.json or a "
+                        "calibration twin (DIR/twins/twin-NNNNN.json)")
     parser.add_argument("--workers", type=int, default=None, metavar="K",
                         help="workers of the re-run (default: the command's own default); "
                         "the answer does not depend on it")  # fmt: skip
@@ -106,13 +112,14 @@ def rerun_arguments(record: dict, scenario: Path, out: Path, workers: int | None
     return [*kept, "--out", str(out), *quiet]
 
 
-def answer(value: Any) -> Any:
-    """The record less what describes the run (wall times, workers, paths, environment)."""
+def answer(value: Any, also: set[str] = frozenset()) -> Any:
+    """The record less what describes the run (wall times, workers, paths, environment),
+    and less the keys ``also`` names."""
     if isinstance(value, dict):
-        return {key: answer(item) for key, item in value.items()
-                if key not in RUN_KEYS and not key.startswith("wall")}
+        return {key: answer(item, also) for key, item in value.items()
+                if key not in RUN_KEYS and key not in also and not key.startswith("wall")}
     if isinstance(value, list):
-        return [answer(item) for item in value]
+        return [answer(item, also) for item in value]
     return value
 
 
@@ -173,11 +180,72 @@ def medians_within_error(old: dict, new: dict) -> tuple[bool, list[str]]:
     return not outside, outside
 
 
+def read_json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise UsageError(f"{path}: cannot read ({exc.strerror})") from None
+    except ValueError as exc:
+        raise UsageError(f"{path}: not JSON ({exc})") from None
+
+
+def is_twin(path: Path) -> bool:
+    return path.parent.name == "twins" and path.name.startswith("twin-")
+
+
+def verify_twin(path: Path) -> int:
+    """Re-make twin ``i`` from its calibration's scenario, options and seed; compare."""
+    import dataclasses
+
+    import yaml
+    from crashrecon.identify.checks.calibration import run_twin
+    from crashrecon.identify.posterior.options import (
+        EmceeOptions,
+        ImportanceOptions,
+        NestedOptions,
+    )
+    from crashrecon.identify.search.driver import IdentifyOptions
+    from crashrecon.sim.scenario import ScenarioError, parse_scenario
+
+    twin = read_json(path)
+    if not isinstance(twin, dict) or not isinstance(twin.get("index"), int):
+        raise UsageError(f"{path}: not a calibration twin (no index)")
+    folder = path.parent.parent
+    calibration = read_json(folder / "calibration.json")
+    if not isinstance(calibration, dict) or calibration.get("kind") != "calibration" or not (
+            calibration.get("scenario_document") and calibration.get("options")):  # fmt: skip
+        raise UsageError(f"{folder / 'calibration.json'}: not a calibration record with its "
+                         "scenario_document and options")
+    options = calibration["options"]
+    posterior = dict(options["posterior"])
+    kind = {"dynesty": NestedOptions, "importance": ImportanceOptions}.get(
+        posterior.get("sampler"), EmceeOptions)
+    fields = {f.name for f in dataclasses.fields(kind)}
+    try:
+        sampler = kind(**{k: v for k, v in posterior.items() if k in fields})
+        identify = IdentifyOptions(**options["identify"])
+        text = yaml.safe_dump(calibration["scenario_document"], sort_keys=False,
+                              allow_unicode=True)  # fmt: skip
+        scenario = parse_scenario(text, source=str(folder / "calibration.json"))
+    except (TypeError, KeyError) as exc:
+        raise UsageError(f"{folder / 'calibration.json'}: its options cannot be read "
+                         f"({exc})") from None
+    except ScenarioError as exc:
+        raise UsageError(str(exc)) from None
+    print(f"re-running twin {twin['index']} of {folder} in this process", file=sys.stderr)
+    new = run_twin(scenario, twin["index"], int(options["seed"]), sampler, identify)
+    difference = first_difference(answer(twin, {"timings"}), answer(new, {"timings"}))
+    print("identical" if difference is None else f"differs: {difference}")
+    return 0 if difference is None else 1
+
+
 def run(args: argparse.Namespace) -> int:
     path = Path(args.record)
-    record = read_record(path)
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: at least 1")
+    if is_twin(path):
+        return verify_twin(path)  # one process: a twin runs on one worker, as calibrate's do
+    record = read_record(path)
     import yaml
 
     with tempfile.TemporaryDirectory(prefix="crashrecon-verify-") as scratch:
