@@ -26,6 +26,7 @@ fuzz test ``tests/test_fuzz.py`` holds it to that).
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -108,6 +109,14 @@ class Scenario:
     bounds_mode: str = "scenario"  # "auto": identify bounds speeds etc. by momentum
     priors: dict[str, PriorSpec] = field(default_factory=dict)  # name -> prior (uniform default)
     uncertainty: Uncertainty | None = None  # rest-pose error model of the posterior
+
+    @property
+    def document_sha256(self) -> str:
+        """sha256 of the document as read (canonical JSON): two files that differ only in
+        comments or layout have the same one (a calibration's resume is keyed on it)."""
+        text = json.dumps(self.document, sort_keys=True, separators=(",", ":"),
+                          ensure_ascii=False, default=str)  # fmt: skip
+        return hashlib.sha256(text.encode("utf-8", "surrogatepass")).hexdigest()
 
     def has_crush_data(self) -> bool:
         return all(self.crush[s] is not None for s in SIDES)

@@ -219,7 +219,10 @@ def run(args: argparse.Namespace) -> int:
         revision = {"posterior_sampler_revision": SAMPLER_REVISION}
     identify_options = IdentifyOptions(samples=args.identify_samples, workers=1,
                                        max_evaluations=args.identify_evaluations)  # fmt: skip
-    manifest = {"command": "calibrate", "scenario_sha256": scenario.sha256, "seed": args.seed,
+    # keyed on the scenario's content, not its bytes: a comment edited in the file must not
+    # orphan finished twins (the committed packs in data/ are resumed across sessions)
+    manifest = {"command": "calibrate", "scenario_document_sha256": scenario.document_sha256,
+                "seed": args.seed,
                 "posterior": _options_dict(options), "identify": _options_dict(identify_options),
                 **revision, "settings": scenario.settings.to_dict()}  # fmt: skip
     store = TwinStore(out, manifest, resume=args.resume, restart=args.restart)
