@@ -113,11 +113,12 @@ def posterior(scenario: Scenario | str | Path, *, sampler: str = "nested", seed:
               bounds: str = "scenario", **budget: float) -> dict[str, Any]:
     """The answer as a distribution: posterior.json's record (``crashrecon posterior``).
 
-    ``sampler`` is ``"nested"`` (the default) or ``"emcee"``; ``exceed`` asks for
-    P(name > value), e.g. ``{"V_A": 13.89}``.  ``budget`` takes the command's budget
-    options by their Python names, each with the command's default: ``draws``,
-    ``target_ess``, and ``live_points``, ``walks``, ``max_runs`` (nested) or ``walkers``,
-    ``max_steps``, ``start_points`` (emcee).
+    ``sampler`` is ``"nested"`` (the default), ``"emcee"`` or ``"importance"``; ``exceed``
+    asks for P(name > value), e.g. ``{"V_A": 13.89}``.  ``budget`` takes the command's
+    budget options by their Python names, each with the command's default: ``draws``,
+    ``target_ess``, and ``live_points``, ``walks``, ``max_runs`` (nested), ``walkers``,
+    ``max_steps``, ``start_points`` (emcee) or ``repeats``, ``max_rounds``, ``handover``
+    (importance).
     """
     from crashrecon.identify.posterior.likelihood import PosteriorError
     from crashrecon.identify.posterior.run import sample_posterior
@@ -140,7 +141,8 @@ def posterior(scenario: Scenario | str | Path, *, sampler: str = "nested", seed:
         raise UsageError(f"{scenario.path}: {exc}") from None
     argv = ["posterior", scenario.path, f"--sampler={sampler}", f"--seed={seed}",
             f"--workers={workers}", f"--bounds={bounds}",
-            *[f"--{k.replace('_', '-')}={v!r}" for k, v in budget.items()],
+            *[f"--{k.replace('_', '-')}={v!r}" for k, v in budget.items() if k != "handover"],
+            *(["--no-handover"] if budget.get("handover") is False else []),
             *[f"--exceed={k}={v!r}" for k, v in questions.items()]]
     record, _ = posterior_record(scenario, sampled, box, box_source, questions,
                                  options_record(options, None), scenario.path,
@@ -154,6 +156,8 @@ _BUDGET = {
                "walks": "walks", "max_runs": "max_runs"},
     "emcee": {"draws": "draws", "target_ess": "target_ess", "walkers": "walkers",
               "max_steps": "max_steps", "start_points": "sobol_points"},
+    "importance": {"draws": "draws", "target_ess": "target_ess", "repeats": "repeats",
+                   "max_rounds": "max_rounds", "handover": "handover"},
 }
 
 
@@ -162,7 +166,11 @@ def _sampler_options(sampler: str, seed: int, workers: int, budget: Mapping[str,
     import dataclasses
     import math
 
-    from crashrecon.identify.posterior.options import EmceeOptions, NestedOptions
+    from crashrecon.identify.posterior.options import (
+        EmceeOptions,
+        ImportanceOptions,
+        NestedOptions,
+    )
     from crashrecon.identify.search.sample import check_sample_count
 
     if sampler not in _BUDGET:
@@ -175,6 +183,9 @@ def _sampler_options(sampler: str, seed: int, workers: int, budget: Mapping[str,
         if name == "target_ess":
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise UsageError(f"target_ess {value!r}: must be a positive number")
+        elif name == "handover":
+            if not isinstance(value, bool):
+                raise UsageError(f"handover {value!r}: must be True or False")
         else:
             _at_least(name, value, {"walkers": 4, "max_steps": 8, "max_runs": 2,
                                     "live_points": 2, "start_points": 2}.get(name, 1))
@@ -186,7 +197,8 @@ def _sampler_options(sampler: str, seed: int, workers: int, budget: Mapping[str,
             check_sample_count(int(budget.get("start_points", EmceeOptions.sobol_points)))
         except ValueError as exc:
             raise UsageError(f"start_points: {exc}") from None
-    base = NestedOptions() if sampler == "nested" else EmceeOptions()
+    base = {"nested": NestedOptions, "emcee": EmceeOptions,
+            "importance": ImportanceOptions}[sampler]()
     return dataclasses.replace(base, seed=seed, workers=workers,
                                **{fields[k]: v for k, v in budget.items()})
 

@@ -69,7 +69,18 @@ def test_posterior_record_is_what_its_command_writes(tmp_path, capsys):
     assert without_clock(written) == without_clock(record)
 
 
+def test_an_importance_posterior_record_is_what_its_command_writes(tmp_path):
+    record = crashrecon.posterior(TWIN, sampler="importance", seed=2, target_ess=300,
+                                  draws=300, handover=False)
+    assert record["options"]["sampler"] == "importance"
+    assert "--no-handover" in record["command_line"]
+    written = run_recorded_command(record, tmp_path / "importance")
+    assert without_clock(written) == without_clock(record)
+
+
 @pytest.mark.parametrize("call, message", [
+    (lambda: crashrecon.posterior(TWIN, sampler="importance", handover="no"),
+     "handover 'no'"),
     (lambda: crashrecon.replay(TWIN, {"V_C": 1.0}), "unknown parameter 'V_C'"),
     (lambda: crashrecon.point_search(TWIN, samples=1000), "power of two"),
     (lambda: crashrecon.posterior(TWIN, sampler="gibbs"), "sampler 'gibbs'"),
