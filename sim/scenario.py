@@ -33,6 +33,7 @@ from typing import Any
 
 import yaml
 from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.evidence import Evidence, read_evidence
 from crashrecon.sim.massprops import CRUSHED_ENDS, crashed_mass_properties
 from crashrecon.sim.scenario_priors import PriorSpec, Uncertainty, read_priors, read_uncertainty
 from crashrecon.sim.scenario_reader import Problem, Reader, ScenarioError
@@ -108,6 +109,7 @@ class Scenario:
     bounds_mode: str = "scenario"  # "auto": identify bounds speeds etc. by momentum
     priors: dict[str, PriorSpec] = field(default_factory=dict)  # name -> prior (uniform default)
     uncertainty: Uncertainty | None = None  # rest-pose error model of the posterior
+    evidence: Evidence | None = None  # EDR, marks, crush beside the rest poses (sim.evidence)
 
     def has_crush_data(self) -> bool:
         return all(self.crush[s] is not None for s in SIDES)
@@ -233,7 +235,7 @@ def _duplicate_keys(r: Reader, root: yaml.Node) -> None:
 
 _ROOT_KEYS = {"name", "description", "source", "vehicles", "impact", "rest", "admissible",
               "parameters", "reference", "settings", "identification", "priors",
-              "uncertainty", "notes"}
+              "uncertainty", "notes", "evidence"}
 BOUNDS_MODES = ("scenario", "auto")
 
 
@@ -277,6 +279,7 @@ def _build(r: Reader, root: dict, sha256: str) -> Scenario | None:
     priors = read_priors(r, r.section(root, "priors", "priors", optional=True), bounds)
     uncertainty = read_uncertainty(r, r.section(root, "uncertainty", "uncertainty",
                                                 optional=True), adm_pos, adm_yaw)
+    evidence = read_evidence(r, r.section(root, "evidence", "evidence", optional=True))
     ident = r.section(root, "identification", "identification", optional=True)
     r.known_keys(ident, "identification", {"bounds", "notes"})
     bounds_mode = r.text(ident, "bounds", "identification.bounds", default="scenario")
@@ -313,6 +316,7 @@ def _build(r: Reader, root: dict, sha256: str) -> Scenario | None:
         bounds_mode=bounds_mode,
         priors=priors,
         uncertainty=uncertainty,
+        evidence=evidence,
     )
 
 

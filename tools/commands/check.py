@@ -27,8 +27,18 @@ def summary(scenario: Scenario) -> str:
     free = len(PARAMETER_NAMES) - fixed
     warnings = len(scenario.warnings)
     return (f"{scenario.path}: ok ({scenario.name!r}: {free} free and {fixed} fixed parameters"
-            f"{', crush data' if scenario.has_crush_data() else ''}; {warnings} warning"
+            f"{', crush data' if scenario.has_crush_data() else ''}"
+            f"{evidence_note(scenario)}; {warnings} warning"
             f"{'' if warnings == 1 else 's'}; sha256 {scenario.sha256[:12]})")
+
+
+def evidence_note(scenario: Scenario) -> str:
+    """", N evidence items (kinds)" when the scenario has an evidence section."""
+    if scenario.evidence is None:
+        return ""
+    items = scenario.evidence.items()
+    kinds = ", ".join(dict.fromkeys(item.kind for item in items))
+    return f", {len(items)} evidence item{'' if len(items) == 1 else 's'} ({kinds})"
 
 
 def check_file(path: str) -> tuple[list[str], bool]:
