@@ -185,6 +185,111 @@ def _advance_parallel(
                    rest_out)
 
 
+# ---- the same loop with mark points (sim.marks): a kernel of its own, so that a run-out
+# without marks runs the code above unchanged and pays nothing for them
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _nearest_marks(s, g, k, mark_bx, mark_by, mark_gx, mark_gy, mark_count, mark_d2):
+    """Keep the smallest squared distance of each mark of vehicle k at its pose (row g of s).
+
+    The arithmetic of sim.marks.ground_point and BatchMarks.squared_distances, in their order.
+    """
+    c = math.cos(s[g, _YAW])
+    sn = math.sin(s[g, _YAW])
+    x = s[g, _X]
+    y = s[g, _Y]
+    for m in range(mark_count[k]):
+        dx = x + c * mark_bx[k, m] - sn * mark_by[k, m] - mark_gx[k, m]
+        dy = y + sn * mark_bx[k, m] + c * mark_by[k, m] - mark_gy[k, m]
+        d2 = dx * dx + dy * dy
+        if d2 < mark_d2[k, m]:
+            mark_d2[k, m] = d2
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _run_group_marked(
+    first, count, wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling, alpha_max,
+    mass, inertia, x, y, yaw, vx, vy, omega,
+    dt, max_steps, rest_speed, rest_yaw_rate, v_eps, scheme, time_out, rest_out,
+    mark_bx, mark_by, mark_gx, mark_gy, mark_count, mark_d2,
+):
+    """``_run_group`` step for step, and after every step (and at the start) the marks."""
+    s = np.empty((count, 11))
+    live = np.ones(count, dtype=np.bool_)
+    stop = np.full(count, max_steps)
+    for g in range(count):
+        k = first + g
+        s[g, _X], s[g, _Y], s[g, _YAW] = x[k], y[k], yaw[k]
+        s[g, _VX], s[g, _VY], s[g, _OMEGA] = vx[k], vy[k], omega[k]
+        s[g, _INV_M], s[g, _INV_J] = 1.0 / mass[k], 1.0 / inertia[k]
+        fx, fy, mz = _body_force(k, yaw[k], vx[k], vy[k], omega[k], wheel_x, wheel_y,
+                                 cos_steer, sin_steer, load, blocked, mu, rolling, alpha_max,
+                                 v_eps)
+        s[g, _AX], s[g, _AY], s[g, _AW] = fx * s[g, _INV_M], fy * s[g, _INV_M], mz * s[g, _INV_J]
+        _nearest_marks(s, g, k, mark_bx, mark_by, mark_gx, mark_gy, mark_count, mark_d2)
+    trapezoid = scheme == _TRAPEZOID
+    moving = count
+    for step in range(1, max_steps + 1):
+        for g in range(count):
+            if live[g] and trapezoid:
+                _trapezoid_step(s, g, first + g, wheel_x, wheel_y, cos_steer, sin_steer, load,
+                                blocked, mu, rolling, alpha_max, dt, v_eps)
+            elif live[g]:
+                _euler_step(s, g, first + g, wheel_x, wheel_y, cos_steer, sin_steer, load,
+                            blocked, mu, rolling, alpha_max, dt, v_eps)
+            if live[g]:
+                _nearest_marks(s, g, first + g, mark_bx, mark_by, mark_gx, mark_gy, mark_count,
+                               mark_d2)
+        for g in range(count):
+            ux, uy = s[g, _VX], s[g, _VY]
+            if live[g] and (math.sqrt(ux * ux + uy * uy) < rest_speed
+                            and abs(s[g, _OMEGA]) < rest_yaw_rate):
+                live[g] = False
+                stop[g] = step
+                moving -= 1
+        if moving == 0:
+            break
+    for g in range(count):
+        k = first + g
+        x[k], y[k], yaw[k] = s[g, _X], s[g, _Y], s[g, _YAW]
+        time_out[k] = stop[g] * dt
+        rest_out[k] = not live[g]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _advance_serial_marked(
+    wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling, alpha_max,
+    mass, inertia, x, y, yaw, vx, vy, omega,
+    dt, max_steps, rest_speed, rest_yaw_rate, v_eps, scheme, time_out, rest_out, group,
+    mark_bx, mark_by, mark_gx, mark_gy, mark_count, mark_d2,
+):
+    n = x.shape[0]
+    for first in range(0, n, group):
+        _run_group_marked(first, min(group, n - first), wheel_x, wheel_y, cos_steer, sin_steer,
+                          load, blocked, mu, rolling, alpha_max, mass, inertia, x, y, yaw, vx, vy,
+                          omega, dt, max_steps, rest_speed, rest_yaw_rate, v_eps, scheme,
+                          time_out, rest_out, mark_bx, mark_by, mark_gx, mark_gy, mark_count,
+                          mark_d2)
+
+
+@numba.njit(cache=True, parallel=True, error_model="numpy")
+def _advance_parallel_marked(
+    wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling, alpha_max,
+    mass, inertia, x, y, yaw, vx, vy, omega,
+    dt, max_steps, rest_speed, rest_yaw_rate, v_eps, scheme, time_out, rest_out, group,
+    mark_bx, mark_by, mark_gx, mark_gy, mark_count, mark_d2,
+):
+    n = x.shape[0]
+    for j in numba.prange((n + group - 1) // group):
+        first = j * group
+        _run_group_marked(first, min(group, n - first), wheel_x, wheel_y, cos_steer, sin_steer,
+                          load, blocked, mu, rolling, alpha_max, mass, inertia, x, y, yaw, vx, vy,
+                          omega, dt, max_steps, rest_speed, rest_yaw_rate, v_eps, scheme,
+                          time_out, rest_out, mark_bx, mark_by, mark_gx, mark_gy, mark_count,
+                          mark_d2)
+
+
 def _group_size(vehicles: int, threads: int) -> int:
     """GROUP, or fewer vehicles per group so each thread gets at least four groups.
 
@@ -194,8 +299,12 @@ def _group_size(vehicles: int, threads: int) -> int:
     return max(1, min(GROUP, vehicles // (4 * threads))) if threads > 1 else GROUP
 
 
-def run_out_numba(setups, starts, settings: RunoutSettings, threads: int = 1):
-    """Every vehicle to rest; ``threads`` > 1 runs the vehicles on that many threads."""
+def run_out_numba(setups, starts, settings: RunoutSettings, threads: int = 1, marks=None):
+    """Every vehicle to rest; ``threads`` > 1 runs the vehicles on that many threads.
+
+    ``marks`` (``sim.marks.BatchMarks``) switches to the kernel that also keeps each mark's
+    nearest distance (``BatchRest.mark_distance``); without, the plain kernel runs.
+    """
     from crashrecon.sim.batch import BatchRest
 
     x, y, yaw = (np.array(a, dtype=np.float64) for a in (starts.x, starts.y, starts.yaw))
@@ -205,11 +314,8 @@ def run_out_numba(setups, starts, settings: RunoutSettings, threads: int = 1):
     if threads > 1:
         threads = min(threads, numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
         numba.set_num_threads(threads)
-        advance = _advance_parallel
-    else:
-        advance = _advance_serial
     c = np.ascontiguousarray
-    advance(
+    arguments = (
         c(setups.wheel_x, np.float64), c(setups.wheel_y, np.float64),
         c(setups.cos_steer, np.float64), c(setups.sin_steer, np.float64),
         c(setups.load, np.float64), c(setups.blocked, np.float64), c(setups.mu, np.float64),
@@ -220,13 +326,24 @@ def run_out_numba(setups, starts, settings: RunoutSettings, threads: int = 1):
         float(settings.rest_yaw_rate), float(settings.regularisation_speed),
         INTEGRATORS.index(settings.integrator), time, at_rest, _group_size(n, threads),
     )
+    distance = None
+    if marks is None:
+        (_advance_parallel if threads > 1 else _advance_serial)(*arguments)
+    else:
+        d2 = np.full(marks.body_x.shape, np.inf)
+        (_advance_parallel_marked if threads > 1 else _advance_serial_marked)(
+            *arguments, c(marks.body_x, np.float64), c(marks.body_y, np.float64),
+            c(marks.ground_x, np.float64), c(marks.ground_y, np.float64),
+            c(marks.count, np.int64), d2)
+        distance = np.where(marks.unused(), np.nan, np.sqrt(d2))
     # the time cap is reported as max_time exactly, as the other engines do
     time = np.where(at_rest, time, settings.max_time)
-    return BatchRest(x=x, y=y, yaw=yaw, time=time, at_rest=at_rest)
+    return BatchRest(x=x, y=y, yaw=yaw, time=time, at_rest=at_rest, mark_distance=distance)
 
 
-def compile_kernels() -> None:
-    """Compile (or load from numba's cache) both kernels for float64 arrays, running neither."""
+def compile_kernels(*, marks: bool = False) -> None:
+    """Compile (or load from numba's cache) both kernels for float64 arrays, running neither;
+    with ``marks``, the two kernels with mark points as well."""
     f2, f1 = numba.types.float64[:, ::1], numba.types.float64[::1]
     signature = (f2, f2, f2, f2, f2, f2, f1, f1, f1, f1, f1, f1, f1, f1, f1, f1, f1,
                  numba.types.float64, numba.types.int64, numba.types.float64,
@@ -234,3 +351,7 @@ def compile_kernels() -> None:
                  numba.types.boolean[::1], numba.types.int64)
     _advance_serial.compile(signature)
     _advance_parallel.compile(signature)
+    if marks:
+        marked = (*signature, f2, f2, f2, f2, numba.types.int64[::1], f2)
+        _advance_serial_marked.compile(marked)
+        _advance_parallel_marked.compile(marked)

@@ -30,6 +30,7 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
+from crashrecon.sim.marks import BatchMarks
 from crashrecon.sim.settings import RunoutSettings
 from crashrecon.sim.tyres import TyreSetup, wheel_force
 
@@ -155,6 +156,8 @@ class BatchRest:
     yaw: np.ndarray
     time: np.ndarray
     at_rest: np.ndarray
+    # [m] (N, M) nearest distance of each mark to its point (sim.marks); None without marks
+    mark_distance: np.ndarray | None = None
 
 
 def numba_available() -> bool:
@@ -165,20 +168,21 @@ def numba_available() -> bool:
     return True
 
 
-def warm_up(kernel: str = "auto") -> None:
+def warm_up(kernel: str = "auto", *, marks: bool = False) -> None:
     """Compile (or load from cache) the batch kernel now, in this process.
 
     Worker processes forked afterwards inherit the compiled code instead of
     each importing numba and loading the kernel again.
     Both the serial and the threaded kernel are loaded; the threaded one is
-    not run, so no thread pool is started here.
+    not run, so no thread pool is started here.  ``marks``: the kernels with mark
+    points too (sim.marks).
     """
     if kernel == "auto":
         kernel = "numba" if numba_available() else "numpy"
     if kernel == "numba":
         from crashrecon.sim._batch_numba import compile_kernels
 
-        compile_kernels()
+        compile_kernels(marks=marks)
 
 
 def run_out_batch(
@@ -188,11 +192,13 @@ def run_out_batch(
     *,
     kernel: str = "auto",
     threads: int | None = None,
+    marks: BatchMarks | None = None,
 ) -> BatchRest:
     """Advance every vehicle to rest or to the time cap.
 
     ``kernel`` is ``"numba"``, ``"numpy"`` or ``"auto"`` (numba when installed);
-    ``threads`` overrides ``kernel_threads()`` for this call (numba only).
+    ``threads`` overrides ``kernel_threads()`` for this call (numba only); ``marks``
+    (one row per vehicle) adds each mark's nearest distance, ``BatchRest.mark_distance``.
     """
     if kernel == "auto":
         kernel = "numba" if numba_available() else "numpy"
@@ -202,9 +208,9 @@ def run_out_batch(
         count = kernel_threads() if threads is None else threads
         if len(setups) < _PARALLEL_FROM:
             count = 1
-        return run_out_numba(setups, starts, settings, threads=count)
+        return run_out_numba(setups, starts, settings, threads=count, marks=marks)
     if kernel == "numpy":
-        return _run_out_numpy(setups, starts, settings)
+        return _run_out_numpy(setups, starts, settings, marks)
     raise ValueError(f"unknown batch kernel {kernel!r}: expected 'auto', 'numba' or 'numpy'")
 
 
@@ -234,7 +240,8 @@ def body_force_arrays(s: BatchSetups, yaw, vx, vy, omega, v_eps):
     return c * fx - sn * fy, sn * fx + c * fy, mz
 
 
-def _run_out_numpy(setups: BatchSetups, starts: BatchStarts, settings: RunoutSettings) -> BatchRest:
+def _run_out_numpy(setups: BatchSetups, starts: BatchStarts, settings: RunoutSettings,
+                   marks: BatchMarks | None = None) -> BatchRest:
     n = len(setups)
     x, y, yaw = (np.array(a, dtype=float) for a in (starts.x, starts.y, starts.yaw))
     vx, vy, omega = (np.array(a, dtype=float) for a in (starts.vx, starts.vy, starts.omega))
@@ -252,6 +259,9 @@ def _run_out_numpy(setups: BatchSetups, starts: BatchStarts, settings: RunoutSet
     arest = np.zeros(n, dtype=bool)
     trapezoid = settings.integrator == "trapezoid"
     v_eps = settings.regularisation_speed
+    # marks (sim.marks): the nearest squared distance so far, and the moving vehicles' marks
+    d2 = None if marks is None else marks.squared_distances(ax, ay, ayaw)
+    moving_marks = marks
     if trapezoid:  # the acceleration at the start; then each step's end-of-step one
         fx, fy, mz = body_force_arrays(moving, ayaw, avx, avy, aom, v_eps)
         bx, by, bw = fx * inv_mass, fy * inv_mass, mz * inv_inertia
@@ -275,6 +285,8 @@ def _run_out_numpy(setups: BatchSetups, starts: BatchStarts, settings: RunoutSet
             avx = avx + (fx * inv_mass) * dt
             avy = avy + (fy * inv_mass) * dt
             aom = aom + (mz * inv_inertia) * dt
+        if d2 is not None:  # a vehicle at rest does not move: its distances stay
+            d2[active] = np.minimum(d2[active], moving_marks.squared_distances(ax, ay, ayaw))
         stopped = (np.sqrt(avx * avx + avy * avy) < settings.rest_speed) & (
             np.abs(aom) < settings.rest_yaw_rate
         )
@@ -303,4 +315,9 @@ def _run_out_numpy(setups: BatchSetups, starts: BatchStarts, settings: RunoutSet
                 break
             moving = setups.take(active)
             inv_mass, inv_inertia = 1.0 / moving.mass, 1.0 / moving.yaw_inertia
-    return BatchRest(x=x, y=y, yaw=yaw, time=time, at_rest=at_rest)
+            if marks is not None:
+                moving_marks = marks.take(active)
+    distance = None
+    if marks is not None and d2 is not None:
+        distance = np.where(marks.unused(), np.nan, np.sqrt(d2))
+    return BatchRest(x=x, y=y, yaw=yaw, time=time, at_rest=at_rest, mark_distance=distance)

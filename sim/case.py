@@ -23,6 +23,7 @@ from crashrecon.sim.batch import BatchSetups, BatchStarts, run_out_batch
 from crashrecon.sim.conditions import PARAMETER_NAMES
 from crashrecon.sim.impact import BodyState, ImpactArrays, collide, crush_energy
 from crashrecon.sim.impact_quantities import ImpactQuantities, impact_quantities, quantities_record
+from crashrecon.sim.marks import BatchMarks, MarkLayout
 from crashrecon.sim.scenario import SIDES, Scenario
 from crashrecon.sim.settings import RunoutSettings
 from crashrecon.sim.tyres import TyreSetup
@@ -175,6 +176,8 @@ class RestArrays:
     yaw: dict[str, np.ndarray]  # [rad], unwrapped
     time: dict[str, np.ndarray]  # [s]
     at_rest: dict[str, np.ndarray]  # bool
+    # [m] (N, marks) nearest approach to each mark point, the file's order; None: not asked
+    mark_distance: np.ndarray | None = None
 
 
 def run_outs(
@@ -185,23 +188,29 @@ def run_outs(
     engine: str = "batch",
     settings: RunoutSettings | None = None,
     kernel: str = "auto",
+    marks: MarkLayout | None = None,
 ) -> tuple[RestArrays, dict[str, list]]:
     """Every vehicle of every row from its post-impact state to rest.
 
     Returns the rest of the reference points and, for the pymunk engine, each
     vehicle's ``RunoutResult`` (with its trace) per side; empty lists for batch.
+    ``marks`` (sim.marks) adds the nearest approach to each mark point.
     """
     settings = scenario.settings if settings is None else settings
     if engine not in ENGINES:
         raise ValueError(f"unknown engine {engine!r}: expected one of {', '.join(ENGINES)}")
     rest: dict[str, dict[str, np.ndarray]] = {k: {} for k in ("x", "y", "yaw", "time", "at_rest")}
     details: dict[str, list] = {side: [] for side in SIDES}
+    distance: dict[str, np.ndarray] = {}
     if engine == "batch":
-        cg_rest = _batch_run_outs(scenario, params, post, settings, kernel)
+        cg_rest = _batch_run_outs(scenario, params, post, settings, kernel, marks, distance)
     else:
         cg_rest = {}
-        for side in SIDES:
-            details[side] = _pymunk_run_outs(scenario, side, params, post, settings)
+        for j, side in enumerate(SIDES):
+            side_marks = None if marks is None else marks.per_side[j]
+            details[side] = _pymunk_run_outs(scenario, side, params, post, settings, side_marks)
+            distance[side] = np.array([r.mark_distances for r in details[side]],
+                                      dtype=float).reshape(len(details[side]), -1)
             cg_rest[side] = tuple(
                 np.array([getattr(r, name) for r in details[side]], dtype=dtype)
                 for name, dtype in (("x", float), ("y", float), ("yaw", float), ("time", float),
@@ -217,10 +226,12 @@ def run_outs(
         rest["yaw"][side] = cyaw
         rest["time"][side] = time
         rest["at_rest"][side] = at_rest
-    return RestArrays(**rest), details
+    mark_distance = None if marks is None else marks.in_file_order([distance[s] for s in SIDES])
+    return RestArrays(**rest, mark_distance=mark_distance), details
 
 
-def _batch_run_outs(scenario, params, post, settings, kernel) -> dict[str, tuple]:
+def _batch_run_outs(scenario, params, post, settings, kernel, marks=None,
+                    distance=None) -> dict[str, tuple]:
     """CG rest (x, y, yaw, time, at_rest) of both sides, in one batch-engine call.
 
     One call for both sides pays the per-call cost once.  The vehicles go in
@@ -228,21 +239,26 @@ def _batch_run_outs(scenario, params, post, settings, kernel) -> dict[str, tuple
     shares, and the two sides' run-outs differ in length (their post-impact speeds differ),
     so side-by-side halves would leave one thread waiting.
     Each vehicle is advanced by itself, so the numbers are those of one call per
-    side.
+    side.  With ``marks``, each side's (N, M) nearest distances go into ``distance``.
     """
     # rows differ only in friction: one setup per side, with each row's friction (the arrays
     # of BatchSetups.stack over runout_vehicle(scenario, side, f) for every row and side)
     setups = BatchSetups.alternate([_runout_setup(scenario.vehicles[side]) for side in SIDES],
                                    params[:, [COLUMN[f"f_{side}"] for side in SIDES]])
     starts = BatchStarts.interleave([post.states[side] for side in SIDES])
-    out = run_out_batch(setups, starts, settings, kernel=kernel)
+    batch_marks = (None if marks is None
+                   else BatchMarks.alternate(marks.per_side, params.shape[0]))
+    out = run_out_batch(setups, starts, settings, kernel=kernel, marks=batch_marks)
+    if out.mark_distance is not None and distance is not None:
+        for i, side in enumerate(SIDES):
+            distance[side] = out.mark_distance[i :: len(SIDES)]
     return {
         side: tuple(a[i :: len(SIDES)] for a in (out.x, out.y, out.yaw, out.time, out.at_rest))
         for i, side in enumerate(SIDES)
     }
 
 
-def _pymunk_run_outs(scenario, side, params, post, settings) -> list:
+def _pymunk_run_outs(scenario, side, params, post, settings, marks=None) -> list:
     """Each vehicle of ``side`` through the pymunk engine, one body at a time (with traces)."""
     start = post.states[side]
     results = []
@@ -252,7 +268,8 @@ def _pymunk_run_outs(scenario, side, params, post, settings) -> list:
             float(start.x[i]), float(start.y[i]), float(start.yaw[i]),
             float(start.vx[i]), float(start.vy[i]), float(start.omega[i]),
         )
-        results.append(engine_pymunk.run_out([setup], [state], settings)[0])
+        results.append(engine_pymunk.run_out([setup], [state], settings,
+                                             None if marks is None else [marks])[0])
     return results
 
 
@@ -313,8 +330,10 @@ def simulate_cases(
     engine: str = "batch",
     settings: RunoutSettings | None = None,
     kernel: str = "auto",
+    marks: MarkLayout | None = None,
 ) -> CaseBatch:
-    """Impulse, consistency filter and run-out of every consistent row."""
+    """Impulse, consistency filter and run-out of every consistent row (with ``marks``, the
+    nearest approach to each mark point too: ``rest.mark_distance``)."""
     params = np.atleast_2d(np.asarray(params, float))
     pre = pre_impact(scenario, params)
     impact = apply_impact(scenario, params, pre)
@@ -335,7 +354,7 @@ def simulate_cases(
         sub_impact, sub_params = _take(impact, keep), params[keep]
     post = post_impact(scenario, sub_pre, sub_impact)
     rest, _ = run_outs(scenario, sub_params, post, engine=engine, settings=settings,
-                       kernel=kernel)
+                       kernel=kernel, marks=marks)
     errors = rest_errors(scenario, rest)
     costs[keep] = cost(scenario, errors)
     return CaseBatch(params, impact, consistent, rest, errors, costs)

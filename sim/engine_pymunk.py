@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import pymunk
 from crashrecon.sim.impact import BodyState
+from crashrecon.sim.marks import MarkGeometry, ground_point
 from crashrecon.sim.settings import RunoutSettings
 from crashrecon.sim.tyres import TyreSetup, wheel_rows, wheels_force
 
@@ -34,6 +35,7 @@ class RunoutResult:
     at_rest: bool  # False: still moving at the time cap
     trace: tuple[tuple[float, float, float, float], ...] = field(default=(), repr=False)
     # (t [s], x [m], y [m], yaw [rad]) every settings.trace_every steps
+    mark_distances: tuple[float, ...] = ()  # [m] nearest approach to each mark (sim.marks)
 
 
 class _TyreCallback:
@@ -145,9 +147,14 @@ _SET_ANGULAR_VELOCITY = pymunk.Body.angular_velocity.fset
 
 
 def run_out(
-    setups: list[TyreSetup], starts: list[BodyState], settings: RunoutSettings
+    setups: list[TyreSetup], starts: list[BodyState], settings: RunoutSettings,
+    marks: list[tuple[MarkGeometry, ...]] | None = None,
 ) -> list[RunoutResult]:
-    """Simulate each vehicle from its post-impact state until rest or the time cap."""
+    """Simulate each vehicle from its post-impact state until rest or the time cap.
+
+    ``marks``: per body, its mark points (``sim.marks``); each result then holds the
+    nearest distance of each, over the start and every step, as the batch engine keeps it.
+    """
     space = pymunk.Space()
     space.gravity = (0.0, 0.0)
     bodies, callbacks = [], []
@@ -167,12 +174,22 @@ def run_out(
     traces: list[list[tuple[float, float, float, float]]] = [
         [(0.0, s.x, s.y, s.yaw)] for s in starts
     ]
+    marks = marks or [()] * len(bodies)
+    nearest = [[_squared_distance(s.x, s.y, s.yaw, m) for m in body_marks]
+               for s, body_marks in zip(starts, marks, strict=True)]
     stop_time = [settings.max_time] * len(bodies)
     moving = len(bodies)
     dt, trace_every = settings.dt, settings.trace_every
     step_space = space.step
     for step in range(1, settings.max_steps + 1):
         step_space(dt)
+        for i, body_marks in enumerate(marks):
+            if body_marks:  # a body at rest does not move: measuring it again changes nothing
+                body = bodies[i]
+                x, y = body.position
+                yaw = body.angle
+                nearest[i] = [min(d, _squared_distance(x, y, yaw, m))
+                              for d, m in zip(nearest[i], body_marks, strict=True)]
         if stopped:
             for i in stopped:
                 stop_time[i] = step * dt
@@ -199,6 +216,15 @@ def run_out(
                 time=stop_time[i],
                 at_rest=callback.at_rest,
                 trace=tuple(traces[i]),
+                mark_distances=tuple(math.sqrt(d) for d in nearest[i]),
             )
         )
     return results
+
+
+def _squared_distance(x: float, y: float, yaw: float, mark: MarkGeometry) -> float:
+    """[m2] of the mark's body point, at CG (x, y) and yaw [rad], from its ground point."""
+    bx, by, gx, gy = mark
+    px, py = ground_point(x, y, yaw, bx, by)
+    dx, dy = px - gx, py - gy
+    return dx * dx + dy * dy

@@ -13,6 +13,7 @@ import copy
 import math
 import re
 
+import numpy as np
 import pytest
 from crashrecon.sim.crash3 import crash3_energy
 from crashrecon.sim.scenario import ScenarioError, load_scenario
@@ -139,3 +140,154 @@ def test_the_scenario_schema_knows_the_evidence_keys(with_evidence):
     assert any(p.startswith("evidence/marks/0/wheel") for p in found), found
     assert any(p.startswith("evidence/crush/B/crash3/depths_m") for p in found), found
     assert any(p.startswith("evidence/edr/B/speed_sd_kmh") for p in found), found
+
+
+# ---- the likelihood terms (identify.posterior.evidence_terms) ---------------------------------
+
+
+def _consistent_rows(scenario, count=6, seed=1):
+    """``count`` physically consistent rows drawn from the bounds."""
+    from crashrecon.sim.case import apply_impact, is_consistent, pre_impact
+
+    rng = np.random.default_rng(seed)
+    low = np.array([lo for lo, _ in scenario.bounds.values()])
+    high = np.array([hi for _, hi in scenario.bounds.values()])
+    rows = low + (high - low) * rng.random((200, len(low)))
+    ok = is_consistent(scenario, rows, apply_impact(scenario, rows, pre_impact(scenario, rows)))
+    return rows[ok][:count]
+
+
+def test_each_term_against_a_hand_computation(with_evidence, write_variant):
+    from crashrecon.identify.posterior.evidence_terms import mark_layout, predict
+    from crashrecon.identify.posterior.likelihood import RestLikelihood
+    from crashrecon.sim.case import COLUMN, apply_impact, pre_impact, simulate_cases
+
+    scenario = load_scenario(write_variant(with_evidence()))
+    plain = load_scenario(write_variant(with_evidence({}), "plain.yaml"))  # evidence: {} -> none
+    assert plain.evidence is None
+    rows = _consistent_rows(scenario)
+    pre = pre_impact(scenario, rows)
+    impact = apply_impact(scenario, rows, pre)
+    batch = simulate_cases(scenario, rows, marks=mark_layout(scenario))
+    # by hand: speed in km/h; delta-V of B = P / m_B turned into B's body frame at impact
+    speed_kmh = rows[:, COLUMN["V_B"]] * 3.6
+    dv = impact.impulse_on_b / scenario.vehicles["B"].pre.mass
+    yaw = pre.yaw["B"]
+    forward = (np.cos(yaw) * dv[:, 0] + np.sin(yaw) * dv[:, 1]) * 3.6
+    left = (-np.sin(yaw) * dv[:, 0] + np.cos(yaw) * dv[:, 1]) * 3.6
+    # kinetic energy before minus after, both vehicles, intact mass properties
+    def kinetic(v_a, w_a, v_b, w_b):
+        a, b = scenario.vehicles["A"].pre, scenario.vehicles["B"].pre
+        return (0.5 * a.mass * np.sum(v_a**2, axis=1) + 0.5 * a.yaw_inertia * w_a**2
+                + 0.5 * b.mass * np.sum(v_b**2, axis=1) + 0.5 * b.yaw_inertia * w_b**2)
+
+    lost = (kinetic(pre.velocity["A"], pre.omega["A"], pre.velocity["B"], pre.omega["B"])
+            - kinetic(impact.v_a, impact.omega_a, impact.v_b, impact.omega_b))
+    distance = batch.rest.mark_distance[:, 0]
+    predicted = predict(scenario, rows, batch.rest.mark_distance)
+    np.testing.assert_allclose(predicted, np.column_stack([speed_kmh, forward, left, distance,
+                                                           lost]), rtol=1e-9, atol=1e-9)
+    crush = 60000 + CRASH3_B
+    by_hand = -0.5 * (((speed_kmh - 30.6) / 1.0) ** 2 + ((forward + 28.0) / 2.8) ** 2
+                      + ((left - 6.0) / 1.0) ** 2 + (distance / 0.3) ** 2
+                      + ((lost - crush) / math.hypot(15000, 0.2 * CRASH3_B)) ** 2)
+    with_ev = RestLikelihood(scenario, scenario.uncertainty).evaluate(rows).log_likelihood
+    rest_only = RestLikelihood(plain, plain.uncertainty).evaluate(rows).log_likelihood
+    np.testing.assert_allclose(with_ev - rest_only, by_hand, rtol=1e-9)
+
+
+def test_one_vehicles_crush_is_a_soft_lower_bound_by_hand():
+    from crashrecon.identify.posterior.evidence_terms import item_log_likelihood
+    from crashrecon.sim.evidence import EvidenceItem
+    from scipy.stats import norm
+
+    item = EvidenceItem("crush_energy", "A", 60000.0, 15000.0, "J", lower_bound=True)
+    lost = np.array([30000.0, 60000.0, 120000.0, 1e6])
+    # the other vehicle's share flat on [0, dE]: integral of N(m; dE - e_B, sd) over e_B
+    by_hand = np.log(norm.cdf((lost - 60000) / 15000) - norm.cdf(-60000 / 15000))
+    np.testing.assert_allclose(item_log_likelihood(item, lost), by_hand, rtol=1e-12)
+    assert item_log_likelihood(item, np.array([1e7]))[0] == pytest.approx(0.0, abs=1e-4)
+
+
+# ---- the mark distance in the engines (sim.marks) ---------------------------------------------
+
+
+def _marked(with_evidence, write_variant):
+    evidence = copy.deepcopy(EXAMPLE)
+    evidence["marks"] = [{"vehicle": "A", "wheel": "FL", "x_m": 2.9, "y_m": 1.4, "sd_m": 0.3},
+                         {"vehicle": "B", "wheel": "cg", "x_m": 1.0, "y_m": 2.0, "sd_m": 0.3},
+                         {"vehicle": "A", "wheel": "RR", "x_m": 0.5, "y_m": -0.5, "sd_m": 0.3},
+                         {"vehicle": "B", "wheel": "RL", "x_m": 3.0, "y_m": 3.0, "sd_m": 0.3}]
+    return load_scenario(write_variant(with_evidence(evidence)))
+
+
+def test_the_batch_engines_mark_distance_equals_pymunks(with_evidence, write_variant):
+    from crashrecon.identify.posterior.evidence_terms import mark_layout
+    from crashrecon.sim.case import simulate_cases
+
+    scenario = _marked(with_evidence, write_variant)
+    rows = _consistent_rows(scenario, count=5)
+    layout = mark_layout(scenario)
+    numba_kernel = simulate_cases(scenario, rows, marks=layout).rest
+    numpy_kernel = simulate_cases(scenario, rows, marks=layout, kernel="numpy").rest
+    pymunk = simulate_cases(scenario, rows, marks=layout, engine="pymunk").rest
+    assert numba_kernel.mark_distance.shape == (5, 4)
+    assert np.all(np.isfinite(numba_kernel.mark_distance))
+    np.testing.assert_allclose(numba_kernel.mark_distance, pymunk.mark_distance, rtol=0,
+                               atol=1e-9)
+    np.testing.assert_allclose(numpy_kernel.mark_distance, pymunk.mark_distance, rtol=0,
+                               atol=1e-9)
+    plain = simulate_cases(scenario, rows).rest  # the rest itself does not change with marks
+    assert plain.mark_distance is None
+    for side in ("A", "B"):
+        assert np.array_equal(plain.x[side], numba_kernel.x[side])
+        assert np.array_equal(plain.yaw[side], numba_kernel.yaw[side])
+
+
+def test_the_mark_distance_is_the_nearest_vertex_of_the_wheels_path(make_vehicle):
+    from crashrecon.sim import engine_pymunk
+    from crashrecon.sim.evidence import MarkPoint
+    from crashrecon.sim.impact import BodyState
+    from crashrecon.sim.marks import body_point, mark_geometry
+    from crashrecon.sim.settings import RunoutSettings
+    from crashrecon.sim.tyres import TyreSetup
+
+    vehicle = make_vehicle(blocked=frozenset({"FL", "FR", "RL", "RR"}))
+    settings = RunoutSettings(trace_every=1)
+    start = BodyState(0.0, 0.0, 0.3, 8.0, 1.0, 1.5)  # sliding and spinning
+    marks = [MarkPoint("A", "FL", (3.0, 1.0), 0.3), MarkPoint("A", "cg", (-1.0, 0.0), 0.3)]
+    result = engine_pymunk.run_out([TyreSetup.from_vehicle(vehicle)], [start], settings,
+                                   [mark_geometry(vehicle, marks)])[0]
+    bx, by = body_point(vehicle, "FL")
+    trace = np.array([(x, y, a) for _, x, y, a in result.trace])
+    wheel_x = trace[:, 0] + np.cos(trace[:, 2]) * bx - np.sin(trace[:, 2]) * by
+    wheel_y = trace[:, 1] + np.sin(trace[:, 2]) * bx + np.cos(trace[:, 2]) * by
+    assert result.mark_distances[0] == pytest.approx(
+        np.min(np.hypot(wheel_x - 3.0, wheel_y - 1.0)), abs=1e-12)
+    assert result.mark_distances[1] == pytest.approx(
+        np.min(np.hypot(trace[:, 0] + 1.0, trace[:, 1])), abs=1e-12)
+    assert result.mark_distances[1] == pytest.approx(1.0, abs=1e-12)  # the start is nearest
+
+
+# ---- without evidence, nothing changes ---------------------------------------------------------
+
+# sha256 of draws.csv of the command below, made with the code of commit 296822a (before the
+# evidence existed) by the same command line; draws.csv holds every draw and its fit
+DRAWS_BEFORE_EVIDENCE = "3b5cfc04642c9204f0e157c3df7fe499a9e37c84f77521f9ca7ece84c2a699cf"
+POSTERIOR = ["posterior", "--live-points", "24", "--max-runs", "2", "--walks", "25",
+             "--target-ess", "10", "--draws", "200", "--seed", "3", "--workers", "1", "--quiet"]
+
+
+def test_a_scenario_without_evidence_gives_the_draws_of_before(twin_path, tmp_path):
+    """In a subprocess, as test_reproducible runs the command: there every pin applies."""
+    import hashlib
+    import subprocess
+    import sys
+
+    out = tmp_path / "out"
+    done = subprocess.run([sys.executable, "-m", "crashrecon.tools.cli", POSTERIOR[0],
+                           str(twin_path), *POSTERIOR[1:], "--out", str(out)],
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert done.returncode in (0, 1), done.stderr  # 1: flagged not converged (a tiny budget)
+    digest = hashlib.sha256((out / "draws.csv").read_bytes()).hexdigest()
+    assert digest == DRAWS_BEFORE_EVIDENCE

@@ -155,7 +155,7 @@ BAD_VALUES = [
     ("wheels-not-a-list", "vehicles.A.blocked_wheels", "FL", "vehicles.A.blocked_wheels", "'FL'",
      r"expected a list of wheel names from FL, FR, RL, RR"),
     ("unknown-top-key", "colour", "red", "colour", "'red'",
-     r"unknown key \(expected one of admissible, description, identification, impact, "
+     r"unknown key \(expected one of admissible, description, (evidence, )?identification, "
      r".*vehicles\)"),
     ("unknown-vehicle-key", "vehicles.A.massa_kg", 1200, "vehicles.A.massa_kg", "1200",
      r"unknown vehicle key"),

@@ -21,6 +21,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
+from crashrecon.identify.posterior.evidence_terms import batch_log_likelihood, mark_layout
 from crashrecon.identify.posterior.priors import JointPrior
 from crashrecon.identify.space import ParameterSpace
 from crashrecon.sim.case import cost, simulate_cases
@@ -44,7 +45,8 @@ class Evaluation:
 class RestLikelihood:
     """log L = -1/2 sum over vehicles [(dx^2 + dy^2) / s_p^2 + dyaw^2 / s_yaw^2].
 
-    The statistical model of docs/posterior.md.
+    The statistical model of docs/posterior.md; with the scenario's ``evidence:``, plus
+    each item's term (``evidence_terms``, docs/evidence.md).
     """
 
     scenario: Scenario
@@ -56,7 +58,8 @@ class RestLikelihood:
         log_l, errors, costs = np.full(n, -np.inf), np.full((n, 6), np.nan), np.full(n, np.inf)
         if n == 0:
             return Evaluation(log_l, errors, costs)
-        batch = simulate_cases(self.scenario, rows)
+        # evidence beside the rest poses (evidence_terms); without it, the very same call
+        batch = simulate_cases(self.scenario, rows, marks=mark_layout(self.scenario))
         if batch.errors is None or batch.rest is None:
             return Evaluation(log_l, errors, costs)
         kept = np.flatnonzero(batch.consistent)
@@ -65,6 +68,8 @@ class RestLikelihood:
         value = -0.5 * ((e[:, 0] ** 2 + e[:, 1] ** 2 + e[:, 3] ** 2 + e[:, 4] ** 2) / s_p**2
                         + (e[:, 2] ** 2 + e[:, 5] ** 2) / s_yaw**2)
         stopped = batch.rest.at_rest["A"] & batch.rest.at_rest["B"]
+        if self.scenario.evidence is not None:
+            value = value + batch_log_likelihood(self.scenario, batch)
         log_l[kept] = np.where(stopped, value, -np.inf)
         errors[kept] = e
         costs[kept] = cost(self.scenario, batch.errors)
