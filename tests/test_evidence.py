@@ -10,8 +10,10 @@ E = 1.5 / 5 * (28350 + 36400 + 6125) = 21262.5 J.
 from __future__ import annotations
 
 import copy
+import csv
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -291,3 +293,78 @@ def test_a_scenario_without_evidence_gives_the_draws_of_before(twin_path, tmp_pa
     assert done.returncode in (0, 1), done.stderr  # 1: flagged not converged (a tiny budget)
     digest = hashlib.sha256((out / "draws.csv").read_bytes()).hexdigest()
     assert digest == DRAWS_BEFORE_EVIDENCE
+
+
+# ---- the outputs: posterior.json's evidence, draws.csv's ev_<i>, the report ------------------
+
+ROOT = Path(__file__).resolve().parent.parent
+TBONE_EVIDENCE = ROOT / "scenarios" / "tbone_evidence.yaml"
+CI_BUDGET = ["--live-points", "24", "--max-runs", "2", "--walks", "25", "--target-ess", "10",
+             "--draws", "120", "--seed", "2", "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def evidence_posteriors(tmp_path_factory):
+    """The committed scenario with every kind of evidence, at a CI budget, on 1 and 2 workers."""
+    folders = {}
+    for workers in (1, 2):
+        out = tmp_path_factory.mktemp(f"evidence_w{workers}")
+        code = main(["posterior", str(TBONE_EVIDENCE), *CI_BUDGET, "--workers", str(workers),
+                     "--out", str(out)])
+        assert code in (0, 1)  # 1: not converged at this budget
+        folders[workers] = out
+    return folders
+
+
+def test_posterior_json_lists_every_item_with_the_fixed_keys(evidence_posteriors):
+    import json
+
+    from crashrecon.identify.posterior.evidence_terms import predictive_p_value
+
+    record = json.loads((evidence_posteriors[1] / "posterior.json").read_text())
+    items = load_scenario(TBONE_EVIDENCE).evidence.items()
+    entries = record["evidence"]
+    assert [(e["kind"], e["vehicle"]) for e in entries] == [(i.kind, i.vehicle) for i in items]
+    rows = list(csv.DictReader((evidence_posteriors[1] / "draws.csv").open()))
+    for i, (entry, item) in enumerate(zip(entries, items, strict=True)):
+        assert {"kind", "vehicle", "measured", "predicted", "z", "p_value"} <= set(entry)
+        predicted = np.array([float(r[f"ev_{i}"]) for r in rows])
+        assert entry["measured"] == item.measured
+        assert entry["predicted"]["median"] == pytest.approx(np.median(predicted), rel=1e-12)
+        assert entry["predicted"]["interval_90"] == pytest.approx(
+            list(np.quantile(predicted, [0.05, 0.95])), rel=1e-12)
+        assert entry["z"] == pytest.approx(np.median((predicted - item.measured) / item.sd))
+        assert entry["p_value"] == pytest.approx(predictive_p_value(item, predicted))
+    speed = np.array([float(r["V_A"]) for r in rows]) * 3.6  # ev_0 is A's EDR speed
+    np.testing.assert_allclose([float(r["ev_0"]) for r in rows], speed, rtol=1e-12)
+
+
+def test_evidence_draws_are_the_same_whatever_the_workers(evidence_posteriors):
+    one, two = (evidence_posteriors[w] / "draws.csv" for w in (1, 2))
+    assert one.read_bytes() == two.read_bytes()
+    assert "ev_7" in one.read_text().splitlines()[0]
+
+
+def test_the_report_shows_each_items_fit(evidence_posteriors, tmp_path):
+    page = tmp_path / "report.html"
+    assert main(["report", str(evidence_posteriors[1]), "--out", str(page)]) == 0
+    html = page.read_text()
+    assert "The evidence beside the rest poses" in html
+    for name in ("EDR speed of A", "EDR delta-V forward of B", "mark of A FL at (0.5, 1.55) m",
+                 "crush energy of A+B"):
+        assert name in html
+
+
+def test_a_mark_no_path_passes_near_is_named():
+    from crashrecon.identify.posterior.evidence_summary import item_summary, misfits
+    from crashrecon.sim.evidence import EvidenceItem, MarkPoint
+
+    mark = MarkPoint("B", "RR", (4.0, 2.0), 0.25)
+    item = EvidenceItem("mark", "B", 0.0, 0.25, "m", mark=mark)
+    near = item_summary(item, np.linspace(0.0, 0.3, 101))
+    far = item_summary(item, np.linspace(1.0, 1.5, 101))  # 4 sd and more from every path
+    # p = 2 mean Phi(-d / sd): d = 1 m at sd 0.25 m gives 2 Phi(-4) = 6.3e-5 at most
+    assert far["p_value"] < 2 * 3.2e-5 * 1.01 and near["p_value"] > 0.5
+    assert far["z"] == pytest.approx(1.25 / 0.25)
+    found = misfits([near, far])
+    assert len(found) == 1 and found[0][0].startswith("evidence item 1 (mark of B RR at (4, 2) m)")

@@ -63,3 +63,6 @@ class Posterior:
     thin: int = 1
     # the sampler's own diagnostics (posterior.json's "diagnostics"), made by the sampler
     sampler_record: dict[str, Any] | None = None
+    # (N, items) each draw's predicted value of every evidence item (evidence_summary); None
+    # without an evidence section
+    evidence_predicted: np.ndarray | None = None

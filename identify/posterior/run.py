@@ -31,7 +31,19 @@ def sample_posterior(
 
     ``seed_rows`` (a previous identification's answers) join emcee's starting pass; the
     nested and importance samplers draw their start from the prior alone and do not use them.
+    With the scenario's ``evidence:``, each draw's predicted value of every item is kept
+    too (``Posterior.evidence_predicted``).
     """
+    posterior = _sample(scenario, options, bounds, seed_rows, should_stop, progress, checkpoint)
+    if scenario.evidence is not None:
+        from crashrecon.identify.posterior.evidence_summary import draw_predictions
+
+        posterior.evidence_predicted = draw_predictions(scenario, posterior.draws)
+    return posterior
+
+
+def _sample(scenario, options, bounds, seed_rows, should_stop, progress, checkpoint
+            ) -> Posterior:
     if isinstance(options, NestedOptions):
         from crashrecon.identify.posterior.nested import sample_nested  # loads dynesty
 

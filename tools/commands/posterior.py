@@ -305,7 +305,20 @@ def posterior_record(scenario: Scenario, posterior, bounds: dict, bounds_source:
                      seed=options["seed"], kind="posterior", command_line=command_line),
         "scenario_document": scenario.document,
     }
+    if scenario.evidence is not None:  # keys of docs/outputs.md, "Evidence"; none without it
+        record["evidence"], evidence_findings = evidence_entries(scenario, posterior)
+        record["warnings"] += [f.to_dict() for f in evidence_findings]
+        findings += evidence_findings
     return record, findings
+
+
+def evidence_entries(scenario: Scenario, posterior) -> tuple[list, list]:
+    """posterior.json's ``evidence`` list and a warning for each item the draws miss."""
+    from crashrecon.identify.checks.findings import Finding
+    from crashrecon.identify.posterior.evidence_summary import evidence_record, misfits
+
+    entries = evidence_record(scenario, posterior.evidence_predicted)
+    return entries, [Finding("evidence_misfit", message, p) for message, p in misfits(entries)]
 
 
 def representative_case(scenario: Scenario, posterior, bounds: dict,
@@ -348,14 +361,19 @@ def draws_csv(posterior) -> bytes:
 
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow([*PARAMETER_NAMES, *ERROR_COLUMNS, "log_likelihood", "cost"])
-    for row, blob in zip(posterior.draws, posterior.draw_blobs, strict=True):
-        writer.writerow([repr(float(v)) for v in (*row, *blob)])
+    # ev_<i>: each draw's predicted value of evidence item i (docs/outputs.md); none without
+    predicted = posterior.evidence_predicted
+    evidence = [] if predicted is None else [f"ev_{i}" for i in range(predicted.shape[1])]
+    writer.writerow([*PARAMETER_NAMES, *ERROR_COLUMNS, "log_likelihood", "cost", *evidence])
+    for k, (row, blob) in enumerate(zip(posterior.draws, posterior.draw_blobs, strict=True)):
+        extra = () if predicted is None else predicted[k]
+        writer.writerow([repr(float(v)) for v in (*row, *blob, *extra)])
     return buffer.getvalue().encode()
 
 
 def write_outputs(out: Path, scenario: Scenario, posterior, record: dict) -> None:
     from crashrecon.tools.render import plots
+    from crashrecon.tools.render.evidence_plots import draw_marks
     from crashrecon.tools.render.posterior_plots import corner_figure, rest_cloud_figure
 
     partial = " (partial)" if posterior.partial else ""
@@ -367,6 +385,7 @@ def write_outputs(out: Path, scenario: Scenario, posterior, record: dict) -> Non
         plots.close(fig)
         fig = rest_cloud_figure(scenario, posterior.draw_blobs[:, :6], seed=posterior.options.seed,
                                 title=f"{scenario.name}: rest poses of posterior draws{partial}")
+        draw_marks(fig.axes[0], scenario, posterior.draws, seed=posterior.options.seed)
         save_figure(fig, out / "rest_cloud.png", dpi=110)
         plots.close(fig)
     write_json(out / "posterior.json", record)
@@ -414,6 +433,13 @@ def terminal_summary(scenario: Scenario, record: dict, out: Path) -> str:
     clusters = record["clusters"]
     lines.append("clusters: the draws form two separate groups; see the warning below"
                  if clusters.get("separate") else f"clusters: {clusters['message']}")
+    if record.get("evidence"):
+        from crashrecon.identify.posterior.evidence_summary import MISFIT_P
+
+        missed = sum(1 for e in record["evidence"] if (e["p_value"] or 0.0) < MISFIT_P)
+        lines.append(f"evidence: {len(record['evidence'])} items, " + (
+            f"{missed} not reproduced; see the warning below" if missed else
+            f"each reproduced by the draws (predictive p >= {MISFIT_P:g})"))
     d = record["diagnostics"]
     sampler = (record.get("options") or {}).get("sampler") or (
         "nested" if "runs" in d else "emcee" if "walkers" in d else "other")

@@ -430,6 +430,11 @@ def posterior_answer(record: Record, *, ident: str) -> str:
     impact = data.get("impact")
     if isinstance(impact, Mapping) and impact:
         html.append("<h3>The impact</h3>" + impact_table(impact))
+    evidence = data.get("evidence")
+    if isinstance(evidence, list) and evidence:  # the scenario's evidence: section
+        from crashrecon.tools.render.evidence_section import evidence_html
+
+        html.append("<h3>The evidence beside the rest poses</h3>" + evidence_html(evidence, table))
     html.append(posterior_fit(data))
     return "".join(html)
 
