@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import csv
+import dataclasses
 import math
 import re
 from pathlib import Path
@@ -299,6 +300,10 @@ def test_a_scenario_without_evidence_gives_the_draws_of_before(twin_path, tmp_pa
 
 ROOT = Path(__file__).resolve().parent.parent
 TBONE_EVIDENCE = ROOT / "scenarios" / "tbone_evidence.yaml"
+BASE_TBONE = ROOT / "scenarios" / "tbone.yaml"
+TRUTH = {"a_deg": 0.0, "e": 0.15, "lambda": 0.3, "K_A": 0.0, "K_B": 0.0, "f_A": 0.8,
+         "f_B": 0.8, "V_A": 13.0, "V_B": 8.0, "dir_A_deg": 0.0, "dir_B_deg": 90.0,
+         "omega_A": 0.0, "omega_B": 0.0}  # the known case of tbone.yaml's source
 CI_BUDGET = ["--live-points", "24", "--max-runs", "2", "--walks", "25", "--target-ess", "10",
              "--draws", "120", "--seed", "2", "--quiet"]
 
@@ -368,3 +373,52 @@ def test_a_mark_no_path_passes_near_is_named():
     assert far["z"] == pytest.approx(1.25 / 0.25)
     found = misfits([near, far])
     assert len(found) == 1 and found[0][0].startswith("evidence item 1 (mark of B RR at (4, 2) m)")
+
+
+# ---- calibration twins: their evidence drawn from their truth ----------------------------------
+
+
+def test_a_twins_evidence_is_its_truth_plus_the_stated_noise():
+    from crashrecon.identify.checks.evidence_twins import twin_evidence
+    from crashrecon.sim.case import named_to_row, quantities_of_rows
+
+    scenario = load_scenario(TBONE_EVIDENCE)
+    unmarked = dataclasses.replace(scenario, evidence=dataclasses.replace(scenario.evidence,
+                                                                          marks=()))
+    truth = named_to_row(TRUTH)
+    q = quantities_of_rows(scenario, truth[None, :])
+    items = unmarked.evidence.items()
+    true = np.array([TRUTH["V_A"] * 3.6, *q.delta_v_body["A"][0] * 3.6,
+                     *q.delta_v_body["B"][0] * 3.6, q.energy_lost[0]])
+    # the sd of the noise: stated (speed, crush sd_J and 20 % of the CRASH3 energy), and
+    # 10 % of each true delta-V component, at least 1 km/h
+    sd = np.array([1.0, *np.maximum(0.1 * np.abs(true[1:5]), 1.0),
+                   math.hypot(*(c.sd for c in scenario.evidence.crush.values()))])
+    n = 2000
+    measured = np.array([[item.measured for item in twin_evidence(
+        unmarked, truth, np.random.default_rng([7, k])).items()] for k in range(n)])
+    assert [i.kind for i in items] == ["edr_speed"] + ["edr_delta_v"] * 4 + ["crush_energy"]
+    z = (measured - true) / sd
+    assert np.all(np.abs(z.mean(axis=0)) < 4 / math.sqrt(n))  # 4 standard errors
+    assert np.all(np.abs(z.std(axis=0) - 1.0) < 0.06)
+    marked = twin_evidence(scenario, truth, np.random.default_rng(3))
+    assert [m.wheel for m in marked.marks] == ["FL", "RR"]
+    assert all(m.point != o.point for m, o in zip(marked.marks, scenario.evidence.marks,
+                                                   strict=True))
+
+
+def test_calibration_twins_carry_evidence_of_their_own_truth():
+    from crashrecon.identify.checks.calibration import make_twin
+    from crashrecon.identify.posterior.evidence_terms import mark_layout
+    from crashrecon.sim.case import simulate_cases
+
+    scenario = load_scenario(TBONE_EVIDENCE)
+    twin = make_twin(scenario, 0, seed=1)
+    again = make_twin(scenario, 0, seed=1)
+    assert twin.scenario.evidence == again.scenario.evidence  # from (seed, i) alone
+    speed = twin.scenario.evidence.items()[0]
+    assert abs(speed.measured - twin.truth[7] * 3.6) < 5.0  # 5 sd: its own truth, not 46.4
+    batch = simulate_cases(twin.scenario, twin.truth[None, :], marks=mark_layout(twin.scenario))
+    assert np.all(batch.rest.mark_distance < 5 * 0.25)  # its marks lie by its true paths
+    plain = load_scenario(BASE_TBONE)
+    assert make_twin(plain, 0, seed=1).scenario.evidence is None

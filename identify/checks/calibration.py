@@ -35,6 +35,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from crashrecon.identify.checks.evidence_twins import twin_evidence
 from crashrecon.identify.posterior.options import EmceeOptions, NestedOptions
 from crashrecon.identify.posterior.priors import JointPrior, Prior, TruncatedNormal
 from crashrecon.identify.posterior.result import Posterior
@@ -93,7 +94,9 @@ def make_twin(scenario: Scenario, i: int, seed: int) -> Twin:
     """Twin ``i``: truth from the prior on the scenario's bounds, rest simulated, noise added.
 
     Noise from the scenario's error model (docs/posterior.md): x, y ~ N(0, position_sd),
-    yaw ~ N(0, yaw_sd), independent, on each vehicle's rest pose.
+    yaw ~ N(0, yaw_sd), independent, on each vehicle's rest pose.  A scenario with an
+    ``evidence:`` section gets evidence of the same kinds drawn from the truth
+    (``evidence_twins``).
     """
     if scenario.uncertainty is None:
         raise CalibrationError(f"{scenario.path}: the scenario has no error model (uncertainty)")
@@ -124,7 +127,9 @@ def make_twin(scenario: Scenario, i: int, seed: int) -> Twin:
         dx, dy = noise.normal(0.0, sd_p, 2)
         dyaw = noise.normal(0.0, sd_yaw)
         measured[s] = Pose(exact[s].x + dx, exact[s].y + dy, exact[s].yaw + dyaw)
-    twin_scenario = dataclasses.replace(scenario, measured_rest=measured)
+    # the evidence beside the rest poses, drawn from this truth (a stream of its own)
+    evidence = twin_evidence(scenario, truth[0], twin_rng(seed, i, 3))
+    twin_scenario = dataclasses.replace(scenario, measured_rest=measured, evidence=evidence)
     return Twin(index=i, truth=truth[0], scenario=twin_scenario, exact_rest=exact,
                 redraws=redraws)
 
@@ -211,7 +216,15 @@ def run_twin(
         },
         "timings": {"posterior_s": posterior_s, "identify_s": identify_s,
                     "total_s": time.perf_counter() - started},
+        **_evidence_of(twin.scenario),
     }
+
+
+def _evidence_of(scenario: Scenario) -> dict[str, Any]:
+    """The twin's evidence items as made from its truth; nothing without evidence."""
+    if scenario.evidence is None:
+        return {}
+    return {"evidence": [item.to_dict() for item in scenario.evidence.items()]}
 
 
 def _convergence_record(posterior: Posterior) -> dict[str, Any]:
