@@ -35,7 +35,8 @@ _TRAPEZOID = INTEGRATORS.index("trapezoid")
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def _body_force(k, pa, ux, uy, w, wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu,
                 rolling, alpha_max, v_eps):
-    """sim.tyres.body_force for vehicle k: ground-frame force [N] and yaw moment [N m]."""
+    """sim.tyres.body_force for vehicle k: ground-frame force [N] and yaw moment [N m],
+    and the cosine and sine of the yaw ``pa`` it turned them with (the marks reuse them)."""
     c = math.cos(pa)
     s = math.sin(pa)
     vbx = c * ux + s * uy
@@ -53,18 +54,22 @@ def _body_force(k, pa, ux, uy, w, wheel_x, wheel_y, cos_steer, sin_steer, load, 
         fx += wfx
         fy += wfy
         mz += rx * wfy - ry * wfx
-    return c * fx - s * fy, s * fx + c * fy, mz
+    return c * fx - s * fy, s * fx + c * fy, mz, c, s
 
 
 # columns of a group's state array: pose, velocity, acceleration (trapezoid), 1/m, 1/J
 _X, _Y, _YAW, _VX, _VY, _OMEGA, _AX, _AY, _AW, _INV_M, _INV_J = range(11)
 GROUP = 4  # [vehicles] advanced side by side in one step loop (see _run_group)
+_COS, _SIN = 11, 12  # the marked kernel's two more columns: cos and sin of the new yaw
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def _trapezoid_step(s, g, k, wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling,
                     alpha_max, dt, v_eps):
-    """One "trapezoid" step of vehicle k, row g of the state ``s``, in sim.engine_pymunk's order."""
+    """One "trapezoid" step of vehicle k, row g of the state ``s``, in sim.engine_pymunk's order.
+
+    Returns cos and sin of the new yaw (computed for the tyre forces anyway).
+    """
     ux, uy, w = s[g, _VX], s[g, _VY], s[g, _OMEGA]
     ax, ay, aw = s[g, _AX], s[g, _AY], s[g, _AW]
     qx = ux + ax * dt  # predicted velocity
@@ -73,8 +78,9 @@ def _trapezoid_step(s, g, k, wheel_x, wheel_y, cos_steer, sin_steer, load, block
     px = s[g, _X] + ((ux + qx) * 0.5) * dt
     py = s[g, _Y] + ((uy + qy) * 0.5) * dt
     pa = s[g, _YAW] + ((w + qw) * 0.5) * dt
-    fx, fy, mz = _body_force(k, pa, qx, qy, qw, wheel_x, wheel_y, cos_steer, sin_steer,
-                             load, blocked, mu, rolling, alpha_max, v_eps)
+    fx, fy, mz, cos_pa, sin_pa = _body_force(k, pa, qx, qy, qw, wheel_x, wheel_y, cos_steer,
+                                             sin_steer, load, blocked, mu, rolling, alpha_max,
+                                             v_eps)
     bx = fx * s[g, _INV_M]
     by = fy * s[g, _INV_M]
     bw = mz * s[g, _INV_J]
@@ -83,22 +89,26 @@ def _trapezoid_step(s, g, k, wheel_x, wheel_y, cos_steer, sin_steer, load, block
     s[g, _OMEGA] = w + ((aw + bw) * 0.5) * dt
     s[g, _AX], s[g, _AY], s[g, _AW] = bx, by, bw  # the next step's start acceleration
     s[g, _X], s[g, _Y], s[g, _YAW] = px, py, pa
+    return cos_pa, sin_pa
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def _euler_step(s, g, k, wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu, rolling,
                 alpha_max, dt, v_eps):
-    """One "euler" step (Chipmunk's order) of vehicle k, row g of the state ``s``."""
+    """One "euler" step (Chipmunk's order) of vehicle k, row g of the state ``s``; returns
+    cos and sin of the new yaw, as ``_trapezoid_step``."""
     ux, uy, w = s[g, _VX], s[g, _VY], s[g, _OMEGA]
     px = s[g, _X] + ux * dt
     py = s[g, _Y] + uy * dt
     pa = s[g, _YAW] + w * dt
-    fx, fy, mz = _body_force(k, pa, ux, uy, w, wheel_x, wheel_y, cos_steer, sin_steer,
-                             load, blocked, mu, rolling, alpha_max, v_eps)
+    fx, fy, mz, cos_pa, sin_pa = _body_force(k, pa, ux, uy, w, wheel_x, wheel_y, cos_steer,
+                                             sin_steer, load, blocked, mu, rolling, alpha_max,
+                                             v_eps)
     s[g, _VX] = ux + (fx * s[g, _INV_M]) * dt
     s[g, _VY] = uy + (fy * s[g, _INV_M]) * dt
     s[g, _OMEGA] = w + (mz * s[g, _INV_J]) * dt
     s[g, _X], s[g, _Y], s[g, _YAW] = px, py, pa
+    return cos_pa, sin_pa
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -126,9 +136,9 @@ def _run_group(
         s[g, _VX], s[g, _VY], s[g, _OMEGA] = vx[k], vy[k], omega[k]
         s[g, _INV_M], s[g, _INV_J] = 1.0 / mass[k], 1.0 / inertia[k]
         # trapezoid: the acceleration at the start (then each step's end-of-step one, reused)
-        fx, fy, mz = _body_force(k, yaw[k], vx[k], vy[k], omega[k], wheel_x, wheel_y,
-                                 cos_steer, sin_steer, load, blocked, mu, rolling, alpha_max,
-                                 v_eps)
+        fx, fy, mz, _, _ = _body_force(k, yaw[k], vx[k], vy[k], omega[k], wheel_x, wheel_y,
+                                       cos_steer, sin_steer, load, blocked, mu, rolling,
+                                       alpha_max, v_eps)
         s[g, _AX], s[g, _AY], s[g, _AW] = fx * s[g, _INV_M], fy * s[g, _INV_M], mz * s[g, _INV_J]
     trapezoid = scheme == _TRAPEZOID
     moving = count
@@ -190,15 +200,12 @@ def _advance_parallel(
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _nearest_marks(s, g, k, mark_bx, mark_by, mark_gx, mark_gy, mark_count, mark_d2):
-    """Keep the smallest squared distance of each mark of vehicle k at its pose (row g of s).
+def _nearest_marks(x, y, c, sn, k, mark_bx, mark_by, mark_gx, mark_gy, mark_count, mark_d2):
+    """Keep the smallest squared distance of each mark of vehicle k at CG (x, y), yaw of
+    cosine c and sine sn.
 
     The arithmetic of sim.marks.ground_point and BatchMarks.squared_distances, in their order.
     """
-    c = math.cos(s[g, _YAW])
-    sn = math.sin(s[g, _YAW])
-    x = s[g, _X]
-    y = s[g, _Y]
     for m in range(mark_count[k]):
         dx = x + c * mark_bx[k, m] - sn * mark_by[k, m] - mark_gx[k, m]
         dy = y + sn * mark_bx[k, m] + c * mark_by[k, m] - mark_gy[k, m]
@@ -215,7 +222,7 @@ def _run_group_marked(
     mark_bx, mark_by, mark_gx, mark_gy, mark_count, mark_d2,
 ):
     """``_run_group`` step for step, and after every step (and at the start) the marks."""
-    s = np.empty((count, 11))
+    s = np.empty((count, 13))  # _run_group's columns, then cos and sin of the yaw
     live = np.ones(count, dtype=np.bool_)
     stop = np.full(count, max_steps)
     for g in range(count):
@@ -223,24 +230,30 @@ def _run_group_marked(
         s[g, _X], s[g, _Y], s[g, _YAW] = x[k], y[k], yaw[k]
         s[g, _VX], s[g, _VY], s[g, _OMEGA] = vx[k], vy[k], omega[k]
         s[g, _INV_M], s[g, _INV_J] = 1.0 / mass[k], 1.0 / inertia[k]
-        fx, fy, mz = _body_force(k, yaw[k], vx[k], vy[k], omega[k], wheel_x, wheel_y,
-                                 cos_steer, sin_steer, load, blocked, mu, rolling, alpha_max,
-                                 v_eps)
+        fx, fy, mz, _, _ = _body_force(k, yaw[k], vx[k], vy[k], omega[k], wheel_x, wheel_y,
+                                       cos_steer, sin_steer, load, blocked, mu, rolling,
+                                       alpha_max, v_eps)
         s[g, _AX], s[g, _AY], s[g, _AW] = fx * s[g, _INV_M], fy * s[g, _INV_M], mz * s[g, _INV_J]
-        _nearest_marks(s, g, k, mark_bx, mark_by, mark_gx, mark_gy, mark_count, mark_d2)
+        _nearest_marks(x[k], y[k], math.cos(yaw[k]), math.sin(yaw[k]), k, mark_bx, mark_by,
+                       mark_gx, mark_gy, mark_count, mark_d2)
     trapezoid = scheme == _TRAPEZOID
     moving = count
     for step in range(1, max_steps + 1):
         for g in range(count):
             if live[g] and trapezoid:
-                _trapezoid_step(s, g, first + g, wheel_x, wheel_y, cos_steer, sin_steer, load,
-                                blocked, mu, rolling, alpha_max, dt, v_eps)
+                s[g, _COS], s[g, _SIN] = _trapezoid_step(
+                    s, g, first + g, wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu,
+                    rolling, alpha_max, dt, v_eps)
             elif live[g]:
-                _euler_step(s, g, first + g, wheel_x, wheel_y, cos_steer, sin_steer, load,
-                            blocked, mu, rolling, alpha_max, dt, v_eps)
+                s[g, _COS], s[g, _SIN] = _euler_step(
+                    s, g, first + g, wheel_x, wheel_y, cos_steer, sin_steer, load, blocked, mu,
+                    rolling, alpha_max, dt, v_eps)
+        # the marks in a loop of their own: inside the one above, their stores would keep
+        # the group's steps from overlapping (measured: 3 times the time of the plain kernel)
+        for g in range(count):
             if live[g]:
-                _nearest_marks(s, g, first + g, mark_bx, mark_by, mark_gx, mark_gy, mark_count,
-                               mark_d2)
+                _nearest_marks(s[g, _X], s[g, _Y], s[g, _COS], s[g, _SIN], first + g, mark_bx,
+                               mark_by, mark_gx, mark_gy, mark_count, mark_d2)
         for g in range(count):
             ux, uy = s[g, _VX], s[g, _VY]
             if live[g] and (math.sqrt(ux * ux + uy * uy) < rest_speed

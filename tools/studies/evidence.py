@@ -144,7 +144,9 @@ file's order; the crush), are `sim/evidence.py`'s.
   this section.
 
 All of these come from the impact alone, except the marks, which need the run-out that the
-rest poses need anyway.
+rest poses need anyway. The evidence is the posterior's, under every sampler (nested, emcee,
+importance): the paper's point method (`crashrecon identify`, its cost eq. (6)) and the
+replay read the rest poses alone.
 
 ## What the outputs say
 
@@ -189,13 +191,25 @@ poses need, and adds nothing measurable to the cost. Marks run the mark kernel, 
 computes each marked wheel's position at every step; evidence of the other kinds changes
 the shape of the posterior, and with it the number of crashes the sampler needs.
 
-## Not done yet
+## Calibration twins
 
-A simulation-based calibration with all of the evidence present (at least 100 twins, the
-evidence of each drawn from its truth with the stated noise, coverage at 50/90/95 % against
-the binomial band, as [calibration.md](calibration.md)) has not been run: `crashrecon
-calibrate` does not yet make evidence for its twins. Until it is, the coverage of intervals
-with evidence is not measured, only that of the rest poses alone.
+`crashrecon calibrate` on a scenario with evidence gives each twin evidence of the same kinds,
+drawn from the twin's own truth with the stated noise (`identify/checks/evidence_twins.py`,
+from a random stream of its own, so twins without evidence are what they were): the true
+EDR speed and delta-V plus normal noise of their sd (the delta-V's sd from the true
+component, at least 1 km/h); for each mark, a point of the true path of its wheel at a
+uniform share between 25 % and 75 % of the run-out's trace, moved by normal noise of its sd
+in x and in y; the energy the true impulse dissipates, split in the shares of the
+scenario's measured crush energies, each share plus normal noise of its sd in J (one
+vehicle's crush alone: its share uniform on [0, 1], the likelihood's own assumption). Two
+approximations of the generating model are known: the likelihood takes the delta-V sd from
+the measured component, the twin's noise from the true one (10 % of a 10 % difference); and
+a mark point's distance from a path is the absolute value of a normal of its sd only where
+the path is straight over a few sd.
+
+## Simulation-based calibration with all of the evidence
+
+{calibration}
 """
 
 
@@ -270,9 +284,9 @@ def run_posterior(path: Path, out: Path, workers: int) -> dict:
     """``crashrecon posterior`` at its defaults; the numbers of the table from its record."""
     command = [sys.executable, "-m", "crashrecon.tools.cli", "posterior", str(path), "--out",
                str(out), "--workers", str(workers), "--quiet"]
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), _children_cpu()
     done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
-    seconds = time.perf_counter() - started
+    seconds, cpu_s = time.perf_counter() - started, _children_cpu() - cpu
     if done.returncode not in (0, 1):
         raise SystemExit(f"{' '.join(command)} failed:\n{done.stderr}")
     record = json.loads((out / "posterior.json").read_text(encoding="utf-8"))
@@ -281,12 +295,43 @@ def run_posterior(path: Path, out: Path, workers: int) -> dict:
     return {"interval_90": widths, "median": {n: record["parameters"][n]["median"]
                                               for n in ("V_A", "V_B")},
             "crashes": d["evaluations"], "seconds": seconds, "wall_s": record["wall_s"],
+            "cpu_s": cpu_s,
             "converged": d["converged"], "r_hat_max": d["r_hat_max"], "ess_min": d["ess_min"],
             "evidence": record.get("evidence", []),
             "command": "crashrecon posterior " + " ".join(command[4:])}
 
 
-def widths(out: Path, workers: int, doc: Path) -> None:
+def _children_cpu() -> float:
+    """[s] CPU time of the finished child processes (and theirs: the sampler's workers)."""
+    import resource
+
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+COST_VARIANTS = ("rest poses alone", "+ two mark points")
+
+
+def cost(out: Path) -> dict:
+    """The posteriors without and with the marks again, one worker each, with CPU seconds:
+    on a shared machine the CPU time says the cost, the wall time the load."""
+    document = yaml.safe_load(WITH_EVIDENCE.read_text(encoding="utf-8"))
+    keep = dict(VARIANTS)
+    measured = {}
+    for name in COST_VARIANTS:
+        folder = out / ("cost_" + name.replace(" ", "_").replace("+", "plus"))
+        path = out / f"{folder.name}.yaml"
+        out.mkdir(parents=True, exist_ok=True)
+        path.write_text(yaml.safe_dump(variant(document, keep[name]), sort_keys=False),
+                        encoding="utf-8")
+        measured[name] = run_posterior(path, folder, workers=1)
+        print(f"{name}: {measured[name]['crashes']} crashes, {measured[name]['cpu_s']:.0f} s "
+              "CPU", flush=True)
+    (out / "cost.json").write_text(json.dumps(measured, indent=1), encoding="utf-8")
+    return measured
+
+
+def widths(out: Path, workers: int, doc: Path, calibration: Path | None = None) -> None:
     document = yaml.safe_load(WITH_EVIDENCE.read_text(encoding="utf-8"))
     results = []
     for name, keep in VARIANTS:
@@ -303,10 +348,10 @@ def widths(out: Path, workers: int, doc: Path) -> None:
     (out / "widths.json").write_text(json.dumps(
         {"variants": [{"variant": n, "keep": k, **r} for n, k, r in results], "kernel": kernel},
         indent=1), encoding="utf-8")
-    doc.write_text(render(results, workers, kernel), encoding="utf-8")
+    doc.write_text(render(results, workers, kernel, calibration), encoding="utf-8")
 
 
-def render(results: list, workers: int, kernel: dict) -> str:
+def render(results: list, workers: int, kernel: dict, calibration: Path | None = None) -> str:
     lines = ["| evidence in the posterior | V_A median [90 %] m/s | width | V_B median [90 %] m/s "
              "| width | crashes | seconds | R-hat max, ESS min |",
              "|---|---|---|---|---|---|---|---|"]
@@ -323,7 +368,48 @@ def render(results: list, workers: int, kernel: dict) -> str:
     fit = _fit_table(results[-1][2]["evidence"])
     return DOCUMENT.format(table=table, fit=fit, workers=workers,
                            command=results[-1][2]["command"],
-                           cost=_cost_sentence(results) + "\n\n" + _kernel_sentence(kernel))
+                           cost=_cost_sentence(results, _saved_cost()) + "\n\n"
+                           + _kernel_sentence(kernel),
+                           calibration=_calibration_text(calibration))
+
+
+NOT_RUN = (
+    "Not run yet. A calibration with every kind of evidence present (at least 100 twins, the "
+    "evidence of each drawn from its own truth, coverage at 50/90/95 % against the binomial "
+    "band, as [calibration.md](calibration.md)) is `crashrecon calibrate "
+    "scenarios/tbone_evidence.yaml --twins 100`; until it has been run, the coverage of "
+    "intervals with evidence is not measured, only that of the rest poses alone.")
+
+
+def _calibration_text(path: Path | None) -> str:
+    """The coverage table of a (possibly partial) ``crashrecon calibrate`` run, said as such."""
+    if path is None or not path.exists():
+        return NOT_RUN
+    record = json.loads(path.read_text(encoding="utf-8"))
+    summary = record["calibration"]
+    done, asked = record["twins_done"], record["twins_requested"]
+    lines = ["| parameter | 50 % covered | 90 % covered | 95 % covered |", "|---|---|---|---|"]
+    for name, entry in summary["parameters"].items():
+        cells = []
+        for level in ("50", "90", "95"):
+            c = entry["coverage"][level]
+            flag = "" if c["verdict"] == "within the band" else " (outside)"
+            cells.append(f"{c['covered']}/{done} [band {c['band'][0]}-{c['band'][1]}]{flag}")
+        lines.append(f"| {name} | {' | '.join(cells)} |")
+    command = " ".join(record["command_line"])
+    status = (f"**Partial: {done} of the {asked} twins asked for** (the run was stopped at the "
+              "session's time limit), so this is not yet the calibration the issue asks for "
+              "(at least 100 twins); the bands are those of "
+              f"{done} twins.") if done < max(asked, 100) else f"{done} twins."
+    return (f"`{command}` ({record['options']['posterior']['sampler']}, the posterior's "
+            f"default budget unless the command line says otherwise). {status} Converged "
+            f"posteriors: {summary['converged']} of {done}; misfits: {summary['misfit']}.\n\n"
+            + "\n".join(lines))
+
+
+def _saved_cost() -> dict | None:
+    path = ROOT / "out" / "evidence" / "cost.json"
+    return json.loads(path.read_text(encoding="utf-8")) if path.exists() else None
 
 
 def _kernel_sentence(kernel: dict) -> str:
@@ -359,8 +445,18 @@ def kernel_cost(rows: int = 2000, repeats: int = 3) -> dict:
     return {"rows": rows, "seconds": seconds}
 
 
-def _cost_sentence(results: list) -> str:
+def _cost_sentence(results: list, measured: dict | None = None) -> str:
     """Crashes and seconds per posterior without marks and with them."""
+    if measured:
+        rest, marks = (measured[n] for n in COST_VARIANTS)
+        per = {n: 1000 * measured[n]["cpu_s"] / measured[n]["crashes"] for n in COST_VARIANTS}
+        return (f"Measured again on one worker (`--workers 1`), CPU seconds of the whole "
+                f"command: rest poses alone {rest['crashes']} crashes, {rest['cpu_s']:.0f} s CPU "
+                f"({per[COST_VARIANTS[0]]:.2f} ms a crash), sampler wall {rest['wall_s']:.0f} "
+                f"s; with the two mark points {marks['crashes']} crashes, {marks['cpu_s']:.0f} s "
+                f"CPU ({per[COST_VARIANTS[1]]:.2f} ms a crash, the pictures' 200 pymunk paths "
+                f"included), sampler wall {marks['wall_s']:.0f} s. The crashes are exact; the "
+                "seconds were measured on a machine shared with other work.")
     by_name = {name: r for name, _, r in results}
     rest, marks = by_name["rest poses alone"], by_name["+ two mark points"]
     speed = {n: by_name[n]["crashes"] / by_name[n]["wall_s"] for n in by_name}
@@ -388,16 +484,22 @@ def _fit_table(entries: list) -> str:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="what", required=True)
+    again = sub.add_parser("cost", help="the posteriors without and with marks, CPU seconds")
+    again.add_argument("--out", type=Path, default=ROOT / "out" / "evidence")
     make = sub.add_parser("scenario", help="print the twin's evidence section")
     make.add_argument("--seed", type=int, default=29)
     table = sub.add_parser("widths", help="run the posteriors, write docs/evidence.md")
     table.add_argument("--out", type=Path, default=ROOT / "out" / "evidence")
     table.add_argument("--workers", type=int, default=2)
     table.add_argument("--doc", type=Path, default=DOC)
+    table.add_argument("--calibration", type=Path, default=None,
+                       help="a crashrecon calibrate folder's calibration.json to report")
     table.add_argument("--kernel-only", action="store_true",
                        help="keep the posteriors of --out's widths.json, measure the kernel again")
     args = parser.parse_args(argv)
-    if args.what == "scenario":
+    if args.what == "cost":
+        cost(args.out)
+    elif args.what == "scenario":
         print(yaml.safe_dump({"evidence": evidence_from_truth(args.seed)}, sort_keys=False,
                              default_flow_style=None))
     elif args.kernel_only:
@@ -408,9 +510,10 @@ def main(argv: list[str] | None = None) -> None:
         kernel = kernel_cost()
         saved["kernel"] = kernel
         (args.out / "widths.json").write_text(json.dumps(saved, indent=1), encoding="utf-8")
-        args.doc.write_text(render(results, args.workers, kernel), encoding="utf-8")
+        args.doc.write_text(render(results, args.workers, kernel, args.calibration),
+                            encoding="utf-8")
     else:
-        widths(args.out, args.workers, args.doc)
+        widths(args.out, args.workers, args.doc, args.calibration)
 
 
 if __name__ == "__main__":
