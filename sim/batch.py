@@ -285,7 +285,7 @@ def _run_out_numpy(setups: BatchSetups, starts: BatchStarts, settings: RunoutSet
             avx = avx + (fx * inv_mass) * dt
             avy = avy + (fy * inv_mass) * dt
             aom = aom + (mz * inv_inertia) * dt
-        if d2 is not None:  # a vehicle at rest does not move: its distances stay
+        if d2 is not None and moving_marks is not None:  # at rest, its distances stay
             d2[active] = np.minimum(d2[active], moving_marks.squared_distances(ax, ay, ayaw))
         stopped = (np.sqrt(avx * avx + avy * avy) < settings.rest_speed) & (
             np.abs(aom) < settings.rest_yaw_rate

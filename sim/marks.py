@@ -95,8 +95,9 @@ class BatchMarks:
             if marks:
                 table[j, : len(marks)] = marks
         tiled = np.ascontiguousarray(np.tile(table, (rows, 1, 1)))  # (rows k, width, 4)
-        return cls(*(np.ascontiguousarray(tiled[:, :, i]) for i in range(4)),
-                   count=np.tile(count, rows))
+        body_x, body_y, ground_x, ground_y = (np.ascontiguousarray(tiled[:, :, i])
+                                              for i in range(4))
+        return cls(body_x, body_y, ground_x, ground_y, count=np.tile(count, rows))
 
     def __len__(self) -> int:
         return len(self.count)

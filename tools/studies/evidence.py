@@ -417,8 +417,10 @@ def _kernel_sentence(kernel: dict) -> str:
     return (f"The kernel alone: {kernel['rows']} cases of the posterior with all of the "
             f"evidence (impulse and run-out of both cars, one thread, best of 3) take "
             f"{plain:.2f} s without marks and {marked:.2f} s with the two marks "
-            f"({100 * (marked / plain - 1):+.0f} %). Without marks the kernel is the one of "
-            "before, unchanged: no mark costs anything then.")
+            f"({100 * (marked / plain - 1):+.0f} %). Without marks the run-out goes through "
+            "the plain kernel, whose arithmetic is that of the code before the evidence (the "
+            "draws of a posterior without evidence are byte-equal, tests/test_evidence.py): "
+            "marks cost nothing when there are none.")
 
 
 def kernel_cost(rows: int = 2000, repeats: int = 3) -> dict:
