@@ -171,12 +171,12 @@ scenarios/tbone_evidence.yaml, is made from that case with the noise each item's
 wheel (sd 0.25 m), and both cars' crush energies (45 % and 55 % of the energy the impact
 dissipates, B's as a CRASH3 profile, 20 % sd). Each row below is `crashrecon posterior` at
 its defaults (nested sampler, seed 0, `--workers {workers}`) on a copy of that file that keeps
-only the evidence named; the last row is the file itself (`{command}`).
-Written by `python -m tools.studies.evidence widths`.
+only the evidence named; the last row keeps all of it (`{command}`). Written by
+`python -m tools.studies.evidence widths`; the seconds are those of the whole command.
 
 {table}
 
-The truth is V_A = 13.00 and V_B = 8.00 m/s.
+The truth is V_A = 13.00 and V_B = 8.00 m/s. {crush_note}
 
 ### How the posterior with all of the evidence fits each item
 
@@ -370,7 +370,22 @@ def render(results: list, workers: int, kernel: dict, calibration: Path | None =
                            command=results[-1][2]["command"],
                            cost=_cost_sentence(results, _saved_cost()) + "\n\n"
                            + _kernel_sentence(kernel),
-                           calibration=_calibration_text(calibration))
+                           calibration=_calibration_text(calibration),
+                           crush_note=_crush_note())
+
+
+def _crush_note() -> str:
+    """How far this twin's drawn crush energies lie from the energy its truth dissipates."""
+    scenario = load_scenario(WITH_EVIDENCE)
+    lost = float(quantities_of_rows(scenario, named_to_row(TRUTH)[None, :]).energy_lost[0])
+    crush = scenario.evidence.items()[-1] if scenario.evidence else None
+    if crush is None or crush.kind != "crush_energy":
+        return ""
+    z = (crush.measured - lost) / crush.sd
+    return (f"The crush energies drawn for this twin add up to {crush.measured / 1000:.1f} kJ, "
+            f"against the {lost / 1000:.1f} kJ the true impact dissipates ({z:+.1f} of their "
+            "sd): an honest draw of the stated noise, and the posterior with the crush follows "
+            "it to lower speeds.")
 
 
 NOT_RUN = (
@@ -473,13 +488,15 @@ def _cost_sentence(results: list, measured: dict | None = None) -> str:
 def _fit_table(entries: list) -> str:
     lines = ["| # | kind | vehicle | measured | predicted median [90 %] | z | p |",
              "|---|---|---|---|---|---|---|"]
+    decimals = {"km/h": 1, "m": 2, "J": 0}
     for i, e in enumerate(entries):
         what = e["kind"] + (f" {e['component']}" if "component" in e else "") + (
             f" {e['wheel']} at {tuple(e['point_m'])}" if "wheel" in e else "")
-        p = e["predicted"]
-        lines.append(f"| {i} | {what} | {e['vehicle']} | {e['measured']:.6g} {e['unit']} | "
-                     f"{p['median']:.4g} [{p['interval_90'][0]:.4g}, {p['interval_90'][1]:.4g}]"
-                     f" | {e['z']:.2f} | {e['p_value']:.2f} |")
+        p, d = e["predicted"], decimals[e["unit"]]
+        low, high = p["interval_90"]
+        lines.append(f"| {i} | {what} | {e['vehicle']} | {e['measured']:.{d}f} {e['unit']} | "
+                     f"{p['median']:.{d}f} [{low:.{d}f}, {high:.{d}f}] | {e['z']:.2f} | "
+                     f"{e['p_value']:.2f} |")
     return "\n".join(lines)
 
 
