@@ -411,6 +411,12 @@ def _calibration_text(path: Path | None) -> str:
             flag = "" if c["verdict"] == "within the band" else " (outside)"
             cells.append(f"{c['covered']}/{done} [band {c['band'][0]}-{c['band'][1]}]{flag}")
         lines.append(f"| {name} | {' | '.join(cells)} |")
+    cells = [entry["coverage"][level]["verdict"] for entry in summary["parameters"].values()
+             for level in ("50", "90", "95")]
+    outside = sum(verdict != "within the band" for verdict in cells)
+    chance = (f"{outside} of the {len(cells)} cells lie outside their band; each band holds "
+              f"95 % of the counts a calibrated posterior gives, so about "
+              f"{0.05 * len(cells):.1f} would lie outside by chance alone.")
     command = " ".join(record["command_line"])
     status = (f"**Partial: {done} of the {asked} twins asked for** (the run was stopped at the "
               "session's time limit), so this is not yet the calibration the issue asks for "
@@ -419,7 +425,7 @@ def _calibration_text(path: Path | None) -> str:
     return (f"`{command}` ({record['options']['posterior']['sampler']}, the posterior's "
             f"default budget unless the command line says otherwise). {status} Converged "
             f"posteriors: {summary['converged']} of {done}; misfits: {summary['misfit']}.\n\n"
-            + "\n".join(lines))
+            + "\n".join(lines) + "\n\n" + chance)
 
 
 def _saved_cost() -> dict | None:
