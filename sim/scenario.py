@@ -34,6 +34,7 @@ from typing import Any
 
 import yaml
 from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.evidence import Evidence, read_evidence
 from crashrecon.sim.massprops import CRUSHED_ENDS, crashed_mass_properties
 from crashrecon.sim.scenario_priors import PriorSpec, Uncertainty, read_priors, read_uncertainty
 from crashrecon.sim.scenario_reader import Problem, Reader, ScenarioError
@@ -109,6 +110,7 @@ class Scenario:
     bounds_mode: str = "scenario"  # "auto": identify bounds speeds etc. by momentum
     priors: dict[str, PriorSpec] = field(default_factory=dict)  # name -> prior (uniform default)
     uncertainty: Uncertainty | None = None  # rest-pose error model of the posterior
+    evidence: Evidence | None = None  # EDR, marks, crush beside the rest poses (sim.evidence)
 
     @property
     def document_sha256(self) -> str:
@@ -242,7 +244,7 @@ def _duplicate_keys(r: Reader, root: yaml.Node) -> None:
 
 _ROOT_KEYS = {"name", "description", "source", "vehicles", "impact", "rest", "admissible",
               "parameters", "reference", "settings", "identification", "priors",
-              "uncertainty", "notes"}
+              "uncertainty", "notes", "evidence"}
 BOUNDS_MODES = ("scenario", "auto")
 
 
@@ -286,6 +288,7 @@ def _build(r: Reader, root: dict, sha256: str) -> Scenario | None:
     priors = read_priors(r, r.section(root, "priors", "priors", optional=True), bounds)
     uncertainty = read_uncertainty(r, r.section(root, "uncertainty", "uncertainty",
                                                 optional=True), adm_pos, adm_yaw)
+    evidence = read_evidence(r, r.section(root, "evidence", "evidence", optional=True))
     ident = r.section(root, "identification", "identification", optional=True)
     r.known_keys(ident, "identification", {"bounds", "notes"})
     bounds_mode = r.text(ident, "bounds", "identification.bounds", default="scenario")
@@ -322,6 +325,7 @@ def _build(r: Reader, root: dict, sha256: str) -> Scenario | None:
         bounds_mode=bounds_mode,
         priors=priors,
         uncertainty=uncertainty,
+        evidence=evidence,
     )
 
 

@@ -66,3 +66,6 @@ class Posterior:
     sampler_record: dict[str, Any] | None = None
     # what the Monte Carlo error of each reported figure is measured from (mc_error.py)
     mc_errors: Replicates | ChainErrors | None = None
+    # (N, items) each draw's predicted value of every evidence item (evidence_summary); None
+    # without an evidence section
+    evidence_predicted: np.ndarray | None = None
