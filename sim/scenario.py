@@ -34,6 +34,7 @@ from typing import Any
 import yaml
 from crashrecon.sim.conditions import PARAMETER_NAMES
 from crashrecon.sim.massprops import CRUSHED_ENDS, crashed_mass_properties
+from crashrecon.sim.scenario_pre_impact import VehiclePreImpact, read_pre_impact
 from crashrecon.sim.scenario_priors import PriorSpec, Uncertainty, read_priors, read_uncertainty
 from crashrecon.sim.scenario_reader import Problem, Reader, ScenarioError
 from crashrecon.sim.settings import RunoutSettings
@@ -108,6 +109,8 @@ class Scenario:
     bounds_mode: str = "scenario"  # "auto": identify bounds speeds etc. by momentum
     priors: dict[str, PriorSpec] = field(default_factory=dict)  # name -> prior (uniform default)
     uncertainty: Uncertainty | None = None  # rest-pose error model of the posterior
+    # before the impact (sim.scenario_pre_impact); a vehicle without a section is absent
+    pre_impact: dict[str, VehiclePreImpact] = field(default_factory=dict)
 
     def has_crush_data(self) -> bool:
         return all(self.crush[s] is not None for s in SIDES)
@@ -233,7 +236,7 @@ def _duplicate_keys(r: Reader, root: yaml.Node) -> None:
 
 _ROOT_KEYS = {"name", "description", "source", "vehicles", "impact", "rest", "admissible",
               "parameters", "reference", "settings", "identification", "priors",
-              "uncertainty", "notes"}
+              "uncertainty", "notes", "pre_impact"}
 BOUNDS_MODES = ("scenario", "auto")
 
 
@@ -277,6 +280,8 @@ def _build(r: Reader, root: dict, sha256: str) -> Scenario | None:
     priors = read_priors(r, r.section(root, "priors", "priors", optional=True), bounds)
     uncertainty = read_uncertainty(r, r.section(root, "uncertainty", "uncertainty",
                                                 optional=True), adm_pos, adm_yaw)
+    pre_impact = read_pre_impact(r, r.section(root, "pre_impact", "pre_impact", optional=True),
+                                 SIDES)
     ident = r.section(root, "identification", "identification", optional=True)
     r.known_keys(ident, "identification", {"bounds", "notes"})
     bounds_mode = r.text(ident, "bounds", "identification.bounds", default="scenario")
@@ -313,6 +318,7 @@ def _build(r: Reader, root: dict, sha256: str) -> Scenario | None:
         bounds_mode=bounds_mode,
         priors=priors,
         uncertainty=uncertainty,
+        pre_impact=pre_impact,
     )
 
 

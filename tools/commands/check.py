@@ -27,7 +27,8 @@ def summary(scenario: Scenario) -> str:
     free = len(PARAMETER_NAMES) - fixed
     warnings = len(scenario.warnings)
     return (f"{scenario.path}: ok ({scenario.name!r}: {free} free and {fixed} fixed parameters"
-            f"{', crush data' if scenario.has_crush_data() else ''}; {warnings} warning"
+            f"{', crush data' if scenario.has_crush_data() else ''}"
+            f"{''.join(f', pre_impact {s}' for s in scenario.pre_impact)}; {warnings} warning"
             f"{'' if warnings == 1 else 's'}; sha256 {scenario.sha256[:12]})")
 
 
