@@ -121,15 +121,18 @@ def posterior(scenario: Scenario | str | Path, *, sampler: str = "nested", seed:
     """
     from crashrecon.identify.posterior.likelihood import PosteriorError
     from crashrecon.identify.posterior.run import sample_posterior
-    from crashrecon.sim.conditions import PARAMETER_NAMES
     from crashrecon.tools.commands.identify import choose_bounds
-    from crashrecon.tools.commands.posterior import options_record, posterior_record
+    from crashrecon.tools.commands.posterior import (
+        exceedance_names,
+        options_record,
+        posterior_record,
+    )
 
     scenario = _scenario(scenario)
     _at_least("seed", seed, 0)
     _at_least("workers", workers, 1)
     questions = {str(k): float(v) for k, v in (exceed or {}).items()}
-    unknown = sorted(set(questions) - set(PARAMETER_NAMES))
+    unknown = sorted(set(questions) - set(exceedance_names(scenario)))
     if unknown:
         raise UsageError(f"exceed: unknown parameter {unknown[0]!r}")
     options = _sampler_options(sampler, seed, workers, budget)

@@ -27,19 +27,22 @@ def finite_number(text: str, context: str) -> float:
     return value
 
 
-def parameter_assignments(texts: list[str], option: str, example: str = "") -> dict[str, float]:
-    """``NAME=VALUE`` texts of ``option`` (e.g. ``--set``) as {parameter: finite value}."""
+def parameter_assignments(texts: list[str], option: str, example: str = "",
+                          names: tuple[str, ...] | None = None) -> dict[str, float]:
+    """``NAME=VALUE`` texts of ``option`` (e.g. ``--set``) as {parameter: finite value};
+    ``names`` the accepted names (default: the 13 parameters)."""
     from crashrecon.sim.conditions import PARAMETER_NAMES
 
+    accepted = PARAMETER_NAMES if names is None else names
     values = {}
     for text in texts:
         name, sep, raw = text.partition("=")
         name = name.strip()
         if not sep:
             raise UsageError(f"{option} {text!r}: expected NAME=VALUE{example}")
-        if name not in PARAMETER_NAMES:
+        if name not in accepted:
             raise UsageError(f"{option} {text!r}: unknown parameter {name!r} (expected one of "
-                             f"{', '.join(PARAMETER_NAMES)})")  # fmt: skip
+                             f"{', '.join(accepted)})")  # fmt: skip
         values[name] = finite_number(raw, f"{option} {text!r}")
     return values
 

@@ -164,7 +164,8 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     for warning in scenario.warnings:
         print(f"warning: {warning}", file=sys.stderr)
-    questions = parameter_assignments(args.exceed, "--exceed", ", e.g. V_A=13.89")
+    questions = parameter_assignments(args.exceed, "--exceed", ", e.g. V_A=13.89",
+                                      names=exceedance_names(scenario))
     bounds, bounds_source = choose_bounds(scenario, args.bounds or "scenario")
     seed_rows = seed_rows_from(args.from_result, scenario) if args.from_result else None
     out = Path(args.out) if args.out else Path("out") / Path(args.scenario).stem
@@ -172,6 +173,13 @@ def run(args: argparse.Namespace) -> int:
     with claim_output_folder(out, NAME), stop_on_signals() as stop:
         return sample_and_write(args, scenario, options, bounds, bounds_source, seed_rows,
                                 questions, manifest, out, stop)
+
+
+def exceedance_names(scenario: Scenario) -> tuple[str, ...]:
+    """What --exceed may ask about: the parameters and the pre_impact columns (V0_A, ...)."""
+    from crashrecon.identify.posterior.pre_impact import column_names
+
+    return (*PARAMETER_NAMES, *column_names(scenario))
 
 
 def sampler_options(args, scenario: Scenario, bounds: dict, seed_rows
@@ -278,13 +286,22 @@ def posterior_record(scenario: Scenario, posterior, bounds: dict, bounds_source:
     ``options`` is the sampler's options record (``options_record``); the command and
     ``crashrecon.posterior`` both build the record here.
     """
+    from crashrecon.identify.posterior.pre_impact import pre_impact_exceedance, pre_impact_record
     from crashrecon.identify.posterior.summary import impact_summary, summarise
 
-    summary = summarise(posterior, questions)
-    if questions and summary["diagnostics"] is not None and "mc_error" in summary["diagnostics"]:
+    asked = {name: value for name, value in questions.items() if name in PARAMETER_NAMES}
+    summary = summarise(posterior, asked)
+    if asked and summary["diagnostics"] is not None and "mc_error" in summary["diagnostics"]:
         from crashrecon.identify.posterior.importance import exceedance_errors
 
-        summary["diagnostics"]["mc_error_exceedance"] = exceedance_errors(posterior, questions)
+        summary["diagnostics"]["mc_error_exceedance"] = exceedance_errors(posterior, asked)
+    if len(asked) < len(questions):  # V0_A and the other pre_impact columns, in the order asked
+        before = pre_impact_exceedance(scenario, posterior, {
+            name: value for name, value in questions.items() if name not in asked})
+        summary["exceedance"] = {f"{name}>{value:g}": summary["exceedance"].get(
+            f"{name}>{value:g}", before.get(f"{name}>{value:g}"))
+            for name, value in questions.items()}
+    pre_impact = pre_impact_record(scenario, posterior)
     representative, findings = representative_case(scenario, posterior, bounds, summary)
     record = {
         "scenario_name": scenario.name,
@@ -292,6 +309,7 @@ def posterior_record(scenario: Scenario, posterior, bounds: dict, bounds_source:
         "interrupted_by": None,
         **summary,
         "impact": impact_summary(scenario, posterior) if posterior.draws.size else None,
+        **({} if pre_impact is None else {"pre_impact": pre_impact}),
         "representative": representative,
         "warnings": [f.to_dict() for f in findings],
         "priors": posterior.prior.to_dict(),
@@ -343,14 +361,18 @@ def representative_case(scenario: Scenario, posterior, bounds: dict,
     return record, findings
 
 
-def draws_csv(posterior) -> bytes:
+def draws_csv(posterior, extra: dict[str, np.ndarray] | None = None) -> bytes:
+    """Every kept draw; ``extra`` appends columns (the pre_impact ones), one value a draw."""
     from crashrecon.identify.posterior.likelihood import ERROR_COLUMNS
 
+    extra = extra or {}
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow([*PARAMETER_NAMES, *ERROR_COLUMNS, "log_likelihood", "cost"])
-    for row, blob in zip(posterior.draws, posterior.draw_blobs, strict=True):
-        writer.writerow([repr(float(v)) for v in (*row, *blob)])
+    writer.writerow([*PARAMETER_NAMES, *ERROR_COLUMNS, "log_likelihood", "cost", *extra])
+    added = [[str(int(v)) if column.dtype.kind in "iub" else repr(float(v)) for v in column]
+             for column in extra.values()]  # an integer flag (avoidable_A) reads 0 or 1
+    for k, (row, blob) in enumerate(zip(posterior.draws, posterior.draw_blobs, strict=True)):
+        writer.writerow([repr(float(v)) for v in (*row, *blob)] + [c[k] for c in added])
     return buffer.getvalue().encode()
 
 
@@ -359,7 +381,9 @@ def write_outputs(out: Path, scenario: Scenario, posterior, record: dict) -> Non
     from crashrecon.tools.render.posterior_plots import corner_figure, rest_cloud_figure
 
     partial = " (partial)" if posterior.partial else ""
-    write_atomic(out / "draws.csv", draws_csv(posterior))
+    from crashrecon.identify.posterior.pre_impact import pre_impact_columns
+
+    write_atomic(out / "draws.csv", draws_csv(posterior, pre_impact_columns(scenario, posterior)))
     if posterior.draws.shape[0] >= 2 * posterior.space.dimension:
         fig = corner_figure(posterior.draws, posterior.space.free_names,
                             title=f"{scenario.name}: posterior{partial}")  # fmt: skip

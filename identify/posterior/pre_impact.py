@@ -1,0 +1,255 @@
+"""Before the impact, per posterior draw: speed at braking onset and the test at the limit.
+
+docs/pre_impact.md.  For each kept draw of the posterior, the pre-impact quantities of a
+vehicle (braking distance d, drag factor mu, reaction time t_r: the scenario's
+``pre_impact:`` section, ``sim.scenario_pre_impact``) are drawn from their priors: nothing in
+the rest poses informs them, so their posterior is their prior, paired with the draw's speed
+at impact V.  Then (Fricke & Baker, Traffic Accident Reconstruction; Davis 2003):
+
+* speed at braking onset ``V0 = sqrt(V^2 + 2 mu g d)``;
+* perception distance ``D = V0 t_r + d``: how far before O the driver perceived;
+* stopping distance at the limit ``S = v_L t_r + v_L^2 / (2 mu g)``, from the same point
+  with the same t_r and mu;
+* ``avoidable`` when ``S < D``: at the limit the car would have stopped before O.
+
+The draws come from their own generator, seeded from the posterior's seed and the vehicle
+alone, so they depend on neither the sampler's workers nor on anything else in the run.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from crashrecon.sim.conditions import PARAMETER_NAMES
+from crashrecon.sim.scenario import SIDES, Scenario
+from crashrecon.sim.scenario_pre_impact import KMH, QuantitySpec, VehiclePreImpact
+from scipy.special import ndtr, ndtri
+
+G = 9.81  # [m/s2] as everywhere in the model (docs/model.md)
+INTERVALS = (0.50, 0.90, 0.95)
+# the pre-impact draws' own stream: "pre_" in ASCII, apart from every other stream of a run
+PRE_IMPACT_STREAM = 0x7072655F
+MEDIAN_MC_FACTOR = 1.25  # [-] MC error of a median ~ 1.25 sd / sqrt(ESS) (docs/posterior.md)
+
+
+def speed_at_braking_onset(speed_at_impact, drag_factor, braking_distance, g: float = G):
+    """[m/s] V0 = sqrt(V^2 + 2 mu g d): constant deceleration mu g over d (Fricke & Baker)."""
+    return np.sqrt(np.square(speed_at_impact) + 2.0 * drag_factor * g * braking_distance)
+
+
+def perception_distance(speed_at_onset, reaction_time, braking_distance):
+    """[m] D = V0 t_r + d: the distance before O at which the driver perceived the danger."""
+    return speed_at_onset * reaction_time + braking_distance
+
+
+def stopping_distance(speed, reaction_time, drag_factor, g: float = G):
+    """[m] S = v t_r + v^2 / (2 mu g): reaction at constant speed, then braking to a stop."""
+    return speed * reaction_time + np.square(speed) / (2.0 * drag_factor * g)
+
+
+@dataclass(frozen=True)
+class VehicleApproach:
+    """One vehicle's pre-impact draws, one per kept posterior draw (SI units)."""
+
+    side: str
+    spec: VehiclePreImpact
+    braking_distance: np.ndarray  # [m] d
+    drag_factor: np.ndarray  # [-] mu
+    reaction_time: np.ndarray  # [s] t_r
+    speed_at_impact: np.ndarray  # [m/s] V, the posterior draw's V_A or V_B
+    speed_at_onset: np.ndarray  # [m/s] V0
+    perception_distance: np.ndarray  # [m] D
+    stopping_distance_at_limit: np.ndarray  # [m] S
+
+    @property
+    def avoidable(self) -> np.ndarray:
+        return self.stopping_distance_at_limit < self.perception_distance
+
+    @property
+    def speeding(self) -> np.ndarray:
+        return self.speed_at_onset > self.spec.speed_limit
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """draws.csv's columns of this vehicle, in their fixed order and names."""
+        s = self.side
+        return {f"braking_distance_{s}_m": self.braking_distance,
+                f"drag_factor_{s}": self.drag_factor,
+                f"reaction_time_{s}_s": self.reaction_time,
+                f"V0_{s}": self.speed_at_onset,
+                f"perception_distance_{s}_m": self.perception_distance,
+                f"avoidable_{s}": self.avoidable.astype(int)}
+
+
+def column_names(scenario: Scenario) -> list[str]:
+    """The draws.csv columns (and --exceed names) the scenario's pre_impact section gives."""
+    return [name for side in SIDES if side in scenario.pre_impact
+            for name in (f"braking_distance_{side}_m", f"drag_factor_{side}",
+                         f"reaction_time_{side}_s", f"V0_{side}",
+                         f"perception_distance_{side}_m", f"avoidable_{side}")]
+
+
+def approach_draws(scenario: Scenario, draws: np.ndarray,
+                   seed: int) -> dict[str, VehicleApproach]:
+    """Each pre_impact vehicle's draws for the kept posterior ``draws`` (N, 13)."""
+    result = {}
+    for k, side in enumerate(SIDES):
+        spec = scenario.pre_impact.get(side)
+        if spec is None:
+            continue
+        rng = np.random.default_rng([seed, PRE_IMPACT_STREAM, k])
+        n = draws.shape[0]
+        d, mu, t_r = (sample_quantity(q, rng.random(n)) for q in spec.quantities())
+        v = draws[:, PARAMETER_NAMES.index(f"V_{side}")].astype(float)
+        v0 = speed_at_braking_onset(v, mu, d)
+        result[side] = VehicleApproach(
+            side=side, spec=spec, braking_distance=d, drag_factor=mu, reaction_time=t_r,
+            speed_at_impact=v, speed_at_onset=v0,
+            perception_distance=perception_distance(v0, t_r, d),
+            stopping_distance_at_limit=stopping_distance(spec.speed_limit, t_r, mu))
+    return result
+
+
+def sample_quantity(spec: QuantitySpec, u: np.ndarray) -> np.ndarray:
+    """The quantity at the probabilities ``u`` in (0, 1): its prior's inverse CDF.
+
+    Normal and lognormal are truncated to the quantity's physical range (a negative
+    distance or a drag factor above 1.5 is not a possible value, however unlikely).
+    """
+    if spec.kind == "fixed":
+        return np.full(u.shape, spec.a)
+    if spec.kind == "uniform":
+        return spec.a + u * (spec.b - spec.a)
+    domain = spec.domain
+    if spec.kind == "normal":
+        centre, sd, low, high = spec.a, spec.b, domain.low, domain.high
+        return _truncated_normal(centre, sd, low, high, u)
+    low = math.log(domain.low) if domain.low > 0 else -math.inf
+    return np.exp(_truncated_normal(math.log(spec.a), spec.b, low, math.log(domain.high), u))
+
+
+def _truncated_normal(mean: float, sd: float, low: float, high: float,
+                      u: np.ndarray) -> np.ndarray:
+    lo, hi = ndtr((low - mean) / sd), ndtr((high - mean) / sd)
+    x = mean + sd * ndtri(lo + u * (hi - lo))
+    return np.clip(x, low, high)  # round-off at a cut must not leave the range
+
+
+# ---- posterior.json's pre_impact ------------------------------------------------------------
+
+
+def effective_draws(posterior, side: str) -> float:
+    """How many independent draws the vehicle's answers are worth.
+
+    Its answers mix the posterior's V with fresh, independent pre-impact draws, so their
+    effective size lies between the bulk ESS of V and the number of kept draws: the smaller
+    is the honest one.  A fixed V, or a posterior without diagnostics, gives the kept draws.
+    """
+    n = float(posterior.draws.shape[0])
+    conv = posterior.convergence
+    ess = conv.ess.get(f"V_{side}") if conv is not None else None
+    return n if ess is None or not math.isfinite(ess) else max(1.0, min(n, float(ess)))
+
+
+def probability_error(p: float, n: float) -> float:
+    """Monte Carlo error of a share p of n effective draws, with p moved to (k+1)/(n+2)
+    so that a share of 0 or 1 does not claim an error of 0 (Laplace's rule)."""
+    q = (p * n + 1.0) / (n + 2.0)
+    return math.sqrt(q * (1.0 - q) / n)
+
+
+def summarise_approach(approach: VehicleApproach, n_eff: float) -> dict[str, Any]:
+    """posterior.json's ``pre_impact.A`` (or ``.B``): V0, D, the three probabilities."""
+    speeding, avoidable = approach.speeding, approach.avoidable
+    p_speeding = float(np.mean(speeding))
+    p_avoidable = float(np.mean(avoidable))
+    n_speeding = n_eff * p_speeding
+    # avoidable implies speeding (docs/pre_impact.md), so P(avoidable | speeding) is a ratio
+    p_necessity = (float(np.mean(avoidable[speeding])) if np.any(speeding) else None)
+    spec = approach.spec
+    return {
+        "speed_at_braking_onset_mps": _quantiles(approach.speed_at_onset, n_eff),
+        "perception_distance_m": _quantiles(approach.perception_distance, n_eff),
+        "stopping_distance_at_limit_m": _quantiles(approach.stopping_distance_at_limit, n_eff),
+        "speed_at_impact_mps": _quantiles(approach.speed_at_impact, n_eff),
+        "speed_limit_mps": spec.speed_limit,
+        "speed_limit_kmh": spec.speed_limit / KMH,
+        "p_speeding": p_speeding,
+        "p_avoidable_at_limit": p_avoidable,
+        "p_necessity": p_necessity,
+        "mc_error": {
+            "p_speeding": probability_error(p_speeding, n_eff),
+            "p_avoidable_at_limit": probability_error(p_avoidable, n_eff),
+            "p_necessity": (None if p_necessity is None
+                            else probability_error(p_necessity, n_speeding)),
+        },
+        "effective_draws": n_eff,
+        "draws": int(approach.speed_at_onset.size),
+        "priors": {q.name: q.to_dict() for q in spec.quantities()},
+        "assumptions": assumptions(spec),
+    }
+
+
+def _quantiles(x: np.ndarray, n_eff: float) -> dict[str, Any]:
+    entry: dict[str, Any] = {"median": float(np.median(x))}
+    for level in INTERVALS:
+        low, high = np.quantile(x, [(1 - level) / 2, (1 + level) / 2])
+        entry[f"interval_{round(level * 100)}"] = [float(low), float(high)]
+    sd = float(np.std(x, ddof=1)) if x.size > 1 else 0.0
+    entry["mc_se_median"] = MEDIAN_MC_FACTOR * sd / math.sqrt(n_eff)
+    return entry
+
+
+def assumptions(spec: VehiclePreImpact) -> list[str]:
+    """The model and its priors in words, for the record and the report."""
+    d, mu, t_r = spec.quantities()
+    limit = spec.speed_limit
+    lines = [
+        f"braking distance d before O: {d.in_words()}",
+        f"drag factor mu (deceleration over g) on d: {mu.in_words()}",
+        f"perception-reaction time t_r: {t_r.in_words()}",
+        f"speed limit v_L: {limit / KMH:g} km/h ({limit:.2f} m/s)",
+        "d, mu and t_r are drawn from these priors, independently of each other and of the "
+        "posterior draw: the rest poses say nothing about them",
+        "the car kept its speed V0 for t_r, then braked at a constant mu g over d down to its "
+        "speed at impact V (the posterior's); V0 = sqrt(V^2 + 2 mu g d)",
+        "at the limit: from the same perception point, with the same t_r and mu; avoidable "
+        "when the stopping distance v_L t_r + v_L^2 / (2 mu g) is shorter than the perception "
+        "distance V0 t_r + d (the car stops before O; where the other vehicle would then have "
+        "been is not modelled)",
+    ]
+    if spec.notes:
+        lines.append(f"scenario notes: {spec.notes}")
+    return lines
+
+
+def pre_impact_record(scenario: Scenario, posterior) -> dict[str, Any] | None:
+    """posterior.json's ``pre_impact``; None when the scenario has no pre_impact section."""
+    if not scenario.pre_impact or posterior.draws.shape[0] == 0:
+        return None
+    approaches = approach_draws(scenario, posterior.draws, posterior.options.seed)
+    return {side: summarise_approach(a, effective_draws(posterior, side))
+            for side, a in approaches.items()}
+
+
+def pre_impact_columns(scenario: Scenario, posterior) -> dict[str, np.ndarray]:
+    """draws.csv's extra columns (none without a pre_impact section)."""
+    if not scenario.pre_impact:
+        return {}
+    columns: dict[str, np.ndarray] = {}
+    for approach in approach_draws(scenario, posterior.draws, posterior.options.seed).values():
+        columns.update(approach.columns())
+    return columns
+
+
+def pre_impact_exceedance(scenario: Scenario, posterior,
+                          questions: Mapping[str, float]) -> dict[str, float]:
+    """P(name > value) for the questions about pre-impact columns (e.g. ``V0_A``)."""
+    if not questions:
+        return {}
+    columns = pre_impact_columns(scenario, posterior)
+    return {f"{name}>{value:g}": float(np.mean(columns[name] > value))
+            for name, value in questions.items()}
