@@ -25,7 +25,7 @@ SCHEMA_FOLDER = Path(__file__).resolve().parent.parent / "docs" / "schema"
 # outputs by file name: a file of this name under a test's folder must name its schema
 OUTPUT_NAMES = {"result.json": "result", "replay.json": "replay",
                 "sensitivity.json": "sensitivity", "posterior.json": "posterior",
-                "calibration.json": "calibration"}
+                "calibration.json": "calibration", "compare.json": "compare"}
 
 
 @cache

@@ -53,7 +53,7 @@ TWIN = ROOT / "tests" / "data" / "twin.yaml"
 # (a whole posterior, a calibration, a re-simulated report): not fuzzed here until their
 # work-size options get small examples (ARGV_EXAMPLES); their bad-option and bad-file
 # messages are tested in their own test files.
-NOT_FUZZED = {"posterior", "calibrate", "report", "animate"}
+NOT_FUZZED = {"posterior", "calibrate", "report", "animate", "compare"}
 
 
 def sub_parsers() -> dict[str, argparse.ArgumentParser]:

@@ -15,7 +15,7 @@ from crashrecon.tools.output import UsageError, set_command_line
 
 # each module defines NAME, HELP, add_arguments(parser) and run(args) -> int
 COMMANDS = ("replay", "identify", "posterior", "calibrate", "momentum", "massprops", "sensitivity",
-            "check", "report", "animate", "verify")
+            "check", "report", "animate", "verify", "compare")
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:

@@ -67,7 +67,8 @@ def set_command_line(argv: list[str]) -> None:
 # described by docs/schema/<kind>.schema.json.  Raise a version when a change would make an
 # older reader misread a file (a key renamed, removed or given another meaning); new keys
 # alone keep it.
-SCHEMA_VERSIONS = {"result": 1, "replay": 1, "sensitivity": 1, "posterior": 1, "calibration": 1}
+SCHEMA_VERSIONS = {"result": 1, "replay": 1, "sensitivity": 1, "posterior": 1, "calibration": 1,
+                   "compare": 1}
 
 
 def schema_tag(kind: str) -> dict:
