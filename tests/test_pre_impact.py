@@ -198,6 +198,13 @@ def test_avoidability_by_hand_is_0_or_1(twin_document, write_variant, tmp_path, 
                            "perception_distance_A_m", "avoidable_A"]
     assert {row[-1] for row in rows} == {str(avoidable)}
     assert any("speed limit v_L: 50 km/h" in line for line in a["assumptions"])
+    page = tmp_path / "report.html"
+    assert main(["report", str(out), "--out", str(page)]) == 0
+    html = page.read_text()
+    assert '<section id="before-the-impact"><h2>Before the impact</h2>' in html
+    assert "When A began to brake it was doing about <b>60 km/h</b>" in html  # 16.77 m/s
+    assert f"would have stopped before the point of impact is <b>{avoidable}.0" in html
+    assert "Distance of A before the point of impact O" in html  # the diagram's caption
 
 
 def test_pre_impact_changes_nothing_else_and_repeats_bit_for_bit(twin_document, write_variant,
@@ -232,3 +239,18 @@ def test_exceed_refuses_a_pre_impact_name_the_scenario_lacks(twin_document, writ
                  str(tmp_path / "x"), "--exceed", "V0_B=13.89"])
     assert code == 2
     assert "unknown parameter 'V0_B'" in capsys.readouterr().err
+
+
+def test_distance_to_o_by_hand():
+    from crashrecon.identify.posterior.pre_impact import distance_to_o
+
+    # D = 26.773 m, V0 = 16.773 m/s, t_r = 1 s, mu = 0.7: after 1 s the car is 10 m before
+    # O; it brakes for (16.773 - 12) / 6.867 = 0.695 s to reach O at 12 m/s and stays there
+    t = np.array([0.0, 1.0, 1.0 + (16.7732 - 12.0) / 6.867, 5.0])
+    x = distance_to_o(t, np.array([26.7732]), np.array([16.7732]), np.array([1.0]),
+                      np.array([0.7]), np.array([12.0]))
+    assert x[0] == pytest.approx([26.7732, 10.0, 0.0, 0.0], abs=1e-3)
+    # at the limit: 13.889 m in the reaction second, then 14.045 m to rest: D - S = -1.161 m
+    at_limit = distance_to_o(np.array([5.0]), np.array([26.7732]), LIMIT, np.array([1.0]),
+                             np.array([0.7]), 0.0)
+    assert at_limit[0, 0] == pytest.approx(26.7732 - 27.9344, abs=1e-3)

@@ -253,3 +253,27 @@ def pre_impact_exceedance(scenario: Scenario, posterior,
     columns = pre_impact_columns(scenario, posterior)
     return {f"{name}>{value:g}": float(np.mean(columns[name] > value))
             for name, value in questions.items()}
+
+
+# ---- the approach in time (the report's time-distance diagram) ------------------------------
+
+
+def distance_to_o(t: np.ndarray, perception: np.ndarray, speed: np.ndarray | float,
+                  reaction_time: np.ndarray, drag_factor: np.ndarray,
+                  end_speed: np.ndarray | float, g: float = G) -> np.ndarray:
+    """[m] distance before O at the times ``t`` [s] after perception, per draw (rows).
+
+    The car is ``perception`` before O at t = 0, keeps ``speed`` for the reaction time, then
+    brakes at mu g down to ``end_speed`` and holds its place from then on: the reconstructed
+    approach ends at O with the speed at impact (``end_speed`` V), the approach at the limit
+    ends at rest (``end_speed`` 0), D - S before O (behind O, negative, when S > D).
+    Every argument but ``t`` is one value per draw; the result is (draws, times).
+    """
+    t = np.asarray(t, dtype=float)[None, :]
+    v = np.broadcast_to(np.asarray(speed, dtype=float), np.shape(perception))[:, None]
+    v_end = np.broadcast_to(np.asarray(end_speed, dtype=float), np.shape(perception))[:, None]
+    t_r = np.asarray(reaction_time, dtype=float)[:, None]
+    a = np.asarray(drag_factor, dtype=float)[:, None] * g
+    braking = np.clip(t - t_r, 0.0, (v - v_end) / a)  # [s] time spent braking so far
+    travelled = v * np.minimum(t, t_r) + v * braking - 0.5 * a * braking**2
+    return np.asarray(perception, dtype=float)[:, None] - travelled

@@ -39,6 +39,7 @@ from crashrecon.tools.render.motion import (
     simulate_motion,
 )
 from crashrecon.tools.render.player import PLAYER_SCRIPT, player_html
+from crashrecon.tools.render.pre_impact_report import before_the_impact
 from crashrecon.tools.render.quantities import (
     INTEGRATORS,
     KMH,
@@ -1173,6 +1174,9 @@ def report_html(records: list[Record], *, report_command: str, out: Path | None 
     kinds = ", ".join(sorted({r.kind for r in records}, key=ORDER.index))
     warnings, by_record = gather_warnings(records)
     sections = [answer_section(records, by_record), warnings_section(warnings, records)]
+    before = before_the_impact(records, figure=figure, png_of=png_of)
+    if before:
+        sections.insert(1, section("before-the-impact", "Before the impact", before))
     if motion is not None:
         sections.append(section("animation", "The crash, animated", player_html(motion)))
     else:
