@@ -42,8 +42,8 @@ from schemas import assert_valid_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 SEED_FILES = [p for p in sorted((ROOT / "scenarios").glob("jari*.yaml"))] + [
-    ROOT / "tests" / "data" / "twin.yaml"
-]
+    ROOT / "tests" / "data" / "twin.yaml", ROOT / "scenarios" / "worked" / "jari1_braking.yaml"
+]  # the last one holds a pre_impact section
 SEED_TEXTS = {p.name: p.read_text(encoding="utf-8") for p in SEED_FILES}
 SEED_DOCUMENTS = {name: yaml.safe_load(text) for name, text in SEED_TEXTS.items()}
 
