@@ -113,6 +113,9 @@ def pre_impact_doc(posterior: dict, out: Path) -> str:
                     f"{p_text(e, 'p_speeding')} | {p_text(e, 'p_avoidable_at_limit')} | "
                     f"{p_text(e, 'p_necessity')} |")
     d = posterior["diagnostics"]
+    convergence = (f"The posterior: {'converged' if d['converged'] else 'NOT converged'} "
+                   f"(R-hat max {d['r_hat_max']:.3f}, ESS min {d['ess_min']:.0f}, {d['runs']} "
+                   f"runs, {d['evaluations']} simulated crashes)")
     exceed = posterior["exceedance"]
     text = f"""# Before the impact: speed at braking onset, and would it have happened at the limit?
 
@@ -223,17 +226,15 @@ before O, every value a prior with its reason beside it in the file:
 
     crashrecon {' '.join(posterior_command(out, 1))}
 
-The posterior: {'converged' if d['converged'] else 'NOT converged'} (R-hat max
-{d['r_hat_max']:.3f}, ESS min {d['ess_min']:.0f}, {d['runs']} runs, {d['evaluations']}
-simulated crashes). Speeds in km/h, the median with the 90 % interval (V0: 50 %; 90 %;
-95 %); distances in m; probabilities with their Monte Carlo error:
+{convergence}. Speeds in km/h, the median with the 90 % interval (V0: 50 %; 90 %; 95 %);
+distances in m; probabilities with their Monte Carlo error:
 
 {TABLE_HEAD}
 {chr(10).join(rows)}
 
-`--exceed`: P(V0_A > 13.89 m/s) = {exceed['V0_A>13.89']:.3f}, P(V_A > 13.89 m/s) =
-{exceed['V_A>13.89']:.3f}: at the impact A was more likely under the limit than over it,
-but at the start of its 8 m of braking it was almost surely over it.
+`--exceed`: P(V0_A > 13.89 m/s) = {exceed['V0_A>13.89']:.3f} at braking onset, against
+P(V_A > 13.89 m/s) = {exceed['V_A>13.89']:.3f} at the impact: the speed at the impact
+alone would understate the question of the limit.
 
 ![A's approach](pre_impact_jari1_A.png)
 
