@@ -114,10 +114,10 @@ def posterior(scenario: Scenario | str | Path, *, sampler: str = "nested", seed:
     """The answer as a distribution: posterior.json's record (``crashrecon posterior``).
 
     ``sampler`` is ``"nested"`` (the default) or ``"emcee"``; ``exceed`` asks for
-    P(name > value), e.g. ``{"V_A": 13.89}``.  ``budget`` takes the command's budget
-    options by their Python names, each with the command's default: ``draws``,
-    ``target_ess``, and ``live_points``, ``walks``, ``max_runs`` (nested) or ``walkers``,
-    ``max_steps``, ``start_points`` (emcee).
+    P(name > value), e.g. ``{"V_A": 13.89}`` (or a pre_impact column, ``{"V0_A": 13.89}``).
+    ``budget`` takes the command's budget options by their Python names, each with the
+    command's default: ``draws``, ``target_ess``, and ``live_points``, ``walks``,
+    ``max_runs`` (nested) or ``walkers``, ``max_steps``, ``start_points`` (emcee).
     """
     from crashrecon.identify.posterior.likelihood import PosteriorError
     from crashrecon.identify.posterior.run import sample_posterior

@@ -2,6 +2,7 @@
 
     python -m tools.studies.pre_impact_validation run locked [--twins 100] [--max-runs 4]
     python -m tools.studies.pre_impact_validation run rolling [--twins 100] [--max-runs 4]
+        [--live-points 64]
     python -m tools.studies.pre_impact_validation report [--doc docs/pre_impact_validation.md]
 
 Twins of ``scenarios/worked/jari1_braking.yaml`` (JARI 1 with both cars' front wheels locked
@@ -19,6 +20,10 @@ a true braking distance, drag factor and reaction time per vehicle from the pre_
   of V) hold the truth; its log Z.
 * ``rolling``: the same twin's data under the other reading
   (``scenarios/worked/jari1_b_rolling.yaml``: B's front wheels rolling), its log Z only.
+  A rolling B runs out far, so its crashes cost several times a locked one's: twin 0 took
+  about 8 min of one core at 4 runs of 64; ``--max-runs 2 --live-points 32`` (a quarter)
+  gives a log Z with an error of about 0.4, small beside the log B of several units that
+  separates the readings on JARI 1 (docs/compare.md), and each row records its budget.
 
 Both append one JSON line per twin to their pack (``data/pre_impact_twins_<part>.jsonl.gz``),
 rewritten whole after each twin, so a run stopped at any time keeps what it finished and
@@ -104,8 +109,9 @@ def covered(x: np.ndarray, value: float) -> dict[str, bool]:
     return out
 
 
-def twin_options(i: int, seed: int, max_runs: int) -> NestedOptions:
-    return NestedOptions(seed=derived_seed(seed, i), workers=1, max_runs=max_runs)
+def twin_options(i: int, seed: int, max_runs: int, live_points: int = 64) -> NestedOptions:
+    return NestedOptions(seed=derived_seed(seed, i), workers=1, max_runs=max_runs,
+                         runs=min(4, max_runs), live_points=live_points)
 
 
 def locked_twin(scenario, i: int, seed: int, max_runs: int) -> dict:
@@ -140,11 +146,12 @@ def locked_twin(scenario, i: int, seed: int, max_runs: int) -> dict:
             "evaluations": posterior.evaluations, "seconds": time.perf_counter() - started}
 
 
-def rolling_twin(scenario, rolling, i: int, seed: int, max_runs: int) -> dict:
+def rolling_twin(scenario, rolling, i: int, seed: int, max_runs: int,
+                 live_points: int) -> dict:
     started = time.perf_counter()
     twin = make_twin(scenario, i, seed)  # the data: made with the wheels locked
     data = dataclasses.replace(rolling, measured_rest=twin.scenario.measured_rest)
-    options = twin_options(i, seed, max_runs)
+    options = twin_options(i, seed, max_runs, live_points)
     posterior = sample_posterior(data, options, bounds=rolling.bounds)
     record = posterior.sampler_record or {}
     conv = posterior.convergence
@@ -154,14 +161,15 @@ def rolling_twin(scenario, rolling, i: int, seed: int, max_runs: int) -> dict:
             "evaluations": posterior.evaluations, "seconds": time.perf_counter() - started}
 
 
-def run(part: str, twins: int, seed: int, max_runs: int) -> None:
+def run(part: str, twins: int, seed: int, max_runs: int, live_points: int) -> None:
     scenario = load_scenario(LOCKED)
     rolling = load_scenario(ROLLING)
     rows = read_pack(part)
     for i in range(len(rows), twins):
         row = (locked_twin(scenario, i, seed, max_runs) if part == "locked"
-               else rolling_twin(scenario, rolling, i, seed, max_runs))
+               else rolling_twin(scenario, rolling, i, seed, max_runs, live_points))
         row["seed"], row["max_runs"] = seed, max_runs
+        row["live_points"] = 64 if part == "locked" else live_points
         rows.append(row)
         write_pack(part, rows)
         print(f"{part} twin {i}: {row['seconds']:.0f} s, log Z {row['log_evidence']:.2f}",
@@ -192,9 +200,9 @@ def report(doc: Path) -> None:
 
 
 def budget(rows: list[dict]) -> str:
-    runs = sorted({r["max_runs"] for r in rows})
-    shown = " or ".join(str(r) for r in runs) if runs else "4"
-    return f"64 live points per run, walks of 100 steps and at most {shown} runs"
+    kinds = sorted({(r.get("live_points", 64), r["max_runs"]) for r in rows})
+    shown = " or ".join(f"{runs} runs of {live}" for live, runs in kinds) if kinds else "4 of 64"
+    return f"walks of 100 steps and {shown} live points"
 
 
 def coverage_section(locked: list[dict]) -> list[str]:
@@ -265,11 +273,12 @@ def main() -> None:
     go.add_argument("--twins", type=int, default=100)
     go.add_argument("--seed", type=int, default=0)
     go.add_argument("--max-runs", type=int, default=4)
+    go.add_argument("--live-points", type=int, default=64, help="rolling only")
     rep = sub.add_parser("report")
     rep.add_argument("--doc", type=Path, default=Path("docs/pre_impact_validation.md"))
     args = parser.parse_args()
     if args.action == "run":
-        run(args.part, args.twins, args.seed, args.max_runs)
+        run(args.part, args.twins, args.seed, args.max_runs, args.live_points)
     else:
         report(args.doc)
 
