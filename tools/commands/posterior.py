@@ -296,11 +296,10 @@ def posterior_record(scenario: Scenario, posterior, bounds: dict, bounds_source:
 
         summary["diagnostics"]["mc_error_exceedance"] = exceedance_errors(posterior, asked)
     if len(asked) < len(questions):  # V0_A and the other pre_impact columns, in the order asked
-        before = pre_impact_exceedance(scenario, posterior, {
-            name: value for name, value in questions.items() if name not in asked})
-        summary["exceedance"] = {f"{name}>{value:g}": summary["exceedance"].get(
-            f"{name}>{value:g}", before.get(f"{name}>{value:g}"))
-            for name, value in questions.items()}
+        answers = {**summary["exceedance"], **pre_impact_exceedance(scenario, posterior, {
+            name: value for name, value in questions.items() if name not in asked})}
+        summary["exceedance"] = {f"{name}>{value:g}": answers[f"{name}>{value:g}"]
+                                 for name, value in questions.items()}
     pre_impact = pre_impact_record(scenario, posterior)
     representative, findings = representative_case(scenario, posterior, bounds, summary)
     record = {
@@ -377,12 +376,11 @@ def draws_csv(posterior, extra: dict[str, np.ndarray] | None = None) -> bytes:
 
 
 def write_outputs(out: Path, scenario: Scenario, posterior, record: dict) -> None:
+    from crashrecon.identify.posterior.pre_impact import pre_impact_columns
     from crashrecon.tools.render import plots
     from crashrecon.tools.render.posterior_plots import corner_figure, rest_cloud_figure
 
     partial = " (partial)" if posterior.partial else ""
-    from crashrecon.identify.posterior.pre_impact import pre_impact_columns
-
     write_atomic(out / "draws.csv", draws_csv(posterior, pre_impact_columns(scenario, posterior)))
     if posterior.draws.shape[0] >= 2 * posterior.space.dimension:
         fig = corner_figure(posterior.draws, posterior.space.free_names,
