@@ -213,10 +213,16 @@ def coverage_section(locked: list[dict]) -> list[str]:
     converged = sum(r["converged"] for r in locked)
     minutes = sum(r["seconds"] for r in locked) / 60
     short = "**Fewer than the 100 the issue asks for**: the time the session had. "
-    lines += [f"{n} twins ({converged} converged; {minutes:.0f} min of one core). "
+    lines += [f"{n} twins ({converged} converged; {minutes:.0f} min of wall time, one "
+              "process beside other work on a shared 2-core machine). "
               f"{short if n < 100 else ''}"
               "A central interval of level p should hold the truth in about p n twins; the "
               "band is the 95 % binomial band of that count.", "",
+              "What this tests: the twins' braking distance, drag factor and reaction time "
+              "come from the same priors the answer draws from, so V0's coverage rests on V's "
+              "(the posterior of the speed at impact) and on the plumbing that pairs each "
+              "draw's V with its own pre-impact draws; it cannot show that the priors are "
+              "right for a real road. V's own coverage is beside it for that reason.", "",
               "| vehicle | quantity | 50 % | 90 % | 95 % |", "|---|---|---|---|---|"]
     for side in ("A", "B"):
         for what, key in (("V0 (braking onset)", "V0_covered"), ("V (impact)", "V_covered")):
