@@ -248,7 +248,11 @@ def coverage_section(locked: list[dict]) -> list[str]:
 def compare_section(locked: list[dict], rolling: list[dict]) -> list[str]:
     by_index = {r["index"]: r for r in locked}
     pairs = [(by_index[r["index"]], r) for r in rolling if r["index"] in by_index]
-    lines = ["## compare on twins made with the wheels locked", ""]
+    lines = ["## compare on twins made with the wheels locked", "",
+             "The rolling reading's posteriors ran at 2 runs of 32 live points (a rolling B "
+             "runs out far, and its crashes cost several times a locked one's), the locked "
+             "ones at 4 runs of 64: each log Z is an estimate with its own error, and the "
+             "error of log B combines both.", ""]
     if not pairs:
         return lines + ["No twin has both readings yet.", ""]
     log_b = np.array([a["log_evidence"] - b["log_evidence"] for a, b in pairs])
@@ -257,10 +261,12 @@ def compare_section(locked: list[dict], rolling: list[dict]) -> list[str]:
     wins = int(np.sum(log_b > 0))
     clear = int(np.sum(log_b > 1.1))  # B > 3: more than "barely worth mentioning"
     wrong = int(np.sum(log_b < -1.1))
+    sure = int(np.sum(log_b > 2 * errors))  # more than two Monte Carlo errors above 0
     n = len(pairs)
     lines += [f"{n} twins with both readings: the locked reading (the one that made the data) "
               f"has the larger evidence in **{wins} of {n}** ({100 * wins / n:.0f} %); "
-              f"log B(locked : rolling) > 1.1 (B > 3) in {clear}, < -1.1 in {wrong}. "
+              f"log B(locked : rolling) > 1.1 (B > 3) in {clear}, < -1.1 in {wrong}; more "
+              f"than two of its Monte Carlo errors above 0 in {sure}. "
               f"Median log B {np.median(log_b):.2f}, quartiles {np.quantile(log_b, 0.25):.2f} "
               f"to {np.quantile(log_b, 0.75):.2f}; median error of log B "
               f"{np.median(errors):.2f}.", "",
