@@ -114,23 +114,26 @@ def posterior(scenario: Scenario | str | Path, *, sampler: str = "nested", seed:
     """The answer as a distribution: posterior.json's record (``crashrecon posterior``).
 
     ``sampler`` is ``"nested"`` (the default), ``"emcee"`` or ``"importance"``; ``exceed``
-    asks for P(name > value), e.g. ``{"V_A": 13.89}``.  ``budget`` takes the command's
-    budget options by their Python names, each with the command's default: ``draws``,
-    ``target_ess``, and ``live_points``, ``walks``, ``max_runs`` (nested), ``walkers``,
-    ``max_steps``, ``start_points`` (emcee) or ``repeats``, ``max_rounds``, ``handover``
-    (importance).
+    asks for P(name > value), e.g. ``{"V_A": 13.89}`` (or a pre_impact column,
+    ``{"V0_A": 13.89}``).  ``budget`` takes the command's budget options by their Python
+    names, each with the command's default: ``draws``, ``target_ess``, and ``live_points``,
+    ``walks``, ``max_runs`` (nested), ``walkers``, ``max_steps``, ``start_points`` (emcee) or
+    ``repeats``, ``max_rounds``, ``handover`` (importance).
     """
     from crashrecon.identify.posterior.likelihood import PosteriorError
     from crashrecon.identify.posterior.run import sample_posterior
-    from crashrecon.sim.conditions import PARAMETER_NAMES
     from crashrecon.tools.commands.identify import choose_bounds
-    from crashrecon.tools.commands.posterior import options_record, posterior_record
+    from crashrecon.tools.commands.posterior import (
+        exceedance_names,
+        options_record,
+        posterior_record,
+    )
 
     scenario = _scenario(scenario)
     _at_least("seed", seed, 0)
     _at_least("workers", workers, 1)
     questions = {str(k): float(v) for k, v in (exceed or {}).items()}
-    unknown = sorted(set(questions) - set(PARAMETER_NAMES))
+    unknown = sorted(set(questions) - set(exceedance_names(scenario)))
     if unknown:
         raise UsageError(f"exceed: unknown parameter {unknown[0]!r}")
     options = _sampler_options(sampler, seed, workers, budget)

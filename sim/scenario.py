@@ -36,6 +36,7 @@ import yaml
 from crashrecon.sim.conditions import PARAMETER_NAMES
 from crashrecon.sim.evidence import Evidence, read_evidence
 from crashrecon.sim.massprops import CRUSHED_ENDS, crashed_mass_properties
+from crashrecon.sim.scenario_pre_impact import VehiclePreImpact, read_pre_impact
 from crashrecon.sim.scenario_priors import PriorSpec, Uncertainty, read_priors, read_uncertainty
 from crashrecon.sim.scenario_reader import Problem, Reader, ScenarioError
 from crashrecon.sim.settings import RunoutSettings
@@ -119,6 +120,8 @@ class Scenario:
         text = json.dumps(self.document, sort_keys=True, separators=(",", ":"),
                           ensure_ascii=False, default=str)  # fmt: skip
         return hashlib.sha256(text.encode("utf-8", "surrogatepass")).hexdigest()
+    # before the impact (sim.scenario_pre_impact); a vehicle without a section is absent
+    pre_impact: dict[str, VehiclePreImpact] = field(default_factory=dict)
 
     def has_crush_data(self) -> bool:
         return all(self.crush[s] is not None for s in SIDES)
@@ -244,7 +247,7 @@ def _duplicate_keys(r: Reader, root: yaml.Node) -> None:
 
 _ROOT_KEYS = {"name", "description", "source", "vehicles", "impact", "rest", "admissible",
               "parameters", "reference", "settings", "identification", "priors",
-              "uncertainty", "notes", "evidence"}
+              "uncertainty", "notes", "evidence", "pre_impact"}
 BOUNDS_MODES = ("scenario", "auto")
 
 
@@ -289,6 +292,8 @@ def _build(r: Reader, root: dict, sha256: str) -> Scenario | None:
     uncertainty = read_uncertainty(r, r.section(root, "uncertainty", "uncertainty",
                                                 optional=True), adm_pos, adm_yaw)
     evidence = read_evidence(r, r.section(root, "evidence", "evidence", optional=True))
+    pre_impact = read_pre_impact(r, r.section(root, "pre_impact", "pre_impact", optional=True),
+                                 SIDES)
     ident = r.section(root, "identification", "identification", optional=True)
     r.known_keys(ident, "identification", {"bounds", "notes"})
     bounds_mode = r.text(ident, "bounds", "identification.bounds", default="scenario")
@@ -326,6 +331,7 @@ def _build(r: Reader, root: dict, sha256: str) -> Scenario | None:
         priors=priors,
         uncertainty=uncertainty,
         evidence=evidence,
+        pre_impact=pre_impact,
     )
 
 

@@ -28,7 +28,8 @@ def summary(scenario: Scenario) -> str:
     warnings = len(scenario.warnings)
     return (f"{scenario.path}: ok ({scenario.name!r}: {free} free and {fixed} fixed parameters"
             f"{', crush data' if scenario.has_crush_data() else ''}"
-            f"{evidence_note(scenario)}; {warnings} warning"
+            f"{evidence_note(scenario)}"
+            f"{''.join(f', pre_impact {s}' for s in scenario.pre_impact)}; {warnings} warning"
             f"{'' if warnings == 1 else 's'}; sha256 {scenario.sha256[:12]})")
 
 

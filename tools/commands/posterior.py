@@ -164,7 +164,8 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     for warning in scenario.warnings:
         print(f"warning: {warning}", file=sys.stderr)
-    questions = parameter_assignments(args.exceed, "--exceed", ", e.g. V_A=13.89")
+    questions = parameter_assignments(args.exceed, "--exceed", ", e.g. V_A=13.89",
+                                      names=exceedance_names(scenario))
     bounds, bounds_source = choose_bounds(scenario, args.bounds or "scenario")
     seed_rows = seed_rows_from(args.from_result, scenario) if args.from_result else None
     out = Path(args.out) if args.out else Path("out") / Path(args.scenario).stem
@@ -172,6 +173,13 @@ def run(args: argparse.Namespace) -> int:
     with claim_output_folder(out, NAME), stop_on_signals() as stop:
         return sample_and_write(args, scenario, options, bounds, bounds_source, seed_rows,
                                 questions, manifest, out, stop)
+
+
+def exceedance_names(scenario: Scenario) -> tuple[str, ...]:
+    """What --exceed may ask about: the parameters and the pre_impact columns (V0_A, ...)."""
+    from crashrecon.identify.posterior.pre_impact import column_names
+
+    return (*PARAMETER_NAMES, *column_names(scenario))
 
 
 def sampler_options(args, scenario: Scenario, bounds: dict, seed_rows
@@ -278,9 +286,17 @@ def posterior_record(scenario: Scenario, posterior, bounds: dict, bounds_source:
     ``options`` is the sampler's options record (``options_record``); the command and
     ``crashrecon.posterior`` both build the record here.
     """
+    from crashrecon.identify.posterior.pre_impact import pre_impact_exceedance, pre_impact_record
     from crashrecon.identify.posterior.summary import impact_summary, summarise
 
-    summary = summarise(posterior, questions)
+    asked = {name: value for name, value in questions.items() if name in PARAMETER_NAMES}
+    summary = summarise(posterior, asked)
+    if len(asked) < len(questions):  # V0_A and the other pre_impact columns, in the order asked
+        answers = {**summary["exceedance"], **pre_impact_exceedance(scenario, posterior, {
+            name: value for name, value in questions.items() if name not in asked})}
+        summary["exceedance"] = {f"{name}>{value:g}": answers[f"{name}>{value:g}"]
+                                 for name, value in questions.items()}
+    pre_impact = pre_impact_record(scenario, posterior)
     representative, findings = representative_case(scenario, posterior, bounds, summary)
     record = {
         "scenario_name": scenario.name,
@@ -288,6 +304,7 @@ def posterior_record(scenario: Scenario, posterior, bounds: dict, bounds_source:
         "interrupted_by": None,
         **summary,
         "impact": impact_summary(scenario, posterior) if posterior.draws.size else None,
+        **({} if pre_impact is None else {"pre_impact": pre_impact}),
         "representative": representative,
         "warnings": [f.to_dict() for f in findings],
         "priors": posterior.prior.to_dict(),
@@ -352,28 +369,35 @@ def representative_case(scenario: Scenario, posterior, bounds: dict,
     return record, findings
 
 
-def draws_csv(posterior) -> bytes:
+def draws_csv(posterior, extra: dict[str, np.ndarray] | None = None) -> bytes:
+    """Every kept draw; ``extra`` appends columns (the pre_impact ones), one value a draw."""
     from crashrecon.identify.posterior.likelihood import ERROR_COLUMNS
 
+    extra = extra or {}
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    # ev_<i>: each draw's predicted value of evidence item i (docs/outputs.md); none without
+    # ev_<i>: each draw's predicted value of evidence item i, then the pre_impact columns
+    # (docs/outputs.md); none without an evidence or pre_impact section
     predicted = posterior.evidence_predicted
-    evidence = [] if predicted is None else [f"ev_{i}" for i in range(predicted.shape[1])]
-    writer.writerow([*PARAMETER_NAMES, *ERROR_COLUMNS, "log_likelihood", "cost", *evidence])
+    columns = {} if predicted is None else {f"ev_{i}": predicted[:, i]
+                                            for i in range(predicted.shape[1])}
+    columns.update(extra)
+    writer.writerow([*PARAMETER_NAMES, *ERROR_COLUMNS, "log_likelihood", "cost", *columns])
+    added = [[str(int(v)) if column.dtype.kind in "iub" else repr(float(v)) for v in column]
+             for column in columns.values()]  # an integer flag (avoidable_A) reads 0 or 1
     for k, (row, blob) in enumerate(zip(posterior.draws, posterior.draw_blobs, strict=True)):
-        extra = () if predicted is None else predicted[k]
-        writer.writerow([repr(float(v)) for v in (*row, *blob, *extra)])
+        writer.writerow([repr(float(v)) for v in (*row, *blob)] + [c[k] for c in added])
     return buffer.getvalue().encode()
 
 
 def write_outputs(out: Path, scenario: Scenario, posterior, record: dict) -> None:
+    from crashrecon.identify.posterior.pre_impact import pre_impact_columns
     from crashrecon.tools.render import plots
     from crashrecon.tools.render.evidence_plots import draw_marks
     from crashrecon.tools.render.posterior_plots import corner_figure, rest_cloud_figure
 
     partial = " (partial)" if posterior.partial else ""
-    write_atomic(out / "draws.csv", draws_csv(posterior))
+    write_atomic(out / "draws.csv", draws_csv(posterior, pre_impact_columns(scenario, posterior)))
     if posterior.draws.shape[0] >= 2 * posterior.space.dimension:
         fig = corner_figure(posterior.draws, posterior.space.free_names,
                             title=f"{scenario.name}: posterior{partial}")  # fmt: skip
