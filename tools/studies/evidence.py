@@ -421,9 +421,9 @@ def _calibration_text(path: Path | None) -> str:
     status = (f"**Partial: {done} of the {asked} twins asked for** (the run was stopped at the "
               "session's time limit), so this is not yet the calibration the issue asks for "
               "(at least 100 twins); the bands are those of "
-              f"{done} twins. The twins are kept in `data/calibration_evidence_tbone.jsonl.gz`: "
+              f"{done} twins. The twins are kept in `data/evidence_calibration_tbone.jsonl.gz`: "
               "unpack them (`python -m tools.studies.calibration unpack "
-              "data/calibration_evidence_tbone.jsonl.gz out/calibration_evidence`) and run the "
+              "data/evidence_calibration_tbone.jsonl.gz out/calibration_evidence`) and run the "
               "command above with `--resume` to continue.") if done < max(asked, 100) else (
         f"{done} twins.")
     return (f"`{command}` ({record['options']['posterior']['sampler']}, the posterior's "
