@@ -162,18 +162,7 @@ def read_evidence(r: Reader, node: dict | None) -> Evidence | None:
 
 def _per_vehicle(r: Reader, node: dict, name: str, read) -> dict:
     key = f"evidence.{name}"
-    section = r.section(node, name, key, optional=True)
-    if section is None:
-        return {}
-    r.known_keys(section, key, (*SIDES, "notes"), "vehicle (expected A or B)")
-    records = {}
-    for side in SIDES:
-        value = r.section(section, side, f"{key}.{side}", optional=True)
-        if value is not None:
-            record = read(r, value, f"{key}.{side}")
-            if record is not None:
-                records[side] = record
-    return records
+    return r.per_vehicle(r.section(node, name, key, optional=True), key, SIDES, read)
 
 
 def _edr(r: Reader, node: dict, key: str) -> EdrRecord | None:

@@ -119,17 +119,7 @@ class VehiclePreImpact:
 def read_pre_impact(r: Reader, node: dict | None,
                     sides: tuple[str, ...]) -> dict[str, VehiclePreImpact]:
     """Each vehicle's section (vehicles without one are absent); problems recorded in ``r``."""
-    if node is None:
-        return {}
-    r.known_keys(node, "pre_impact", (*sides, "notes"), "vehicle (expected A or B)")
-    result = {}
-    for side in sides:
-        vehicle = r.section(node, side, f"pre_impact.{side}", optional=True)
-        if vehicle is not None:
-            spec = _vehicle(r, vehicle, f"pre_impact.{side}")
-            if spec is not None:
-                result[side] = spec
-    return result
+    return r.per_vehicle(node, "pre_impact", sides, _vehicle)
 
 
 def _vehicle(r: Reader, node: dict, key: str) -> VehiclePreImpact | None:

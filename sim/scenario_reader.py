@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import re
 import reprlib
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -116,6 +117,20 @@ class Reader:
                 self.fail(f"{key}.{k}" if key else str(k), node[k],
                           f"unknown {what} (expected one of "
                           f"{', '.join(sorted(map(str, known)))})")
+
+    def per_vehicle(self, section: dict | None, key: str, sides: tuple[str, ...],
+                    read: Callable[[Reader, dict, str], Any]) -> dict[str, Any]:
+        """``read(self, entry, "<key>.<side>")`` of each vehicle's entry in ``section``
+        (whose keys are the sides and ``notes``); a vehicle without an entry is absent."""
+        if section is None:
+            return {}
+        self.known_keys(section, key, (*sides, "notes"), "vehicle (expected A or B)")
+        records = {}
+        for side in sides:
+            entry = self.section(section, side, f"{key}.{side}", optional=True)
+            if entry is not None and (record := read(self, entry, f"{key}.{side}")) is not None:
+                records[side] = record
+        return records
 
     def child(self, node: dict | None, name: str, key: str, *, optional: bool = False) -> Any:
         if node is None:
