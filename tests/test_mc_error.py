@@ -128,3 +128,73 @@ def test_c4_and_the_precision_a_monte_carlo_error_allows():
     assert v_a.text(13.2467, places=v_a.places_allowed(13.2467, errors=[0.3])) == "13.2"
     assert v_a.text(13.2467, places=v_a.places_allowed(13.2467, errors=[0.004])) == "13.25"
     assert v_a.error_text(0.056) == "0.06" and v_a.error_text(0.012) == "0.012"
+
+
+
+def shifted_by_its_own_noise(rows: np.ndarray, seed: int) -> np.ndarray:
+    """A derived quantity as the pre-impact answer's: the draw's value plus a draw of its own,
+    a function of the row (as pre_impact.row_uniforms; here splitmix64 of the row's bits, the
+    faster hash a test of many repetitions needs), and two indicators of it."""
+    with np.errstate(over="ignore"):
+        z = np.ascontiguousarray(rows[:, 0]).view(np.uint64) + np.uint64(seed) * np.uint64(
+            0x9E3779B97F4A7C15)
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        z = z ^ (z >> np.uint64(31))
+    u = ((z >> np.uint64(11)).astype(float) + 0.5) * 2.0**-53
+    y = rows[:, 0] + stats.norm.ppf(u)
+    return np.column_stack([y, (y > 1.0).astype(float), (y > 0.0).astype(float)])
+
+
+@pytest.mark.parametrize("runs", [2, 4])
+def test_derived_errors_hold_for_figures_of_the_points_own_draws(runs):
+    # the figures come from kept draws (a resample with replacement of the merged sample),
+    # each with its point's own draw: their spread over repetitions against the error
+    # ``derived`` reports, for the median, the interval ends and P(y > 1 | y > 0)
+    rng = np.random.default_rng(17)
+    kept = 1000
+    figures, errors, ratios, ratio_errors = [], [], [], []
+    for rep in range(300):
+        r = equal_weight_replicates(rng, runs, 300, kept=kept)
+        picked = r.merged_rows[rng.choice(r.merged_rows.shape[0], kept, p=r.merged_weights)]
+        y = shifted_by_its_own_noise(picked, rep)
+        figures.append(np.quantile(y[:, 0], LEVELS))
+        ratios.append(float(np.mean(y[y[:, 2] > 0, 1])))
+        d = r.derived(lambda rows, rep=rep: shifted_by_its_own_noise(rows, rep),
+                      size=runs * 300)
+        errors.append(d.quantile_errors(0, LEVELS))
+        ratio_errors.append(d.probability_error(1, given=2))
+    ratio = np.std(figures, axis=0, ddof=1) / np.mean(errors, axis=0)
+    assert np.all(ratio > 0.7) and np.all(ratio < 1.15), ratio
+    p_ratio = np.std(ratios, ddof=1) / np.mean(ratio_errors)
+    assert 0.7 < p_ratio < 1.15, p_ratio
+
+
+def test_a_probability_of_zero_does_not_claim_an_error_of_zero():
+    rng = np.random.default_rng(3)
+    r = equal_weight_replicates(rng, 4, 500, kept=2000)
+    d = r.derived(lambda rows: np.zeros((rows.shape[0], 1)), size=2000)
+    assert 0 < d.probability_error(0) < 2e-3  # Laplace: sqrt(q (1 - q) / n), q = 1 / (n + 2)
+    chain = ChainErrors(rng.normal(size=(8, 500, 1))).derived(
+        lambda rows: np.zeros((rows.shape[0], 1)), size=0)
+    assert 0 < chain.probability_error(0) < 2e-3
+
+
+def test_derived_chain_probability_error_holds_over_repetitions():
+    # an AR(1) chain (rho 0.8, eight walkers), P(y > 1 | y > 0) of y = x + its own noise:
+    # the delta method's error of the ratio against its spread over repetitions
+    rng = np.random.default_rng(23)
+    walkers, steps, rho = 8, 400, 0.8
+    ratios, errors = [], []
+    for rep in range(200):
+        x = np.empty((walkers, steps))
+        x[:, 0] = rng.normal(size=walkers)
+        for t in range(1, steps):
+            x[:, t] = rho * x[:, t - 1] + math.sqrt(1 - rho**2) * rng.normal(size=walkers)
+        d = ChainErrors(x[:, :, None]).derived(
+            lambda rows, rep=rep: shifted_by_its_own_noise(rows, rep), size=0)
+        y = d.rows.reshape(-1, 3)
+        ratios.append(float(np.mean(y[y[:, 2] > 0, 1])))
+        errors.append(d.probability_error(1, given=2))
+    ratio = np.std(ratios, ddof=1) / np.mean(errors)
+    assert 0.75 < ratio < 1.25, ratio

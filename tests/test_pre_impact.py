@@ -189,6 +189,10 @@ def test_avoidability_by_hand_is_0_or_1(twin_document, write_variant, tmp_path, 
     assert a["p_avoidable_at_limit"] == avoidable
     assert a["p_necessity"] == avoidable
     assert 0 < a["mc_error"]["p_necessity"] < 0.01
+    # the errors come from the nested runs' replicates; V0 is exact in every one of them
+    assert a["mc_error_method"] == "replicates"
+    assert a["speed_at_braking_onset_mps"]["mc_se"]["median"] == pytest.approx(0, abs=1e-9)
+    assert set(record["exceedance_mc_se"]) >= {"V0_A>16.7", "V_B>6"}
     assert list(record["exceedance"]) == ["V0_A>16.7", "V_B>6", "perception_distance_A_m>35"]
     assert record["exceedance"]["V0_A>16.7"] == 1.0  # V0 is 16.773 in every draw
     # D is 26.8 m (t_r = 1 s) or 43.5 m (2 s)
@@ -230,6 +234,26 @@ def test_pre_impact_changes_nothing_else_and_repeats_bit_for_bit(twin_document, 
     d = np.array([float(row[header.index("braking_distance_B_m")]) for row in rows])
     assert abs(np.mean(d) - 14.0) < 0.2 and d.min() > 0  # the normal [14, 0.5] prior
     assert b["p_necessity"] is None or 0 <= b["p_necessity"] <= 1
+    # V0 spreads over d, mu and V: a positive error, far below its interval's width
+    v0 = b["speed_at_braking_onset_mps"]
+    width = v0["interval_90"][1] - v0["interval_90"][0]
+    assert 0 < v0["mc_se"]["median"] < 0.1 * width
+    assert b["mc_error"]["p_speeding"] > 0
+
+
+def test_a_point_carries_its_own_pre_impact_draws():
+    # the same row gets the same d, mu and t_r wherever it appears (kept twice, in a run and
+    # in the merged runs), another row or seed other ones; all in (0, 1)
+    from crashrecon.identify.posterior.pre_impact import row_uniforms
+
+    rows = np.random.default_rng(4).normal(size=(5, 13))
+    doubled = np.vstack([rows, rows[::-1]])
+    u = row_uniforms(doubled, seed=0, vehicle=0)
+    assert u.shape == (10, 3) and np.all((u > 0) & (u < 1))
+    np.testing.assert_array_equal(u[:5], u[5:][::-1])
+    assert len({tuple(r) for r in u}) == 5
+    assert not np.any(row_uniforms(rows, seed=1, vehicle=0) == u[:5])
+    assert not np.any(row_uniforms(rows, seed=0, vehicle=1) == u[:5])
 
 
 def test_exceed_refuses_a_pre_impact_name_the_scenario_lacks(twin_document, write_variant,

@@ -27,12 +27,20 @@ error"; the check over seeds is docs/reproducibility.md's seed table):
   that batch means estimate, with the walkers' own chains as the batches.
 
 Each takes a parameter's column index and returns errors in the parameter's units.
+
+Figures of quantities made from each draw and draws of their own (the pre-impact answer's
+V0 = sqrt(V^2 + 2 mu g d), with d and mu drawn from their priors, ``pre_impact.py``) get
+theirs from ``derived``: the same replicates (or chain), each row replaced by its derived
+columns.  That is exact when the derived columns are a function of the row (pre_impact.py
+seeds each row's draws from the row itself): the kept draws are then a resample of the
+merged sample's derived values as they are of its parameters.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +48,25 @@ from crashrecon.identify.ported.diagnostics import mcse_mean, mcse_quantile
 from scipy.special import gammaln
 
 STEP = 0.02  # the density at a quantile from the quantiles this far either side
+
+# derived columns (n, k) of rows (n, 13), a function of each row alone
+DerivedColumns = Callable[[np.ndarray], np.ndarray]
+
+
+def laplace_share(p: float, n: float) -> float:
+    """p moved to (p n + 1) / (n + 2), so that a share of 0 or 1 of n draws does not claim
+    an error of 0 (Laplace's rule of succession)."""
+    return (p * n + 1.0) / (n + 2.0)
+
+
+def ratio_of_shares(w: np.ndarray, event: np.ndarray,
+                    given: np.ndarray | None) -> tuple[float, float]:  # fmt: skip
+    """(P(event | given), P(given)) of the weighted sample; P(event | given) is nan when no
+    weight is on ``given``.  ``given`` None: the unconditional P(event), and 1."""
+    if given is None:
+        return float(w @ event), 1.0
+    q = float(w @ given)
+    return (float(w @ (event * given)) / q if q > 0 else math.nan), q
 
 
 def weighted_quantiles(x: np.ndarray, w: np.ndarray, levels: Sequence[float]) -> np.ndarray:
@@ -118,6 +145,37 @@ class Replicates:
         resample = p * (1 - p) / self.kept if self.kept else 0.0
         return math.sqrt(merged**2 + self._finite_population() * resample)
 
+    def probability_error(self, event: int, given: int | None = None) -> float:
+        """The error of P(event | given) (0/1 columns; unconditional without ``given``).
+
+        The floor and the kept draws' own error count only the draws on ``given``, and use
+        Laplace's share, so that a probability of 0 or 1 does not claim an error of 0.
+        """
+        def share(rows: np.ndarray, w: np.ndarray) -> tuple[float, float]:
+            return ratio_of_shares(w, rows[:, event], None if given is None else rows[:, given])
+
+        p, q = share(self.merged_rows, self.merged_weights)
+        if not math.isfinite(p):
+            return math.nan
+        each = np.array([share(r, v)[0] for r, v in zip(self.rows, self.weights, strict=True)])
+        size = self.ess[event] * q
+        floor_p = laplace_share(p, size)
+        floor = math.sqrt(floor_p * (1 - floor_p) / max(size, 1e-12))
+        spread = float(replicate_spread(each)) if np.all(np.isfinite(each)) else 0.0
+        merged = max(spread, floor)
+        kept = self.kept * q
+        kept_p = laplace_share(p, kept)
+        resample = kept_p * (1 - kept_p) / kept if kept > 0 else 0.0
+        return math.sqrt(merged**2 + self._finite_population() * resample)
+
+    def derived(self, columns: DerivedColumns, size: float) -> Replicates:
+        """The replicates of ``columns`` of each row (module doc); ``size`` is the floor's
+        sample size for every derived column (the ESS of the parameter they are made from)."""
+        merged = columns(self.merged_rows)
+        return dataclasses.replace(self, rows=tuple(columns(r) for r in self.rows),
+                                   merged_rows=merged,
+                                   ess=dict.fromkeys(range(merged.shape[1]), size))
+
     def _finite_population(self) -> float:
         return max(0.0, 1.0 - self.kept / self.population) if self.population else 1.0
 
@@ -134,3 +192,24 @@ class ChainErrors:
 
     def exceedance_error(self, column: int, value: float) -> float:
         return mcse_mean((self.rows[:, :, column] > value).astype(float))
+
+    def probability_error(self, event: int, given: int | None = None) -> float:
+        """The error of P(event | given) (0/1 columns): the delta method's linearised ratio
+        (e g - p g) / P(given) through ArviZ's error of a mean, floored as ``Replicates``'
+        at the chain's draws on ``given`` with Laplace's share."""
+        e = self.rows[:, :, event]
+        g = np.ones_like(e) if given is None else self.rows[:, :, given]
+        q = float(g.mean())
+        if q <= 0:
+            return math.nan
+        p = float((e * g).mean()) / q
+        size = e.size * q
+        floor_p = laplace_share(p, size)
+        return max(mcse_mean((e * g - p * g) / q), math.sqrt(floor_p * (1 - floor_p) / size))
+
+    def derived(self, columns: DerivedColumns, size: float) -> ChainErrors:
+        """The chain of ``columns`` of each row (module doc); ``size`` is unused: the chain
+        measures its own ESS."""
+        walkers, steps, _ = self.rows.shape
+        return ChainErrors(columns(self.rows.reshape(walkers * steps, -1)).reshape(
+            walkers, steps, -1))

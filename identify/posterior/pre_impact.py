@@ -12,8 +12,10 @@ at impact V.  Then (Fricke & Baker, Traffic Accident Reconstruction; Davis 2003)
   with the same t_r and mu;
 * ``avoidable`` when ``S < D``: at the limit the car would have stopped before O.
 
-The draws come from their own generator, seeded from the posterior's seed and the vehicle
-alone, so they depend on neither the sampler's workers nor on anything else in the run.
+Each posterior point carries its own pre-impact draws, seeded from the posterior's seed, the
+vehicle and the point itself (``row_uniforms``), so they depend on neither the sampler's
+workers nor on anything else in the run, and their Monte Carlo errors come from the
+sampler's own replicates (``approach_errors``).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from crashrecon.identify.posterior.mc_error import Replicates
 from crashrecon.sim.conditions import PARAMETER_NAMES
 from crashrecon.sim.scenario import SIDES, Scenario
 from crashrecon.sim.scenario_pre_impact import KMH, QuantitySpec, VehiclePreImpact
@@ -84,33 +87,56 @@ class VehicleApproach:
                 f"avoidable_{s}": self.avoidable.astype(int)}
 
 
+def vehicle_column_names(side: str) -> tuple[str, ...]:
+    """A vehicle's draws.csv columns, in ``VehicleApproach.columns``'s order."""
+    return (f"braking_distance_{side}_m", f"drag_factor_{side}", f"reaction_time_{side}_s",
+            f"V0_{side}", f"perception_distance_{side}_m", f"avoidable_{side}")
+
+
 def column_names(scenario: Scenario) -> list[str]:
     """The draws.csv columns (and --exceed names) the scenario's pre_impact section gives."""
     return [name for side in SIDES if side in scenario.pre_impact
-            for name in (f"braking_distance_{side}_m", f"drag_factor_{side}",
-                         f"reaction_time_{side}_s", f"V0_{side}",
-                         f"perception_distance_{side}_m", f"avoidable_{side}")]
+            for name in vehicle_column_names(side)]
 
 
 def approach_draws(scenario: Scenario, draws: np.ndarray,
                    seed: int) -> dict[str, VehicleApproach]:
     """Each pre_impact vehicle's draws for the kept posterior ``draws`` (N, 13)."""
-    result = {}
-    for k, side in enumerate(SIDES):
-        spec = scenario.pre_impact.get(side)
-        if spec is None:
-            continue
-        rng = np.random.default_rng([seed, PRE_IMPACT_STREAM, k])
-        n = draws.shape[0]
-        d, mu, t_r = (sample_quantity(q, rng.random(n)) for q in spec.quantities())
-        v = draws[:, PARAMETER_NAMES.index(f"V_{side}")].astype(float)
-        v0 = speed_at_braking_onset(v, mu, d)
-        result[side] = VehicleApproach(
-            side=side, spec=spec, braking_distance=d, drag_factor=mu, reaction_time=t_r,
-            speed_at_impact=v, speed_at_onset=v0,
-            perception_distance=perception_distance(v0, t_r, d),
-            stopping_distance_at_limit=stopping_distance(spec.speed_limit, t_r, mu))
-    return result
+    return {side: vehicle_approach(side, spec, draws, row_uniforms(draws, seed, k))
+            for k, side in enumerate(SIDES)
+            if (spec := scenario.pre_impact.get(side)) is not None}
+
+
+def row_uniforms(rows: np.ndarray, seed: int, vehicle: int, count: int = 3) -> np.ndarray:
+    """(N, count) uniforms in (0, 1): each row's from the seed, the vehicle and the row itself.
+
+    A posterior point carries its own d, mu and t_r: the same row, wherever it appears (a
+    kept draw, twice in a resample, in a nested run and in the runs merged), gets the same
+    draws.  So the kept draws' pre-impact figures are a resample of the sampler's points as
+    their parameters are, and their Monte Carlo errors come from the sampler's replicates
+    as the parameters' do (``approach_errors``).  numpy's SeedSequence hashes the row's 64-bit
+    words (its algorithm is fixed by numpy's stream-compatibility policy, NEP 19); the rows
+    are bit for bit the same on every machine (docs/reproducibility.md), so are the draws.
+    """
+    bits = np.ascontiguousarray(rows, dtype=np.float64).view(np.uint64)
+    unique, inverse = np.unique(bits, axis=0, return_inverse=True)
+    states = np.array([np.random.SeedSequence([seed, PRE_IMPACT_STREAM, vehicle, *row.tolist()])
+                       .generate_state(count, np.uint64) for row in unique])  # fmt: skip
+    uniforms = ((states >> np.uint64(11)).astype(float) + 0.5) * 2.0**-53
+    return uniforms.reshape(-1, count)[inverse.ravel()]
+
+
+def vehicle_approach(side: str, spec: VehiclePreImpact, draws: np.ndarray,
+                     uniforms: np.ndarray) -> VehicleApproach:  # fmt: skip
+    """One vehicle's approach for the rows ``draws`` (N, 13): d, mu and t_r at ``uniforms``."""
+    d, mu, t_r = (sample_quantity(q, uniforms[:, j]) for j, q in enumerate(spec.quantities()))
+    v = draws[:, PARAMETER_NAMES.index(f"V_{side}")].astype(float)
+    v0 = speed_at_braking_onset(v, mu, d)
+    return VehicleApproach(
+        side=side, spec=spec, braking_distance=d, drag_factor=mu, reaction_time=t_r,
+        speed_at_impact=v, speed_at_onset=v0,
+        perception_distance=perception_distance(v0, t_r, d),
+        stopping_distance_at_limit=stopping_distance(spec.speed_limit, t_r, mu))
 
 
 def sample_quantity(spec: QuantitySpec, u: np.ndarray) -> np.ndarray:
@@ -140,6 +166,11 @@ def _truncated_normal(mean: float, sd: float, low: float, high: float,
 
 # ---- posterior.json's pre_impact ------------------------------------------------------------
 
+# the columns of a vehicle's derived sample, for its Monte Carlo errors: draws.csv's six
+# (``VehicleApproach.columns``), then S, V and the speeding indicator
+ERROR_COLUMNS = ("braking_distance", "drag_factor", "reaction_time", "V0",
+                 "perception_distance", "avoidable", "stopping_distance", "V", "speeding")
+
 
 def effective_draws(posterior, side: str) -> float:
     """How many independent draws the vehicle's answers are worth.
@@ -154,38 +185,75 @@ def effective_draws(posterior, side: str) -> float:
     return n if ess is None or not math.isfinite(ess) else max(1.0, min(n, float(ess)))
 
 
+def approach_errors(posterior, side: str, spec: VehiclePreImpact):
+    """The vehicle's derived sample for its Monte Carlo errors (``mc_error``'s ``derived``):
+    the sampler's replicates (or chain), every row with its own pre-impact draws
+    (``row_uniforms``); None when the sampler gave no measure."""
+    if posterior.mc_errors is None:
+        return None
+    k = SIDES.index(side)
+    seed = posterior.options.seed
+
+    def columns(rows: np.ndarray) -> np.ndarray:
+        approach = vehicle_approach(side, spec, rows, row_uniforms(rows, seed, k))
+        return np.column_stack([*approach.columns().values(),
+                                approach.stopping_distance_at_limit,
+                                approach.speed_at_impact, approach.speeding.astype(float)])
+
+    return posterior.mc_errors.derived(columns, effective_draws(posterior, side))
+
+
 def probability_error(p: float, n: float) -> float:
     """Monte Carlo error of a share p of n effective draws, with p moved to (k+1)/(n+2)
-    so that a share of 0 or 1 does not claim an error of 0 (Laplace's rule)."""
+    so that a share of 0 or 1 does not claim an error of 0 (Laplace's rule).  The fallback
+    where the sampler gave no replicates or chain to measure from."""
     q = (p * n + 1.0) / (n + 2.0)
     return math.sqrt(q * (1.0 - q) / n)
 
 
-def summarise_approach(approach: VehicleApproach, n_eff: float) -> dict[str, Any]:
-    """posterior.json's ``pre_impact.A`` (or ``.B``): V0, D, the three probabilities."""
+def summarise_approach(approach: VehicleApproach, n_eff: float, errors=None) -> dict[str, Any]:
+    """posterior.json's ``pre_impact.A`` (or ``.B``): V0, D, the three probabilities.
+
+    ``errors`` (``approach_errors``) gives the Monte Carlo errors from the sampler's own
+    replication; without it they fall back to n_eff effective draws (``probability_error``,
+    1.25 sd / sqrt(n_eff) for a median).
+    """
     speeding, avoidable = approach.speeding, approach.avoidable
     p_speeding = float(np.mean(speeding))
     p_avoidable = float(np.mean(avoidable))
-    n_speeding = n_eff * p_speeding
     # avoidable implies speeding (docs/pre_impact.md), so P(avoidable | speeding) is a ratio
     p_necessity = (float(np.mean(avoidable[speeding])) if np.any(speeding) else None)
+    column = {name: i for i, name in enumerate(ERROR_COLUMNS)}
+    if errors is None:
+        mc_error = {"p_speeding": probability_error(p_speeding, n_eff),
+                    "p_avoidable_at_limit": probability_error(p_avoidable, n_eff),
+                    "p_necessity": (None if p_necessity is None
+                                    else probability_error(p_necessity, n_eff * p_speeding))}
+    else:
+        necessity = errors.probability_error(column["avoidable"], column["speeding"])
+        mc_error = {"p_speeding": errors.probability_error(column["speeding"]),
+                    "p_avoidable_at_limit": errors.probability_error(column["avoidable"]),
+                    "p_necessity": (None if p_necessity is None or not math.isfinite(necessity)
+                                    else necessity)}
+
+    def figures(x: np.ndarray, name: str) -> dict[str, Any]:
+        return _quantiles(x, n_eff, None if errors is None else (errors, column[name]))
+
     spec = approach.spec
     return {
-        "speed_at_braking_onset_mps": _quantiles(approach.speed_at_onset, n_eff),
-        "perception_distance_m": _quantiles(approach.perception_distance, n_eff),
-        "stopping_distance_at_limit_m": _quantiles(approach.stopping_distance_at_limit, n_eff),
-        "speed_at_impact_mps": _quantiles(approach.speed_at_impact, n_eff),
+        "speed_at_braking_onset_mps": figures(approach.speed_at_onset, "V0"),
+        "perception_distance_m": figures(approach.perception_distance, "perception_distance"),
+        "stopping_distance_at_limit_m": figures(approach.stopping_distance_at_limit,
+                                                "stopping_distance"),
+        "speed_at_impact_mps": figures(approach.speed_at_impact, "V"),
         "speed_limit_mps": spec.speed_limit,
         "speed_limit_kmh": spec.speed_limit / KMH,
         "p_speeding": p_speeding,
         "p_avoidable_at_limit": p_avoidable,
         "p_necessity": p_necessity,
-        "mc_error": {
-            "p_speeding": probability_error(p_speeding, n_eff),
-            "p_avoidable_at_limit": probability_error(p_avoidable, n_eff),
-            "p_necessity": (None if p_necessity is None
-                            else probability_error(p_necessity, n_speeding)),
-        },
+        "mc_error": mc_error,
+        "mc_error_method": ("effective draws" if errors is None
+                            else "replicates" if isinstance(errors, Replicates) else "chain"),
         "effective_draws": n_eff,
         "draws": int(approach.speed_at_onset.size),
         "priors": {q.name: q.to_dict() for q in spec.quantities()},
@@ -193,13 +261,23 @@ def summarise_approach(approach: VehicleApproach, n_eff: float) -> dict[str, Any
     }
 
 
-def _quantiles(x: np.ndarray, n_eff: float) -> dict[str, Any]:
+def _quantiles(x: np.ndarray, n_eff: float, errors=None) -> dict[str, Any]:
+    """Median and intervals of x; ``errors`` (derived sample, column) gives their Monte Carlo
+    errors, ``mc_se`` as the parameters' and ``mc_se_median`` its median's."""
     entry: dict[str, Any] = {"median": float(np.median(x))}
     for level in INTERVALS:
         low, high = np.quantile(x, [(1 - level) / 2, (1 + level) / 2])
         entry[f"interval_{round(level * 100)}"] = [float(low), float(high)]
-    sd = float(np.std(x, ddof=1)) if x.size > 1 else 0.0
-    entry["mc_se_median"] = MEDIAN_MC_FACTOR * sd / math.sqrt(n_eff)
+    if errors is None:
+        sd = float(np.std(x, ddof=1)) if x.size > 1 else 0.0
+        entry["mc_se_median"] = MEDIAN_MC_FACTOR * sd / math.sqrt(n_eff)
+        return entry
+    sample, column = errors
+    levels = [0.5, *[p for level in INTERVALS for p in ((1 - level) / 2, (1 + level) / 2)]]
+    se = [float(e) for e in sample.quantile_errors(column, levels)]
+    entry["mc_se"] = {"median": se[0], **{f"interval_{round(level * 100)}": se[1 + 2 * k:3 + 2 * k]
+                                          for k, level in enumerate(INTERVALS)}}
+    entry["mc_se_median"] = se[0]
     return entry
 
 
@@ -231,7 +309,8 @@ def pre_impact_record(scenario: Scenario, posterior) -> dict[str, Any] | None:
     if not scenario.pre_impact or posterior.draws.shape[0] == 0:
         return None
     approaches = approach_draws(scenario, posterior.draws, posterior.options.seed)
-    return {side: summarise_approach(a, effective_draws(posterior, side))
+    return {side: summarise_approach(a, effective_draws(posterior, side),
+                                     approach_errors(posterior, side, a.spec))
             for side, a in approaches.items()}
 
 
@@ -253,6 +332,21 @@ def pre_impact_exceedance(scenario: Scenario, posterior,
     columns = pre_impact_columns(scenario, posterior)
     return {f"{name}>{value:g}": float(np.mean(columns[name] > value))
             for name, value in questions.items()}
+
+
+def pre_impact_exceedance_errors(scenario: Scenario, posterior,
+                                 questions: Mapping[str, float]) -> dict[str, float]:
+    """The Monte Carlo error of each ``pre_impact_exceedance`` answer; empty without a
+    measure (as the parameters' ``exceedance_mc_se``)."""
+    if not questions or posterior.mc_errors is None:
+        return {}
+    out = {}
+    for name, value in questions.items():
+        side = next(side for side in SIDES if name in vehicle_column_names(side))
+        errors = approach_errors(posterior, side, scenario.pre_impact[side])
+        column = vehicle_column_names(side).index(name)  # ERROR_COLUMNS begins with these
+        out[f"{name}>{value:g}"] = float(errors.exceedance_error(column, value))
+    return out
 
 
 # ---- the approach in time (the report's time-distance diagram) ------------------------------

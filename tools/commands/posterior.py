@@ -286,16 +286,24 @@ def posterior_record(scenario: Scenario, posterior, bounds: dict, bounds_source:
     ``options`` is the sampler's options record (``options_record``); the command and
     ``crashrecon.posterior`` both build the record here.
     """
-    from crashrecon.identify.posterior.pre_impact import pre_impact_exceedance, pre_impact_record
+    from crashrecon.identify.posterior.pre_impact import (
+        pre_impact_exceedance,
+        pre_impact_exceedance_errors,
+        pre_impact_record,
+    )
     from crashrecon.identify.posterior.summary import impact_summary, summarise
 
     asked = {name: value for name, value in questions.items() if name in PARAMETER_NAMES}
     summary = summarise(posterior, asked)
     if len(asked) < len(questions):  # V0_A and the other pre_impact columns, in the order asked
-        answers = {**summary["exceedance"], **pre_impact_exceedance(scenario, posterior, {
-            name: value for name, value in questions.items() if name not in asked})}
-        summary["exceedance"] = {f"{name}>{value:g}": answers[f"{name}>{value:g}"]
-                                 for name, value in questions.items()}
+        others = {name: value for name, value in questions.items() if name not in asked}
+        answers = {**summary["exceedance"],
+                   **pre_impact_exceedance(scenario, posterior, others)}
+        errors = {**summary["exceedance_mc_se"],
+                  **pre_impact_exceedance_errors(scenario, posterior, others)}
+        keys = [f"{name}>{value:g}" for name, value in questions.items()]
+        summary["exceedance"] = {key: answers[key] for key in keys}
+        summary["exceedance_mc_se"] = {key: errors[key] for key in keys if key in errors}
     pre_impact = pre_impact_record(scenario, posterior)
     representative, findings = representative_case(scenario, posterior, bounds, summary)
     record = {

@@ -114,11 +114,11 @@ def twin_options(i: int, seed: int, max_runs: int, live_points: int = 64) -> Nes
                          runs=min(4, max_runs), live_points=live_points)
 
 
-def locked_twin(scenario, i: int, seed: int, max_runs: int) -> dict:
+def locked_twin(scenario, i: int, seed: int, max_runs: int, live_points: int) -> dict:
     started = time.perf_counter()
     twin = make_twin(scenario, i, seed)
     truth = pre_impact_truth(scenario, twin.truth, i, seed)
-    options = twin_options(i, seed, max_runs)
+    options = twin_options(i, seed, max_runs, live_points)
     posterior = sample_posterior(twin.scenario, options, bounds=scenario.bounds)
     approaches = approach_draws(twin.scenario, posterior.draws, options.seed)
     sides = {}
@@ -166,10 +166,10 @@ def run(part: str, twins: int, seed: int, max_runs: int, live_points: int) -> No
     rolling = load_scenario(ROLLING)
     rows = read_pack(part)
     for i in range(len(rows), twins):
-        row = (locked_twin(scenario, i, seed, max_runs) if part == "locked"
+        row = (locked_twin(scenario, i, seed, max_runs, live_points) if part == "locked"
                else rolling_twin(scenario, rolling, i, seed, max_runs, live_points))
         row["seed"], row["max_runs"] = seed, max_runs
-        row["live_points"] = 64 if part == "locked" else live_points
+        row["live_points"] = live_points
         rows.append(row)
         write_pack(part, rows)
         print(f"{part} twin {i}: {row['seconds']:.0f} s, log Z {row['log_evidence']:.2f}",
@@ -285,7 +285,7 @@ def main() -> None:
     go.add_argument("--twins", type=int, default=100)
     go.add_argument("--seed", type=int, default=0)
     go.add_argument("--max-runs", type=int, default=4)
-    go.add_argument("--live-points", type=int, default=64, help="rolling only")
+    go.add_argument("--live-points", type=int, default=64)
     rep = sub.add_parser("report")
     rep.add_argument("--doc", type=Path, default=Path("docs/pre_impact_validation.md"))
     args = parser.parse_args()
