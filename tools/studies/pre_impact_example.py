@@ -1,6 +1,7 @@
 """The worked examples of docs/pre_impact.md and docs/compare.md, run and written.
 
     python -m tools.studies.pre_impact_example [--out out/worked] [--workers 1]
+        [--pre-impact-only]
 
 1. ``crashrecon posterior scenarios/worked/jari1_braking.yaml --seed 0`` (JARI 1 with a
    hypothetical pre_impact section) with ``--exceed V0_A=13.89 --exceed V_A=13.89``;
@@ -55,16 +56,20 @@ def up_to_date(record: Path, scenarios: list[str]) -> bool:
     return (shas if isinstance(shas, list) else [shas]) == wanted
 
 
-def run(out: Path, workers: int) -> tuple[dict, dict]:
+def run_posterior(out: Path, workers: int) -> dict:
     posterior = out / "braking" / "posterior.json"
     if not up_to_date(posterior, [BRAKING]):
         assert crashrecon(posterior_command(out, workers)) == 0
+    return json.loads(posterior.read_text(encoding="utf-8"))
+
+
+def run(out: Path, workers: int) -> tuple[dict, dict]:
+    posterior = run_posterior(out, workers)
     compared = out / "compare" / "compare.json"
     if not up_to_date(compared, [BRAKING, ROLLING, YAW178]):
         assert crashrecon(compare_command(out, workers)) == 0
     save_diagram(out / "braking")
-    return (json.loads(posterior.read_text(encoding="utf-8")),
-            json.loads(compared.read_text(encoding="utf-8")))
+    return posterior, json.loads(compared.read_text(encoding="utf-8"))
 
 
 def save_diagram(folder: Path) -> None:
@@ -182,11 +187,13 @@ each with its Monte Carlo error; draws.csv gains the columns `braking_distance_A
   are drawn independently of each other and of the posterior draw, and paired with its V.
   An EDR speed (the evidence issue) is the speed at impact: it informs V through the
   posterior and changes nothing here.
-- **Reproducible draws.** They come from their own numpy generator, seeded from the run's
-  seed and the vehicle alone (`identify.posterior.pre_impact.PRE_IMPACT_STREAM`), one draw
-  per kept posterior draw: the same scenario and seed give the same draws.csv whatever the
-  `--workers`, and a scenario without the section gives byte for byte what it gave before
-  the section existed (both are tests).
+- **Each posterior point carries its own draws.** `d`, `mu` and `t_r` of a draw come from
+  numpy's SeedSequence, seeded from the run's seed, the vehicle
+  (`identify.posterior.pre_impact.PRE_IMPACT_STREAM`) and the draw's 13 values themselves
+  (`row_uniforms`): the same point gets the same draws wherever it appears (twice in the
+  kept resample, in a nested run and in the merged runs). The same scenario and seed give
+  the same draws.csv whatever the `--workers` and the machine, and a scenario without the
+  section gives byte for byte what it gave before the section existed (both are tests).
 - **Priors are cut to the physical range.** A normal or lognormal is truncated to the
   quantity's range (distance and time at least 0, drag factor in (0, 1.5]) and sampled by
   its inverse CDF: a negative distance is not a possible value, however unlikely. Above
@@ -203,12 +210,21 @@ each with its Monte Carlo error; draws.csv gains the columns `braking_distance_A
 - **Avoidable implies speeding.** With V0 <= v_L, `S >= v_L t_r + V0² / (2 mu g) > V0 t_r
   + d = D` (since V0² > 2 mu g d), so nothing is avoidable without speeding and
   `p_necessity = p_avoidable / p_speeding`; it is null when no draw is speeding.
-- **Monte Carlo errors.** The answers mix the posterior's V with independent draws, so
-  they are worth between the bulk ESS of V and the number of kept draws: the smaller is
-  used (`effective_draws`). A probability p of n effective draws has the error
-  `sqrt(q (1 - q) / n)` with `q = (p n + 1) / (n + 2)` (Laplace's rule, so that 0 or 1 does
-  not claim an error of 0); `p_necessity` counts only the speeding draws (n p_speeding). A
-  median's error is 1.25 sd / sqrt(n) ([posterior.md](posterior.md)).
+- **Monte Carlo errors** (`approach_errors`), measured as the parameters' are
+  ([posterior.md](posterior.md), "Monte Carlo error"; [reproducibility.md](reproducibility.md)):
+  V0, D, S and the three probabilities are computed on each independent nested run (or
+  importance repeat) alone, every point with its own draws, and their spread over the runs
+  is the merged figure's error; emcee's come from its chain (ArviZ's quantile and mean
+  errors). Because a point's draws are a function of the point, the kept draws are a
+  resample of the runs' derived values as they are of the parameters, and the resample's
+  own error is added the same way. A probability's floor uses Laplace's share
+  `q = (p n + 1) / (n + 2)`, so 0 or 1 does not claim an error of 0; `p_necessity` is a
+  ratio, P(avoidable and speeding) / P(speeding), taken per run, and its floor counts only
+  the speeding draws. Tested over repetitions of a sampler whose spread is known
+  (`tests/test_mc_error.py`: sd over repetitions / mean reported error 0.81-0.94 for the
+  median, interval ends and a conditional probability). Where a sampler gives no measure,
+  `mc_error_method` says `effective draws`: the smaller of the bulk ESS of V and the kept
+  draws, 1.25 sd / sqrt(n) for a median and `sqrt(q (1 - q) / n)` for a probability.
 
 ## Worked example: JARI 1 with a hypothetical approach
 
@@ -359,10 +375,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("out/worked"))
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--pre-impact-only", action="store_true",
+                        help="run the posterior and write docs/pre_impact.md alone (the "
+                             "compare step's log Z does not depend on the pre-impact draws)")
     args = parser.parse_args()
-    posterior, compared = run(args.out, args.workers)
+    if args.pre_impact_only:
+        posterior = run_posterior(args.out, args.workers)
+        save_diagram(args.out / "braking")
+    else:
+        posterior, compared = run(args.out, args.workers)
+        Path("docs/compare.md").write_text(compare_doc(compared, args.out), encoding="utf-8")
     Path("docs/pre_impact.md").write_text(pre_impact_doc(posterior, args.out), encoding="utf-8")
-    Path("docs/compare.md").write_text(compare_doc(compared, args.out), encoding="utf-8")
 
 
 if __name__ == "__main__":
