@@ -104,6 +104,25 @@ def test_compare_from_records_by_hand(readings, tmp_path, capsys):
                                                                                  str(rolling)]
     shown = capsys.readouterr().out
     assert "B(twin : twin rolling) = exp(1.00 +- 0.22) = 2.72" in shown
+    assert {m["sampler"] for m in record["models"]} == {"nested"}
+
+
+def test_compare_reads_the_importance_samplers_evidence(readings, tmp_path):
+    # issue 31: an importance record's log Z compares as a nested one's; one handed over to
+    # the nested sampler says so in its diagnostics.sampler
+    locked, rolling = readings
+    handed = fake_posterior(tmp_path, rolling, -12.0, 0.3, sampler="importance")
+    data = json.loads(open(handed).read())
+    data["diagnostics"]["sampler"] = "nested"
+    open(handed, "w").write(json.dumps(data))
+    out = tmp_path / "cmp"
+    assert main(["compare", str(locked), str(rolling), "--from",
+                 fake_posterior(tmp_path, locked, -10.0, 0.1, sampler="importance"),
+                 "--from", handed, "--out", str(out)]) == 0
+    record = json.loads((out / "compare.json").read_text())
+    assert [m["sampler"] for m in record["models"]] == ["importance", "nested"]
+    (pair,) = record["bayes_factors"]
+    assert pair["log_bayes_factor"] == pytest.approx(2.0)
 
 
 def refused(argv: list[str], capsys) -> str:
@@ -134,7 +153,7 @@ def test_compare_refuses_a_different_error_model(readings, twin_document, write_
 
 
 @pytest.mark.parametrize(("kind", "message"), [
-    ("emcee", "options.sampler = 'emcee': only the nested sampler"),
+    ("emcee", "options.sampler = 'emcee': only the nested and the importance samplers"),
     ("partial", "partial = true"),
     ("other", "the posterior of none of the scenarios"),
     ("no_z", "diagnostics.log_evidence = None"),

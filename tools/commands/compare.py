@@ -5,7 +5,8 @@ posterior`` writes it) or read (``--from``, matched to its scenario by the SHA-2
 record holds); their evidences log Z give the posterior probability of each reading and the
 Bayes factor of each pair (identify.posterior.model_comparison, docs/compare.md).
 Everything is checked before any work: scenarios whose data differ, a record that is not a
-finished nested posterior of one of the scenarios, bad prior odds, all end with exit 2.
+finished nested (or importance) posterior of one of the scenarios, bad prior odds, all end
+with exit 2.
 """
 
 from __future__ import annotations
@@ -37,6 +38,10 @@ from crashrecon.tools.output import (
 # the budget of a posterior compare runs: crashrecon posterior's default (a Bayes factor from
 # log Z needs the runs to agree, which the default's convergence rule checks)
 RUN_OPTIONS = NestedOptions()
+# samplers whose records carry the evidence log Z with its error; a posterior compare runs
+# itself is nested (the importance sampler's calibration on JARI 1 is not in band yet,
+# docs/calibration.md), but a finished importance record may be read with --from
+EVIDENCE_SAMPLERS = ("nested", "importance")
 NAME = "compare"
 HELP = ("Compare readings of the same evidence (scenarios that differ only in how the data are "
         "read) by their nested-sampling evidence: posterior probabilities and Bayes factors.")
@@ -48,7 +53,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "model, evidence)")  # fmt: skip
     parser.add_argument("--from", dest="records", action="append", default=[],
                         metavar="POSTERIOR.json",
-                        help="a nested posterior.json of one of the scenarios (matched by its "
+                        help="a nested (or importance) posterior.json of one of the scenarios "
+                        "(matched by its "
                         "scenario_sha256), read instead of running it; repeatable")  # fmt: skip
     parser.add_argument("--prior-odds", default=None, metavar="LIST",
                         help="prior odds of the scenarios, comma-separated, one each, e.g. "
@@ -103,10 +109,11 @@ def evidence_of_record(path: str, scenarios: list[Scenario]) -> tuple[int, dict]
     options = data.get("options") if isinstance(data.get("options"), dict) else {}
     diagnostics = data.get("diagnostics") if isinstance(data.get("diagnostics"), dict) else {}
     sampler = options.get("sampler")
-    if sampler != "nested":
-        raise UsageError(f"{path}: options.sampler = {sampler!r}: only the nested sampler "
-                         "gives the evidence log Z a comparison needs (emcee gives none); run "
-                         "crashrecon posterior --sampler nested")  # fmt: skip
+    if sampler not in EVIDENCE_SAMPLERS:
+        raise UsageError(f"{path}: options.sampler = {sampler!r}: only the nested and "
+                         "the importance samplers give the evidence log Z a comparison "
+                         "needs (emcee gives none); run crashrecon posterior --sampler "
+                         "nested")  # fmt: skip
     if data.get("partial"):
         raise UsageError(f"{path}: partial = true: the log Z of an interrupted run is not the "
                          "evidence; resume it first")
@@ -115,9 +122,12 @@ def evidence_of_record(path: str, scenarios: list[Scenario]) -> tuple[int, dict]
                for v in (log_z, error)):
         raise UsageError(f"{path}: diagnostics.log_evidence = {log_z!r}, log_evidence_error = "
                          f"{error!r}: not finite numbers")
+    # an importance run handed over to the nested sampler reports the nested run's evidence
+    used = (diagnostics["sampler"] if diagnostics.get("sampler") in EVIDENCE_SAMPLERS
+            else sampler)
     return matches[0], {"log_evidence": float(log_z), "log_evidence_error": float(error),
                         "converged": bool(diagnostics.get("converged")), "posterior": path,
-                        "source": "read"}
+                        "source": "read", "sampler": used}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -182,7 +192,7 @@ def run_posterior(scenario: Scenario, k: int, args, out: Path) -> dict | None:
     d = record["diagnostics"]
     return {"log_evidence": d["log_evidence"], "log_evidence_error": d["log_evidence_error"],
             "converged": bool(d["converged"]), "posterior": str(folder / "posterior.json"),
-            "source": "run"}
+            "source": "run", "sampler": "nested"}
 
 
 def compare_record(scenarios: list[Scenario], evidences: list[dict], weights: list[float],
@@ -196,7 +206,7 @@ def compare_record(scenarios: list[Scenario], evidences: list[dict], weights: li
                "log_evidence": e["log_evidence"], "log_evidence_error": e["log_evidence_error"],
                "prior_probability": w / total, "posterior_probability": float(pk),
                "posterior_probability_error": float(ek), "converged": e["converged"],
-               "posterior": e["posterior"], "source": e["source"],
+               "posterior": e["posterior"], "source": e["source"], "sampler": e["sampler"],
                "scenario_document": s.document}
               for s, e, w, pk, ek in zip(scenarios, evidences, weights, p, p_error, strict=True)]
     warnings = [f"{m['name']}: its posterior has not converged; its log Z is less sure than "

@@ -330,9 +330,13 @@ Decisions where the issue is silent:
   cancels only when the sd are the same. Everything else (vehicles, blocked wheels, impact
   poses, bounds, priors, `pre_impact`) is the reading, which is what is compared; a
   `pre_impact` section does not change Z (nothing in it touches the likelihood).
-- **Only finished nested posteriors**: an emcee record has no evidence; a partial record's
-  log Z is not the evidence of the data; a record is matched to its scenario by the
-  SHA-256 it holds, so a record of a changed file is refused.
+- **Only finished nested or importance posteriors**: an emcee record has no evidence; a
+  partial record's log Z is not the evidence of the data; a record is matched to its
+  scenario by the SHA-256 it holds, so a record of a changed file is refused. An importance
+  record (`--from`, issue 31) gives its log Z and error, or, where it handed over, the
+  nested run's; each model in compare.json names its `sampler`. The posteriors compare runs
+  itself are nested: the importance sampler's calibration is not yet in band on JARI 1
+  ([calibration.md](calibration.md)).
 - **The posteriors compare runs** are `crashrecon posterior`'s defaults (4 to 16 runs of 64
   live points, until R-hat and ESS pass), written beside compare.json, so each log Z can be
   audited and re-run; a reading whose posterior did not converge is named in `warnings`.
