@@ -44,6 +44,7 @@ from pathlib import Path
 
 import numpy as np
 from crashrecon.identify.checks.calibration import (
+    chance_outside_band,
     coverage_band,
     derived_seed,
     make_twin,
@@ -193,7 +194,14 @@ def report(doc: Path) -> None:
              f"sampler with {budget(locked + rolling)} (the command's default adds blocks "
              "of 4 runs, up to 16, until R-hat <= 1.01 and ESS >= 1000; a twin at that "
              "default costs 1-3 min of one core, more than the session's two shared cores "
-             "allowed for 100 twins and two readings), one process.", ""]
+             "allowed for 100 twins and two readings), one process.", "",
+             "The pack's rows 0-99 of the locked part were made with the pre-impact draws of "
+             "commit 2d88ba2: one generator per vehicle, seeded from the twin's seed and the "
+             "vehicle, one draw per kept posterior draw. Since then each posterior point "
+             "carries its own draws, seeded from the point itself (docs/pre_impact.md, "
+             "\"Decisions\"): the same law for V0, other numbers, so `run locked` from an "
+             "empty pack now gives other V0 intervals for the same posteriors (V's are the "
+             "same).", ""]
     lines += coverage_section(locked)
     lines += compare_section(locked, rolling)
     doc.write_text("\n".join(lines) + "\n", encoding="utf-8")
@@ -224,6 +232,7 @@ def coverage_section(locked: list[dict]) -> list[str]:
               "draw's V with its own pre-impact draws; it cannot show that the priors are "
               "right for a real road. V's own coverage is beside it for that reason.", "",
               "| vehicle | quantity | 50 % | 90 % | 95 % |", "|---|---|---|---|---|"]
+    outside = 0
     for side in ("A", "B"):
         for what, key in (("V0 (braking onset)", "V0_covered"), ("V (impact)", "V_covered")):
             cells = []
@@ -231,8 +240,29 @@ def coverage_section(locked: list[dict]) -> list[str]:
                 count = sum(r["sides"][side][key][label] for r in locked)
                 low, high = coverage_band(n, int(label) / 100)
                 verdict = "" if low <= count <= high else " **outside**"
+                outside += bool(verdict)
                 cells.append(f"{count}/{n} (band {low}-{high}){verdict}")
             lines.append(f"| {side} | {what} | " + " | ".join(cells) + " |")
+    expected = 4 * sum(chance_outside_band(n, int(label) / 100) for label in LEVELS)
+    lines += ["", f"Flagged by chance: of these 12 cells a calibrated answer puts {expected:.1f} "
+              f"outside its band by chance alone (an expectation, whatever the cells' "
+              f"correlations); {outside} {'is' if outside == 1 else 'are'}."]
+    groups: dict[tuple[int, int], list[dict]] = {}
+    for r in locked:
+        groups.setdefault((r.get("live_points", 64), r["max_runs"]), []).append(r)
+    if len(groups) > 1:
+        lines += ["", "By the posterior's budget (an ESS below the target of 1000 makes the "
+                  "interval ends noisier, and two runs of 32 live points can miss a small "
+                  "mode, which narrows an interval; the V0 columns, 90 %):", ""]
+        for (live, runs), rows in sorted(groups.items(), reverse=True):
+            first, last = rows[0]["index"], rows[-1]["index"]
+            cells = ", ".join(
+                f"{side} {sum(r['sides'][side]['V0_covered']['90'] for r in rows)}/{len(rows)}"
+                for side in ("A", "B"))
+            done = sum(r["converged"] for r in rows)
+            lines.append(f"- {runs} runs of {live} live points: twins {first}-{last} "
+                         f"({len(rows)}; {done} reached R-hat <= 1.01 and ESS >= 1000), "
+                         f"V0 covered at 90 %: {cells}.")
     lines += ["", "Avoidability: the twins' true verdict (at the limit the car stops before O) "
               "against the posterior probability P(avoidable):", ""]
     for side in ("A", "B"):
@@ -248,11 +278,13 @@ def coverage_section(locked: list[dict]) -> list[str]:
 def compare_section(locked: list[dict], rolling: list[dict]) -> list[str]:
     by_index = {r["index"]: r for r in locked}
     pairs = [(by_index[r["index"]], r) for r in rolling if r["index"] in by_index]
+    paired = [by_index[r["index"]] for r in rolling if r["index"] in by_index]
     lines = ["## compare on twins made with the wheels locked", "",
-             "The rolling reading's posteriors ran at 2 runs of 32 live points (a rolling B "
-             "runs out far, and its crashes cost several times a locked one's), the locked "
-             "ones at 4 runs of 64: each log Z is an estimate with its own error, and the "
-             "error of log B combines both.", ""]
+             f"The rolling reading's posteriors ran at {budget(rolling)} (a rolling B runs "
+             "out far, and its crashes cost several times a locked one's), the locked ones "
+             f"of these twins at {budget(paired)}: "
+             "each log Z is an estimate with its own error, and the error of log B combines "
+             "both.", ""]
     if not pairs:
         return lines + ["No twin has both readings yet.", ""]
     log_b = np.array([a["log_evidence"] - b["log_evidence"] for a, b in pairs])
