@@ -2,6 +2,7 @@
 
     python -m tools.studies.evidence scenario [--seed 29]      # prints the evidence section
     python -m tools.studies.evidence widths [--out DIR] [--workers 2] [--doc FILE]
+    python -m tools.studies.evidence calibration out/calibration_evidence/calibration.json
 
 The twin is the T-bone of scenarios/tbone.yaml, whose rest poses are the simulated rest of
 a known case (``TRUTH``, the case its ``source`` names).  ``scenario`` makes that case's
@@ -34,6 +35,7 @@ ROOT = Path(__file__).resolve().parents[2]
 BASE = ROOT / "scenarios" / "tbone.yaml"
 WITH_EVIDENCE = ROOT / "scenarios" / "tbone_evidence.yaml"
 DOC = ROOT / "docs" / "evidence.md"
+CALIBRATION_HEADING = "## Simulation-based calibration with all of the evidence"
 
 # the case tbone.yaml's rest poses were simulated from (its ``source``)
 TRUTH = {"a_deg": 0.0, "e": 0.15, "lambda": 0.3, "K_A": 0.0, "K_B": 0.0, "f_A": 0.8,
@@ -525,8 +527,17 @@ def main(argv: list[str] | None = None) -> None:
                        help="a crashrecon calibrate folder's calibration.json to report")
     table.add_argument("--kernel-only", action="store_true",
                        help="keep the posteriors of --out's widths.json, measure the kernel again")
+    section = sub.add_parser("calibration", help="rewrite the calibration section of the doc "
+                             "alone, from a calibrate folder's calibration.json")
+    section.add_argument("path", type=Path)
+    section.add_argument("--doc", type=Path, default=DOC)
     args = parser.parse_args(argv)
-    if args.what == "cost":
+    if args.what == "calibration":
+        text = args.doc.read_text(encoding="utf-8")
+        head = text[:text.index(CALIBRATION_HEADING)]
+        args.doc.write_text(f"{head}{CALIBRATION_HEADING}\n\n{_calibration_text(args.path)}\n",
+                            encoding="utf-8")
+    elif args.what == "cost":
         cost(args.out)
     elif args.what == "scenario":
         print(yaml.safe_dump({"evidence": evidence_from_truth(args.seed)}, sort_keys=False,
