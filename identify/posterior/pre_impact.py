@@ -340,12 +340,13 @@ def pre_impact_exceedance_errors(scenario: Scenario, posterior,
     measure (as the parameters' ``exceedance_mc_se``)."""
     if not questions or posterior.mc_errors is None:
         return {}
-    out = {}
+    out, samples = {}, {}
     for name, value in questions.items():
         side = next(side for side in SIDES if name in vehicle_column_names(side))
-        errors = approach_errors(posterior, side, scenario.pre_impact[side])
+        if side not in samples:
+            samples[side] = approach_errors(posterior, side, scenario.pre_impact[side])
         column = vehicle_column_names(side).index(name)  # ERROR_COLUMNS begins with these
-        out[f"{name}>{value:g}"] = float(errors.exceedance_error(column, value))
+        out[f"{name}>{value:g}"] = float(samples[side].exceedance_error(column, value))
     return out
 
 
