@@ -21,16 +21,16 @@ import argparse
 import io
 import math
 import os
-import sys
 from pathlib import Path
 
 import crashrecon  # noqa: F401  (the pins, before numpy)
 import numpy as np
-from crashrecon import reproducible
 from crashrecon.identify.posterior.options import NestedOptions
 from crashrecon.identify.posterior.run import sample_posterior
 from crashrecon.identify.posterior.summary import summarise
 from crashrecon.sim.scenario import load_scenario
+
+from tools.studies.pinned import restart_pinned
 
 ROOT = Path("out/studies/mc_error")
 SHOWN = ("V_A", "V_B", "a_deg", "e", "lambda", "f_A", "f_B", "dir_A_deg", "dir_B_deg", "omega_A",
@@ -57,15 +57,6 @@ class FolderStore:
         temporary = self.folder / f".{key}.npz"
         temporary.write_bytes(buffer.getvalue())
         os.replace(temporary, self.folder / f"{key}.npz")
-
-
-def _pinned_like_the_command() -> None:
-    """Start again with glibc's libm pinned, as the ``crashrecon`` command does."""
-    missing = reproducible.record().get("not_applied", {})
-    if "GLIBC_TUNABLES" in missing and not os.environ.get("MC_ERROR_REEXEC"):
-        wanted = reproducible.record()["pins"]["GLIBC_TUNABLES"]
-        os.execve(sys.executable, [sys.executable, *sys.orig_argv[1:]],
-                  {**os.environ, "GLIBC_TUNABLES": wanted, "MC_ERROR_REEXEC": "1"})
 
 
 def posterior_of(case: str, seed: int, workers: int):
@@ -132,7 +123,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=12)
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
-    _pinned_like_the_command()
+    restart_pinned()
     (run if args.what == "run" else table)(args)
 
 

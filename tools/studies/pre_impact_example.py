@@ -26,6 +26,8 @@ from pathlib import Path
 from crashrecon.sim.scenario import load_scenario
 from crashrecon.tools.cli import main as crashrecon
 
+from tools.studies.pinned import restart_pinned
+
 BRAKING = "scenarios/worked/jari1_braking.yaml"
 ROLLING = "scenarios/worked/jari1_b_rolling.yaml"
 YAW178 = "scenarios/worked/jari1_b_yaw178.yaml"
@@ -376,6 +378,7 @@ How often the reading that made the data wins, on twins made with the wheels loc
 
 
 def main() -> None:
+    restart_pinned()
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("out/worked"))
     parser.add_argument("--workers", type=int, default=1)

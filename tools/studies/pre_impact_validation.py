@@ -42,6 +42,7 @@ import math
 import time
 from pathlib import Path
 
+import crashrecon  # noqa: F401  (the pins, before numpy)
 import numpy as np
 from crashrecon.identify.checks.calibration import (
     chance_outside_band,
@@ -61,6 +62,8 @@ from crashrecon.identify.posterior.run import sample_posterior
 from crashrecon.sim.conditions import PARAMETER_NAMES
 from crashrecon.sim.scenario import load_scenario
 from crashrecon.tools.output import write_atomic
+
+from tools.studies.pinned import restart_pinned
 
 LOCKED = Path("scenarios/worked/jari1_braking.yaml")
 ROLLING = Path("scenarios/worked/jari1_b_rolling.yaml")
@@ -200,8 +203,11 @@ def report(doc: Path) -> None:
              "vehicle, one draw per kept posterior draw. Since then each posterior point "
              "carries its own draws, seeded from the point itself (docs/pre_impact.md, "
              "\"Decisions\"): the same law for V0, other numbers, so `run locked` from an "
-             "empty pack now gives other V0 intervals for the same posteriors (V's are the "
-             "same).", ""]
+             "empty pack now gives other V0 intervals for the same posteriors. Those rows "
+             "were also made unpinned (the study imported numpy before crashrecon and did "
+             "not restart with glibc's libm mask, docs/reproducibility.md): their posteriors "
+             "are this machine's, not the pinned ones another machine re-runs. The study now "
+             "pins itself as the command does (`tools/studies/pinned.py`).", ""]
     lines += coverage_section(locked)
     lines += compare_section(locked, rolling)
     doc.write_text("\n".join(lines) + "\n", encoding="utf-8")
@@ -310,6 +316,7 @@ def compare_section(locked: list[dict], rolling: list[dict]) -> list[str]:
 
 
 def main() -> None:
+    restart_pinned()
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="action", required=True)
     go = sub.add_parser("run")
