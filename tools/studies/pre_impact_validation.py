@@ -284,7 +284,7 @@ def coverage_section(locked: list[dict]) -> list[str]:
 def compare_section(locked: list[dict], rolling: list[dict]) -> list[str]:
     by_index = {r["index"]: r for r in locked}
     pairs = [(by_index[r["index"]], r) for r in rolling if r["index"] in by_index]
-    paired = [by_index[r["index"]] for r in rolling if r["index"] in by_index]
+    paired = [locked_row for locked_row, _ in pairs]
     lines = ["## compare on twins made with the wheels locked", "",
              f"The rolling reading's posteriors ran at {budget(rolling)} (a rolling B runs "
              "out far, and its crashes cost several times a locked one's), the locked ones "
