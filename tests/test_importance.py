@@ -107,8 +107,11 @@ def test_the_gaussian_box_posterior_and_evidence_match_the_closed_form(box_poste
     d = posterior.sampler_record
     assert d["converged"] and d["reason"] == "" and d["khat"] <= 0.7
     assert d["ess_min"] >= SMALL.target_ess and d["r_hat_max"] <= 1.01
-    # every round of both repeats is one call of evaluate: the Sobol' passes, then the rounds
-    assert len(calls) == 1 + d["rounds"] and sum(calls) == d["evaluations"]
+    # every step of evaluate is one call: the Sobol' passes, each step of the mode searches
+    # (all searches of both repeats together), each mode's Hessian, then each round
+    search = d["mode_search"]
+    assert len(calls) == 1 + search["calls"] + d["rounds"] and sum(calls) == d["evaluations"]
+    assert all(size == SMALL.repeats * SMALL.round_size for size in calls[-d["rounds"]:])
     for name in BOX:
         i = PARAMETER_NAMES.index(name)
         exact = closed_form(name)
@@ -244,5 +247,11 @@ def test_a_calibration_twin_with_the_importance_sampler():
                     IdentifyOptions(samples=16, starts=1, max_evaluations=10, workers=1))
     assert twin is not None and set(twin["covered"]) == {"V_A", "V_B"}
     assert twin["convergence"]["runs"] is None  # no nested runs: the importance sampler's own
-    # two rounds of a quarter of round_size each (annealing from the prior pass)
-    assert twin["convergence"]["evaluations"] == 2 * (128 + 30 + 30)
+    # the prior passes, the mode searches (at most SEARCHES x SEARCH_EVALUATIONS a repeat, and
+    # a Hessian of 2 + 2 + 4 points a mode in 2 dimensions), the first round on the modes
+    # (full size), then one more of a quarter to full size
+    from crashrecon.identify.posterior.importance import modes
+
+    searches = modes.SEARCHES * modes.SEARCH_EVALUATIONS + modes.MAX_MODES * 9
+    assert (2 * (128 + 120 + 30) < twin["convergence"]["evaluations"]
+            <= 2 * (128 + 120 + 120 + searches))  # fmt: skip

@@ -107,11 +107,13 @@ def _mahalanobis(u: np.ndarray, mean: np.ndarray, chol: np.ndarray) -> np.ndarra
 
 
 def fit_mixture(u: np.ndarray, weights: np.ndarray, components: int, rng: np.random.Generator,
-                df: float = DF) -> Mixture:  # fmt: skip
+                df: float = DF, centres: np.ndarray | None = None) -> Mixture:  # fmt: skip
     """EM fit of a ``components``-t mixture to points ``u`` (N, d) with ``weights`` (N,).
 
-    Started from k-means++ centres drawn with the weights (the generator decides which);
-    components that end with less than MIN_SHARE of the weight are dropped.
+    Started from ``centres`` (the previous proposal's means: a component that has found a
+    mode keeps it while the weights there are still few), completed to ``components`` by
+    k-means++ centres drawn with the weights (the generator decides which); components
+    that end with less than MIN_SHARE of the weight are dropped.
     """
     u = np.atleast_2d(u)
     w = np.asarray(weights, float)
@@ -119,8 +121,9 @@ def fit_mixture(u: np.ndarray, weights: np.ndarray, components: int, rng: np.ran
     u, w = u[keep], w[keep] / w[keep].sum()
     n, d = u.shape
     spread = np.sqrt(np.sum(w[:, None] * (u - w @ u) ** 2, axis=0)) + 1e-12
-    components = max(1, min(components, n))
-    centres = _kmeans_pp(u, w, components, rng, spread)
+    given = np.empty((0, d)) if centres is None else np.atleast_2d(centres)
+    components = max(1, min(max(components, given.shape[0]), n))
+    centres = _kmeans_pp(u, w, components, rng, spread, given)
     # a first assignment by the nearest centre (in units of the spread)
     dist = np.sum(((u[:, None, :] - centres[None]) / spread) ** 2, axis=2)
     resp = np.zeros((n, components))
@@ -159,10 +162,10 @@ def fit_mixture(u: np.ndarray, weights: np.ndarray, components: int, rng: np.ran
 
 
 def _kmeans_pp(u: np.ndarray, w: np.ndarray, k: int, rng: np.random.Generator,
-               spread: np.ndarray) -> np.ndarray:  # fmt: skip
-    """k-means++ seeding (Arthur & Vassilvitskii 2007) with the points' weights."""
-    centres = [u[rng.choice(u.shape[0], p=w)]]
-    for _ in range(1, k):
+               spread: np.ndarray, given: np.ndarray) -> np.ndarray:  # fmt: skip
+    """k-means++ seeding (Arthur & Vassilvitskii 2007) with the points' weights, after ``given``."""
+    centres = list(given[:k]) or [u[rng.choice(u.shape[0], p=w)]]
+    for _ in range(len(centres), k):
         dist = np.min(np.stack([np.sum(((u - c) / spread) ** 2, axis=1) for c in centres]),
                       axis=0)  # fmt: skip
         p = w * dist

@@ -59,6 +59,7 @@ from typing import Any
 import numpy as np
 from crashrecon.identify.checkpoint import Checkpoint
 from crashrecon.identify.ported.diagnostics import rhat_rank
+from crashrecon.identify.posterior.importance import modes
 from crashrecon.identify.posterior.importance.mixture import DF, Mixture, fit_mixture, widen
 from crashrecon.identify.posterior.importance.psis import psis
 from crashrecon.identify.posterior.likelihood import (
@@ -80,8 +81,9 @@ from scipy.special import logsumexp, ndtri
 from scipy.stats import qmc
 
 # What the sampler does beyond its options (stored results of another revision are refused).
-# 2: quarter-size rounds while annealing, a crash budget, df 5, FIT_ESS 30; 3: budget 50,000
-IMPORTANCE_REVISION = 3
+# 2: quarter-size rounds while annealing, a crash budget, df 5, FIT_ESS 30; 3: budget 50,000;
+# 4: the first proposal on the modes Nelder-Mead finds (modes.py), EM started from the last
+IMPORTANCE_REVISION = 4
 KHAT_MAX = 0.7  # Vehtari et al. 2024: above it the estimate is not to be trusted
 # [-] Kish size of the annealed weights a mixture is fitted to: 30, not 100, takes larger
 # annealing steps (JARI 1 twin 0: converged after 26,600 crashes, against not at 27,100)
@@ -272,22 +274,29 @@ def importance_sample(evaluate: Evaluate, prior: JointPrior, options: Importance
     progress("importance rounds", 0, options.max_rounds)
     repeats = _start(evaluate, prior, transform, options)
     evaluations = sum(r.u.shape[0] for r in repeats)
+    first, mode_search = _mode_proposals(evaluate, prior, transform, repeats)
+    evaluations += mode_search["evaluations"]
     check = _check(repeats, transform, options, 0)
     rounds, partial = 0, False
-    annealing = True  # until every repeat's proposal is fitted to the posterior itself
+    annealing = False  # the first round draws from the modes' Laplace mixtures, full size
     while (rounds < options.max_rounds and not check.converged
            and evaluations + options.repeats * _round_size(options, annealing)
            <= options.max_evaluations):  # fmt: skip
         if should_stop():
             partial = True
             break
-        fits = [_fit_sample(repeat) for repeat in repeats]
-        annealing = any(beta < 1.0 for _, _, beta in fits)
+        if rounds == 0:
+            mixtures = first
+        else:
+            fits = [_fit_sample(repeat) for repeat in repeats]
+            annealing = any(beta < 1.0 for _, _, beta in fits)
+            mixtures = [widen(fit_mixture(u_fit, w_fit, options.components, rng,
+                                          centres=repeat.mixtures[-1].means))
+                        for (u_fit, w_fit, _), rng, repeat in zip(fits, rngs, repeats,
+                                                                  strict=True)]  # fmt: skip
         size = _round_size(options, annealing)
-        proposals = []
-        for (u_fit, w_fit, _), rng in zip(fits, rngs, strict=True):
-            mixture = widen(fit_mixture(u_fit, w_fit, options.components, rng))
-            proposals.append((mixture, mixture.draw(rng, size)))
+        proposals = [(mixture, mixture.draw(rng, size))
+                     for mixture, rng in zip(mixtures, rngs, strict=True)]  # fmt: skip
         u_new = np.vstack([u for _, u in proposals])
         log_prior_u, log_l, blobs = _evaluate(evaluate, prior, transform, u_new)  # one batch
         evaluations += u_new.shape[0]
@@ -307,6 +316,7 @@ def importance_sample(evaluate: Evaluate, prior: JointPrior, options: Importance
                                     evaluations=evaluations, wall_s=0.0, partial=partial)
     _keep_draws(posterior, repeats, check, transform, options)
     posterior.sampler_record = importance_diagnostics(posterior, repeats, check, rounds)
+    posterior.sampler_record["mode_search"] = mode_search
     return posterior
 
 
@@ -344,6 +354,30 @@ def _start(evaluate: Evaluate, prior: JointPrior, transform: BoxTransform,
                               log_prior_u=log_prior_u[part], blobs=blobs[part],
                               log_q=log_prior_u[part][:, None], sizes=[n]))  # fmt: skip
     return repeats
+
+
+def _mode_proposals(evaluate: Evaluate, prior: JointPrior, transform: BoxTransform,
+                    repeats: list[Repeat]) -> tuple[list[Mixture], dict[str, Any]]:  # fmt: skip
+    """Each repeat's first proposal, a Laplace mixture on the modes its own searches found
+    from its own prior pass (``modes``), and what the searches did (their crashes)."""
+
+    def log_target(u: np.ndarray) -> np.ndarray:
+        log_prior_u, log_l, _ = _evaluate(evaluate, prior, transform, u)
+        return log_prior_u + log_l
+
+    picked = [modes.pick_starts(r.u, r.log_target) for r in repeats]
+    ends, used, calls = modes.search(log_target, [p[0] for p in picked], [p[1] for p in picked])
+    mixtures, found_per_repeat = [], []
+    for repeat_ends, (_, spread) in zip(ends, picked, strict=True):
+        found, cost = modes.find_modes(log_target, repeat_ends, spread)
+        used += cost
+        calls += len(found)
+        found_per_repeat.append(len(found))
+        mixtures.append(modes.laplace_mixture(found))
+    record = {"searches_per_repeat": modes.SEARCHES,
+              "evaluations_per_search": modes.SEARCH_EVALUATIONS,
+              "modes_per_repeat": found_per_repeat, "evaluations": used, "calls": calls}
+    return mixtures, record
 
 
 def _evaluate(evaluate: Evaluate, prior: JointPrior, transform: BoxTransform,
