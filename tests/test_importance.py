@@ -129,6 +129,49 @@ def test_the_gaussian_box_posterior_and_evidence_match_the_closed_form(box_poste
     assert abs(d["log_evidence"] - closed_log_z()) < 4 * d["log_evidence_error"] + 0.01
 
 
+# Two Gaussian modes in 11 dimensions, the second holding 30 % of the mass with a peak 4.5
+# times lower (1.4 times wider in V_A and V_B), as JARI 1 calibration twin 29's speed modes.
+# Started from the best prior point alone (modes.SEARCHES = 1), the sampler says converged
+# with 0.1 % or 99 % in the second mode, depending on the seed; from 16 spread-out starts,
+# 24-39 % in each repeat (seeds 0-2).
+FREE = [name for name in PARAMETER_NAMES if name not in ("K_A", "K_B")]
+SECOND_MASS = 0.3
+MODE_CENTRES = ({"V_A": 6.5, "V_B": 3.5}, {"V_A": 3.0, "V_B": 6.0})  # others at 5
+MODE_SD = (0.5, 0.7)  # V_A and V_B of each mode; the other parameters 0.5 in both
+
+
+def test_a_second_mode_with_a_lower_peak_gets_its_share_of_the_posterior():
+    bounds = {name: (0.0, 10.0) for name in FREE} | {"K_A": (0.0, 0.0), "K_B": (0.0, 0.0)}
+    prior = JointPrior.from_specs(ParameterSpace.from_bounds(bounds), {})
+
+    def evaluate(rows: np.ndarray) -> Evaluation:
+        parts = []
+        for share, centre, sd in zip((1 - SECOND_MASS, SECOND_MASS), MODE_CENTRES, MODE_SD,
+                                     strict=True):  # fmt: skip
+            log_l = np.full(rows.shape[0], math.log(share))
+            for name in FREE:
+                log_l += norm.logpdf(rows[:, PARAMETER_NAMES.index(name)], centre.get(name, 5.0),
+                                     sd if name in centre else 0.5)  # fmt: skip
+            parts.append(log_l)
+        log_l = np.logaddexp(*parts)
+        return Evaluation(log_l, np.zeros((rows.shape[0], 6)), np.zeros(rows.shape[0]))
+
+    options = ImportanceOptions(repeats=2, start_points=1024, round_size=500, max_rounds=30,
+                                target_ess=1000.0, draws=2000)  # fmt: skip
+    posterior = importance_sample(evaluate, prior, options)
+    d = posterior.sampler_record
+    assert d["converged"], d["reason"]
+    assert min(d["mode_search"]["modes_per_repeat"]) >= 2  # each repeat found both
+    i = PARAMETER_NAMES.index("V_A")
+    second = [float(w[rows[:, i] < 4.75].sum())  # the modes are 5 sd apart in V_A
+              for rows, w in zip(posterior.repeat_rows, posterior.repeat_weights, strict=True)]
+    assert all(0.15 < share < 0.45 for share in second), second
+    assert abs(np.mean(second) - SECOND_MASS) < 0.08, second
+    # the box holds both modes whole: log Z = -log(box volume)
+    log_z = -len(FREE) * math.log(10.0)
+    assert abs(d["log_evidence"] - log_z) < 4 * d["log_evidence_error"] + 0.01
+
+
 def test_psis_equals_arviz_and_k_hat_tells_a_good_proposal_from_a_bad_one():
     az = pytest.importorskip("arviz")
     rng = np.random.default_rng(3)
