@@ -73,7 +73,9 @@ def twin_rows(index: int, nested: dict[int, dict]) -> list[str]:
         return np.exp(np.concatenate([c[k] - logsumexp(c[k]) for c in last]) - np.log(repeats))
 
     raw, smoothed = merged(0), merged(1)
-    khat = ", ".join(f"{c[2]:.2f}" for c in last)
+    record = posterior.sampler_record
+    verdict = "converged" if record["converged"] else f"not converged: {record['reason']}"
+    khat = ", ".join(f"{c[2]:.2f}" for c in last) + f"; {verdict}"
     lines = []
     for name in SHOWN:
         c = PARAMETER_NAMES.index(name)
@@ -94,7 +96,7 @@ def main() -> None:
     args = parser.parse_args()
     nested = nested_intervals()
     print("| twin | parameter | truth | importance, raw weights: 90 % (width) | "
-          "importance, smoothed weights | nested | k-hat of the repeats |")
+          "importance, smoothed weights | nested | k-hat of the repeats; verdict |")
     print("|---|---|---|---|---|---|---|")
     for index in args.twins:
         for line in twin_rows(index, nested):
