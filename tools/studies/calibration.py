@@ -34,8 +34,9 @@ Budgets, stated in the document beside every number:
   converged (R-hat well above 1.01), so the table measures that budget, not
   the posterior's calibration at its defaults; out/calibration_reduced,
   data/calibration_reduced_<case>.jsonl.gz, docs/calibration_reduced.md.
-* ``importance``: ``--sampler importance`` at its defaults (2 repeats, handed to the nested
-  sampler when not converged), identify at the reduced budget's 1024 samples and 200
+* ``importance``: ``--sampler importance`` at its defaults (2 repeats) but ``--no-handover``
+  (a twin that did not converge keeps its own answer; the comparison with the nested pack
+  shows what the handover would give), identify at the reduced budget's 1024 samples and 200
   evaluations per start; out/calibration_importance,
   data/calibration_importance_<case>.jsonl.gz, docs/calibration_importance.md.  Both this
   document and docs/calibration.md compare the two samplers on their common twins.
@@ -88,7 +89,9 @@ BUDGETS: dict[str, list[str]] = {
                 "--identify-evaluations", "200"],
     # the importance sampler at its defaults; the point method at the reduced budget (the
     # posterior is what is calibrated here; the point errors are the nested run's)
-    "importance": ["--sampler", "importance", "--identify-samples", "1024",
+    # --no-handover: each twin's own answer, converged or not (the comparison with the nested
+    # sampler's pack shows the default's, the handover's, answer beside it)
+    "importance": ["--sampler", "importance", "--no-handover", "--identify-samples", "1024",
                    "--identify-evaluations", "200"],
 }  # fmt: skip
 # each budget's name in its places: out/calibration_<name>, data/calibration_<name>_<case>...
@@ -338,11 +341,12 @@ def case_section(case: str, record: dict, out: Path, doc: Path, args) -> list[st
     state = (f"**partial: {record['twins_done']} of {record['twins_requested']} twins**"
              if record["partial"] else f"{record['twins_done']} twins")  # fmt: skip
     if is_importance(record):
+        then = ("before the handover to the nested sampler" if posterior.get("handover", True)
+                else "then reported as it is, converged or not (--no-handover)")
         sampler = (f"posterior by the importance sampler, {posterior['repeats']} repeats, "
                    f"rounds of {posterior['round_size']} proposals per repeat, at most "
-                   f"{posterior['max_evaluations']} crashes before the handover to the nested "
-                   f"sampler (target ESS {posterior['target_ess']:g}), {posterior['draws']} "
-                   "kept draws")  # fmt: skip
+                   f"{posterior['max_evaluations']} crashes {then} (target ESS "
+                   f"{posterior['target_ess']:g}), {posterior['draws']} kept draws")  # fmt: skip
     elif is_nested(record):
         sampler = (f"posterior by the nested sampler, runs of {posterior['live_points']} live "
                    f"points with random walks of {posterior['walks']} steps, {posterior['runs']} "
@@ -418,44 +422,69 @@ def sampler_comparison(case: str, record: dict, data: str) -> list[str]:
     from crashrecon.identify.checks.calibration import summarise_calibration
 
     twins = {k: [t for t in r["twins"] if t["index"] in set(common)] for k, r in records.items()}
-    cal = {k: summarise_calibration(v) for k, v in twins.items()}
+    # without the handover (--no-handover) an importance twin is its own answer, converged or
+    # not: beside it, the converged twins alone, and the answer the default gives, the
+    # importance sampler's where it converged and otherwise the nested sampler's record of
+    # the same twin (its own seed, where a handover would have used the importance seed)
+    handover = records["importance"]["options"]["posterior"].get("handover", True)
+    order = ["nested", "importance"]
+    if not handover:
+        nested_by_index = {t["index"]: t for t in twins["nested"]}
+        twins["importance, converged only"] = [t for t in twins["importance"]
+                                               if t["convergence"]["converged"]]
+        twins["importance, else nested"] = [t if t["convergence"]["converged"]
+                                            else nested_by_index[t["index"]]
+                                            for t in twins["importance"]]  # fmt: skip
+        order += ["importance, converged only", "importance, else nested"]
+
+    cal = {k: summarise_calibration(twins[k]) for k in order}
     n = len(common)
-    order = ("nested", "importance")
+    kept = len(twins.get("importance, converged only", twins["importance"]))
     rows = [f"### The two samplers on the same {n} twins (indices {common[0]}-{common[-1]}, "
             f"{'all' if n == common[-1] - common[0] + 1 else 'those both finished'})", "",
-            "| parameter | nested 50 / 90 / 95 % | importance 50 / 90 / 95 % |", "|---|---|---|"]
+            "| parameter | " + " | ".join(f"{k} 50 / 90 / 95 %" for k in order) + " |",
+            "|---" * (len(order) + 1) + "|"]
     for name in SHOWN:
         if name not in cal["nested"]["parameters"]:
             continue
-        cells = [" / ".join(coverage_cells(cal[k]["parameters"][name], n,
+        cells = [" / ".join(coverage_cells(cal[k]["parameters"][name], cal[k]["twins"],
                                            {OVERCONFIDENT: " (low)", TOO_WIDE: " (high)"}))
                  for k in order]  # fmt: skip
-        rows.append(f"| {name} | {cells[0]} | {cells[1]} |")
-    any_p = next(iter(cal["nested"]["parameters"].values()))["coverage"]
-    bands = ", ".join(f"{label} %: {any_p[label]['band'][0]}-{any_p[label]['band'][1]}"
-                      for label in ("50", "90", "95"))  # fmt: skip
-    rows += ["", f"Binomial 95 % band for {n} twins: {bands}.", "",
+        rows.append(f"| {name} | " + " | ".join(cells) + " |")
+    bands = []
+    for count in sorted({n, kept}, reverse=True):
+        probe = summarise_calibration(twins["nested"][:count])
+        any_p = next(iter(probe["parameters"].values()))["coverage"]
+        bands.append(f"{count} twins, " + ", ".join(
+            f"{label} %: {any_p[label]['band'][0]}-{any_p[label]['band'][1]}"
+            for label in ("50", "90", "95")))  # fmt: skip
+    rows += ["", f"Binomial 95 % bands: {'; '.join(bands)}.", "",
              "| sampler | converged | handed over to nested | crashes per twin (median, mean) "
              "| posterior s per twin (mean, one worker) |", "|---|---|---|---|---|"]
-    for k in order:
+    for k in ("nested", "importance"):
         evaluations = [t["convergence"]["evaluations"] for t in twins[k]]
         seconds = [t["timings"]["posterior_s"] for t in twins[k]]
         handed = (sum(t["convergence"].get("runs") is not None for t in twins[k])
-                  if k == "importance" else "-")  # fmt: skip
+                  if k == "importance" and handover else "-")  # fmt: skip
         rows.append(f"| {k} | {cal[k]['converged']} of {n} | {handed} | "
                     f"{np.median(evaluations):.0f}, {np.mean(evaluations):.0f} | "
                     f"{np.mean(seconds):.1f} |")  # fmt: skip
-    differ = {k: [t["posterior"]["V_A"]["interval_90"] for t in twins[k]] for k in order}
+    differ = {k: [t["posterior"]["V_A"]["interval_90"] for t in twins[k]]
+              for k in ("nested", "importance")}  # fmt: skip
     width = [(b[1] - b[0]) / (a[1] - a[0]) - 1 for a, b in zip(differ["nested"],
                                                                  differ["importance"],
                                                                  strict=True)]  # fmt: skip
+    how = ("A handed-over twin's posterior is the nested sampler's (its seed differs from "
+           "the nested run's own)." if handover else
+           "Run with --no-handover: a twin that did not converge keeps the importance "
+           "sampler's own answer in the second column; the last column puts the nested "
+           "sampler's record of that twin in its place, as the default (the handover) would.")
     rows += ["", f"V_A's 90 % interval, importance against nested, twin by twin: width "
              f"{100 * float(np.median(width)):+.1f} % (median; 90 % of twins within "
              f"{100 * float(np.quantile(width, 0.05)):+.1f} to "
-             f"{100 * float(np.quantile(width, 0.95)):+.1f} %). A handed-over twin's posterior "
-             "is the nested sampler's (its seed differs from the nested run's own). The "
-             "machine was shared while both ran, so the seconds compare loosely; the crashes "
-             "do not depend on it.", ""]
+             f"{100 * float(np.quantile(width, 0.95)):+.1f} %). {how} The machine was shared "
+             "while both ran, so the seconds compare loosely; the crashes do not depend on "
+             "it.", ""]
     return rows
 
 
@@ -565,9 +594,11 @@ before it became the default: the same options, the same manifest, the same twin
 
 IMPORTANCE = """**Sampler: `--sampler importance`** (`identify/posterior/importance/`,
 `docs/posterior.md`, "Adaptive importance sampling"). Each twin's posterior is two
-independent adaptive importance-sampling repeats, merged; a twin whose repeats do not reach
-k-hat <= 0.7, ESS >= 1000 and R-hat <= 1.01 within the crash budget is handed over to the
-nested sampler, and its record then is the nested sampler's (`convergence.runs` set). The twins
+independent adaptive importance-sampling repeats, merged. By default a twin whose repeats do
+not reach k-hat <= 0.7, ESS >= 1000 and R-hat <= 1.01 within the crash budget is handed over
+to the nested sampler; these runs were made with `--no-handover`, so such a twin keeps the
+importance sampler's own answer, counted as not converged, and the comparison below each table
+shows beside it the default's answer (the nested sampler's record of that twin). The twins
 are those of `docs/calibration.md` (the same truths and noisy rest poses for the same seed and
 index), so the two samplers are compared twin by twin below each table. The point method ran
 at a reduced budget here (1024 samples, 200 evaluations per start): its errors are not those of

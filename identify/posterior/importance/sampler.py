@@ -5,10 +5,14 @@ pi(u) = prior(theta(u)) |d theta / d u| L(theta(u)).  Each of ``repeats`` indepe
 
 * starts from a scrambled Sobol' pass over the prior (its points are prior draws, so
   their weight is the likelihood alone), as emcee's start does;
-* fits a Student-t mixture (``mixture.fit_mixture``) to the weights so far, annealed
+* searches for the modes from it (``modes``: Nelder-Mead from spread-out points of the pass,
+  a Laplace approximation at each distinct end); the first round draws from a Student-t
+  per mode, so a mode whose best prior points lie low is still proposed;
+* then fits a Student-t mixture (``mixture.fit_mixture``) to the weights so far, annealed
   (prior x L^beta against the proposals so far, beta <= 1 the largest whose Kish size
   reaches FIT_ESS) so that an early, poor sample gives a wide proposal rather than a
-  collapsed one (``mixture.widen`` can add wider copies of the components: off);
+  collapsed one (``mixture.widen`` can add wider copies of the components: off), EM started
+  from the last proposal's means;
 * draws a round of proposals from it; every round of every repeat is one batch call of
   ``RestLikelihood.evaluate``;
 * weighs every draw so far against the mixture of *all* its proposals, the Sobol' pass's
