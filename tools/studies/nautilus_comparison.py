@@ -11,8 +11,8 @@ docs/calibration_importance.md) it samples the same prior (its unit-cube transfo
 ``JointPrior.rows_from_quantiles``) and the same likelihood (``RestLikelihood.evaluate``, one
 vectorised call per batch) with 500 live points and one network, to an effective size of 2000,
 and prints its crashes, its wall time, the share of that time spent in the crashes, and its
-90 % intervals beside the nested sampler's of the same twin (data/calibration_nested_jari1.jsonl.gz).
-Findings: docs/samplers.md.
+90 % intervals beside the nested sampler's of the same twin
+(data/calibration_nested_jari1.jsonl.gz).  Findings: docs/samplers.md.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ def run_twin(index: int, nested: dict[int, dict]) -> list[str]:
 
     base = load_scenario(SCENARIO)
     twin = make_twin(base, index, 0)
-    _, prior, uncertainty = sampling_space(twin.scenario, base.bounds, 2, "{count}{d}{need}")
+    _, prior, uncertainty = sampling_space(twin.scenario, base.bounds, 4096, "{count}{d}{need}")
     likelihood = RestLikelihood(twin.scenario, uncertainty)
     crashes, crash_s = [0], [0.0]
 
