@@ -298,7 +298,10 @@ def convergence_line(record: dict) -> str:
     ess = sorted(t["convergence"]["ess_min"] or float("nan") for t in twins)
     mid = len(twins) // 2
     cal = record["calibration"]
-    return (f"converged posteriors (R-hat <= 1.01 and ESS >= 400 for every parameter): "
+    rule = ("the importance sampler's own rule: k-hat <= 0.7, ESS >= its target for every "
+            "parameter, R-hat <= 1.01 across the repeats" if is_importance(record) else
+            "R-hat <= 1.01 and ESS >= 400 for every parameter")  # fmt: skip
+    return (f"converged posteriors ({rule}): "
             f"{cal['converged']} of {cal['twins']}; median over twins of the largest R-hat "
             f"{r_hat[mid]:.2f} and of the smallest bulk ESS {ess[mid]:.0f} (the ranks are "
             f"taken among {cal['rank_draws']} thinned draws); fit misfits (no draw within "
