@@ -96,4 +96,7 @@ def _gpinv(probs: np.ndarray, kappa: float, sigma: float) -> np.ndarray:
         return np.full_like(probs, np.nan)
     if np.abs(kappa) < np.finfo(float).eps:
         return -np.log1p(-probs) * sigma
-    return np.expm1(-kappa * np.log1p(-probs)) / kappa * sigma
+    # For a very heavy tail (kappa >> 1) the top quantiles overflow to inf; _psislw truncates
+    # them at the largest raw weight, so the overflow is expected and not worth a warning.
+    with np.errstate(over="ignore"):
+        return np.expm1(-kappa * np.log1p(-probs)) / kappa * sigma

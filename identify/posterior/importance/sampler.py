@@ -346,12 +346,15 @@ def _start(evaluate: Evaluate, prior: JointPrior, transform: BoxTransform,
     rows = prior.rows_from_quantiles(np.vstack(quantiles))
     u_all = transform.unbounded(rows)
     log_prior_u, log_l, blobs = _evaluate(evaluate, prior, transform, u_all)
-    if not np.any(np.isfinite(log_l)):
-        raise PosteriorError(f"none of {rows.shape[0]} points of the prior is physically "
-                             "consistent: widen the bounds or check the scenario (approach "
-                             "at O, rest reachable)")  # fmt: skip
-    repeats = []
     n = options.start_points
+    # every repeat needs a point of its own to search for the modes from (modes.pick_starts)
+    consistent = min(int(np.isfinite(log_l[j * n:(j + 1) * n]).sum())
+                     for j in range(options.repeats))  # fmt: skip
+    if consistent == 0:
+        raise PosteriorError(f"none of {n} points of the prior (a repeat's Sobol' pass) is "
+                             "physically consistent: widen the bounds or check the scenario "
+                             "(approach at O, rest reachable)")  # fmt: skip
+    repeats = []
     for j in range(options.repeats):
         part = slice(j * n, (j + 1) * n)
         repeats.append(Repeat(u=u_all[part], log_target=log_prior_u[part] + log_l[part],
