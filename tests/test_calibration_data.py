@@ -28,8 +28,8 @@ DOCUMENTS = {"nested": ROOT / "docs" / "calibration.md",
              "importance": ROOT / "docs" / "calibration_importance.md"}
 TWINS = {"calibration_nested_jari1.jsonl.gz": 100, "calibration_nested_tbone.jsonl.gz": 300,
          "calibration_emcee_jari1.jsonl.gz": 13, "calibration_emcee_tbone.jsonl.gz": 18,
-         "calibration_importance_jari1.jsonl.gz": 96,
-         "calibration_importance_tbone.jsonl.gz": 62}
+         "calibration_importance_jari1.jsonl.gz": 124,
+         "calibration_importance_tbone.jsonl.gz": 116}
 # what summarise_calibration and the document read of each twin
 TWIN_KEYS = {"index", "redraws", "truth", "exact_rest", "measured_rest", "posterior", "ranks",
              "rank_draws", "covered", "fit", "convergence", "identification", "timings"}
@@ -100,7 +100,7 @@ def test_the_documents_coverage_counts_are_the_packed_twins(path):
             c = coverage[label]
             expected += [str(c["covered"]), str(n), MARKS.get(c["verdict"], "")]
         assert list(cells) == expected, name
-    converged = re.search(r"for every parameter\): (\d+) of (\d+);", section)
+    converged = re.search(r"converged posteriors \([^)]*\): (\d+) of (\d+);", section)
     assert converged and converged.groups() == (str(summary["converged"]), str(n))
 
 
