@@ -18,9 +18,11 @@ import argparse
 from pathlib import Path
 
 import numpy as np
+from crashrecon.identify.posterior.result import R_HAT_MAX
 from crashrecon.tools.calibration_pack import read_pack
 
 DATA = Path("data")
+TARGET_ESS = 1000.0  # its default --target-ess
 
 
 def width(twin: dict, name: str) -> float:
@@ -51,7 +53,27 @@ def table(case: str) -> list[str]:
         rows.append(f"| {label} | {len(chosen)} | " + " | ".join(cells) + " |")
     rows += ["", "Each cell: the median width ratio, importance / nested, of the 90 % intervals; "
              "in brackets the truths held by the importance and by the nested intervals.", ""]
+    rows += [why_not_converged(importance), ""]
     return rows
+
+
+def why_not_converged(twins: list[dict]) -> str:
+    """What failed in the twins the importance sampler did not call converged.
+
+    A twin record keeps R-hat and the smallest ESS, not k-hat: a twin that fails neither
+    of those failed on k-hat alone (or ran out of crashes first: its evaluations say)."""
+    failed = [t["convergence"] for t in twins if not t["convergence"]["converged"]]
+    r_hat = [c for c in failed if (c["r_hat_max"] or 0.0) > R_HAT_MAX]
+    ess = [c for c in failed if c["ess_min"] < TARGET_ESS]
+    both = [c for c in r_hat if c["ess_min"] < TARGET_ESS]
+    r_hats = sorted(c["r_hat_max"] for c in r_hat)
+    neither = len(failed) - len(r_hat) - len(ess) + len(both)
+    return (f"not converged: {len(failed)} of {len(twins)} twins; R-hat across the repeats "
+            f"above {R_HAT_MAX} in {len(r_hat)} (median {np.median(r_hats):.3f}, largest "
+            f"{r_hats[-1]:.3f}), the smallest ESS below {TARGET_ESS:.0f} in {len(ess)} "
+            f"({len(both)} of them also R-hat), neither in {neither}; "
+            f"median crashes {np.median([c['evaluations'] for c in failed]):.0f} (the budget "
+            "is 50,000: a round that would pass it is not started)")
 
 
 def main(argv: list[str] | None = None) -> int:
