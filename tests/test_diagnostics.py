@@ -55,3 +55,11 @@ def test_rhat_flags_a_chain_in_another_place() -> None:
     rng = np.random.default_rng(5)
     assert rhat_rank(ar1_chains(rng, 8, 1000, 0.3)) < 1.01
     assert rhat_rank(ar1_chains(rng, 8, 1000, 0.3, shift=2.0)) > 1.05
+
+
+def test_rhat_of_chains_with_no_spread_in_the_tail_is_infinite_not_nan() -> None:
+    """Draws of two values, +-1 (an equal-weight resample of two importance draws): the bulk
+    R-hat is near 1, but the folded chains |x - median| are all 1, so the tail R-hat is 0 / 0.
+    That must say "not converged", not a nan that max() drops in favour of the bulk value."""
+    chains = np.random.default_rng(3).choice([-1.0, 1.0], size=(4, 200))
+    assert rhat_rank(chains) == float("inf")

@@ -2,8 +2,9 @@
 # arviz/stats/diagnostics.py (_rhat_rank, _ess_bulk, _mcse_median, _mcse_quantile, _mcse_mean
 # and the helpers they call)
 # and arviz/stats/stats_utils.py (autocov).  Changed by the crashrecon authors: one parameter's
-# (chains, draws) numpy array in and a float out, no xarray, no relative ESS; the arithmetic is
-# arviz's.  identify/ported/README.md says what was ported and how it is tested against ArviZ.
+# (chains, draws) numpy array in and a float out, no xarray, no relative ESS, and R-hat inf
+# (not nan) when every chain is constant; the arithmetic is arviz's.  identify/ported/README.md
+# says what was ported and how it is tested against ArviZ.
 #
 # Licensed under the Apache License, Version 2.0 (the "License"); you may not use this file
 # except in compliance with the License.  You may obtain a copy of the License at
@@ -57,6 +58,10 @@ def _rhat(ary: np.ndarray) -> float:
     n = ary.shape[1]
     between = n * np.var(np.mean(ary, axis=1), ddof=1)
     within = np.mean(np.var(ary, axis=1, ddof=1))
+    if not within > 0:
+        # every chain constant (an equal-weight resample of a handful of importance draws):
+        # nothing says the chains agree, so not converged (arviz: nan, with a warning)
+        return float("inf")
     return float(np.sqrt((between / within + n - 1) / n))
 
 
