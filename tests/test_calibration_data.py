@@ -28,8 +28,8 @@ DOCUMENTS = {"nested": ROOT / "docs" / "calibration.md",
              "importance": ROOT / "docs" / "calibration_importance.md"}
 TWINS = {"calibration_nested_jari1.jsonl.gz": 100, "calibration_nested_tbone.jsonl.gz": 300,
          "calibration_emcee_jari1.jsonl.gz": 13, "calibration_emcee_tbone.jsonl.gz": 18,
-         "calibration_importance_jari1.jsonl.gz": 124,
-         "calibration_importance_tbone.jsonl.gz": 116}
+         "calibration_importance_jari1.jsonl.gz": 300,
+         "calibration_importance_tbone.jsonl.gz": 300}
 # what summarise_calibration and the document read of each twin
 TWIN_KEYS = {"index", "redraws", "truth", "exact_rest", "measured_rest", "posterior", "ranks",
              "rank_draws", "covered", "fit", "convergence", "identification", "timings"}

@@ -647,11 +647,16 @@ WHY_NESTED = """\
 WHY_IMPORTANCE = """\
 * **Tails the proposals miss.** An importance sampler fails silently where its proposal is
   thin and the posterior is not; Pareto k-hat (<= 0.7) and R-hat between the repeats are the
-  checks, and a twin failing them is handed to the nested sampler. A posterior piled against a
-  bound is the known weak spot (the logistic map makes it an exponential tail).
+  checks, and a twin failing them is handed to the nested sampler. Measured here, they do
+  not catch it all: on both geometries the intervals of the impact parameters and the
+  speeds are a few per cent narrower than the nested sampler's on twins called converged
+  (the findings under each table), because two repeats that miss the same tail agree. A
+  posterior piled against a bound is a further weak spot (the logistic map makes it an
+  exponential tail).
 * **Separate modes.** A repeat whose proposals found one of two clusters gives intervals
-  around it alone; the other repeat, R-hat between them, and the prior's own pass (a component
-  of every weight's mixture) are the guard."""
+  around it alone; the mode search from spread-out starts (revision 4), the other repeat,
+  R-hat between them, and the prior's own pass (a component of every weight's mixture) are
+  the guard."""
 
 WHY_EMCEE = """\
 * **Unconverged chains.** The kept draws are the last three quarters of the chain. A largest
