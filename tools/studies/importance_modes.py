@@ -14,8 +14,6 @@ in docs/calibration_importance_findings_jari1.md.
 from __future__ import annotations
 
 import argparse
-import gzip
-import json
 from pathlib import Path
 
 import crashrecon  # noqa: F401  (the pins, before numpy)
@@ -27,6 +25,7 @@ from crashrecon.identify.posterior.options import ImportanceOptions
 from crashrecon.identify.posterior.run import sample_posterior
 from crashrecon.sim.conditions import PARAMETER_NAMES
 from crashrecon.sim.scenario import load_scenario
+from crashrecon.tools.calibration_pack import read_pack
 from scipy.special import logsumexp
 
 from tools.studies.pinned import restart_pinned
@@ -50,9 +49,12 @@ class PsisCalls:
 
 
 def nested_intervals() -> dict[int, dict]:
-    with gzip.open(NESTED_PACK, "rt", encoding="utf-8") as handle:
-        rows = [json.loads(line) for line in handle if line.strip()]
-    return {r["index"]: r["posterior"] for r in rows if "index" in r}
+    """Each twin's posterior summary in the nested calibration pack, by twin index."""
+    return {t["index"]: t["posterior"] for t in read_pack(NESTED_PACK)[0]["twins"]}
+
+
+def interval_cell(low: float, high: float) -> str:
+    return f"[{low:.3g}, {high:.3g}] ({high - low:.3g})"
 
 
 def twin_rows(index: int, nested: dict[int, dict]) -> list[str]:
@@ -82,10 +84,9 @@ def twin_rows(index: int, nested: dict[int, dict]) -> list[str]:
         cells = []
         for w in (raw, smoothed):
             low, high = weighted_quantiles(points[:, c], w, [0.05, 0.95])
-            cells.append(f"[{low:.3g}, {high:.3g}] ({high - low:.3g})")
-        low, high = nested[index][name]["interval_90"]
+            cells.append(interval_cell(low, high))
         lines.append(f"| {index} | {name} | {twin.truth[c]:.3g} | {cells[0]} | {cells[1]} | "
-                     f"[{low:.3g}, {high:.3g}] ({high - low:.3g}) | {khat} |")
+                     f"{interval_cell(*nested[index][name]['interval_90'])} | {khat} |")
     return lines
 
 

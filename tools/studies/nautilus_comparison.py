@@ -18,10 +18,7 @@ and prints its crashes, its wall time, the share of that time spent in the crash
 from __future__ import annotations
 
 import argparse
-import gzip
-import json
 import time
-from pathlib import Path
 
 import crashrecon  # noqa: F401  (the pins, before numpy)
 import numpy as np
@@ -32,22 +29,15 @@ from crashrecon.sim.batch import set_kernel_threads
 from crashrecon.sim.conditions import PARAMETER_NAMES
 from crashrecon.sim.scenario import load_scenario
 
+from tools.studies.importance_modes import SCENARIO, interval_cell, nested_intervals
 from tools.studies.pinned import restart_pinned
 
-SCENARIO = Path("scenarios/jari1.yaml")
-NESTED_PACK = Path("data/calibration_nested_jari1.jsonl.gz")
 SHOWN = ("V_A", "V_B", "a_deg", "lambda")
 LIVE_POINTS = 500
 NETWORKS = 1  # nautilus's default is 4: four times the training for the same answer here
 TARGET_ESS = 2000
 QUANTILE_EDGE = 1e-12  # unit-cube points kept this far inside (0, 1)
 REJECTED = -1e300  # nautilus is told this of a physically inconsistent point (log L -inf)
-
-
-def nested_intervals() -> dict[int, dict]:
-    with gzip.open(NESTED_PACK, "rt", encoding="utf-8") as handle:
-        rows = [json.loads(line) for line in handle if line.strip()]
-    return {r["index"]: r["posterior"] for r in rows if "index" in r}
 
 
 def run_twin(index: int, nested: dict[int, dict]) -> list[str]:
@@ -81,9 +71,8 @@ def run_twin(index: int, nested: dict[int, dict]) -> list[str]:
     for name in SHOWN:
         c = PARAMETER_NAMES.index(name)
         low, high = weighted_quantiles(rows[:, c], w / w.sum(), [0.05, 0.95])
-        n_low, n_high = nested[index][name]["interval_90"]
-        lines.append(f"| {index} | {name} | {twin.truth[c]:.3g} | [{low:.3g}, {high:.3g}] "
-                     f"({high - low:.3g}) | [{n_low:.3g}, {n_high:.3g}] ({n_high - n_low:.3g}) | "
+        lines.append(f"| {index} | {name} | {twin.truth[c]:.3g} | {interval_cell(low, high)} | "
+                     f"{interval_cell(*nested[index][name]['interval_90'])} | "
                      f"{crashes[0]} | {wall:.1f} | {crash_s[0]:.1f} | {sampler.log_z:.2f} |")
     return lines
 

@@ -348,9 +348,7 @@ def _start(evaluate: Evaluate, prior: JointPrior, transform: BoxTransform,
     log_prior_u, log_l, blobs = _evaluate(evaluate, prior, transform, u_all)
     n = options.start_points
     # every repeat needs a point of its own to search for the modes from (modes.pick_starts)
-    consistent = min(int(np.isfinite(log_l[j * n:(j + 1) * n]).sum())
-                     for j in range(options.repeats))  # fmt: skip
-    if consistent == 0:
+    if not all(np.isfinite(log_l[j * n:(j + 1) * n]).any() for j in range(options.repeats)):
         raise PosteriorError(f"none of {n} points of the prior (a repeat's Sobol' pass) is "
                              "physically consistent: widen the bounds or check the scenario "
                              "(approach at O, rest reachable)")  # fmt: skip
